@@ -1,0 +1,108 @@
+//! The `l2d2` command line: argument parsing (clap), the exit-code convention and one module
+//! per command group. Errors end here: 2 for bad usage, 1 for a domain failure, each with a
+//! one-line message on stderr that names what was wrong.
+
+mod args;
+mod camera_cmd;
+mod kinematics_cmd;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+pub use args::{parse_numbers, parse_points};
+
+/// A failed command: its exit code and message.
+#[derive(Debug)]
+pub struct CliError {
+    /// 1: the input was understood but the request cannot be met; 2: bad usage.
+    pub code: u8,
+    /// One line for stderr.
+    pub message: String,
+}
+
+impl CliError {
+    /// Bad usage (exit 2).
+    pub fn usage(message: impl Into<String>) -> Self {
+        Self { code: 2, message: message.into() }
+    }
+    /// Domain failure (exit 1).
+    pub fn domain(message: impl std::fmt::Display) -> Self {
+        Self { code: 1, message: message.to_string() }
+    }
+}
+
+impl From<anyhow::Error> for CliError {
+    fn from(e: anyhow::Error) -> Self {
+        Self::domain(format!("{e:#}"))
+    }
+}
+
+/// Result of a command.
+pub type CliResult = Result<(), CliError>;
+
+const ABOUT: &str = "L2D2: teach a robot arm by drawing on images of its workspace.";
+
+const LONG_ABOUT: &str = "\
+L2D2: teach a robot arm by drawing on images of its workspace.
+
+A person draws the gripper's path on a camera image; a learned 2D-to-3D mapping turns drawings
+into demonstrations; a few physical demonstrations ground them; behaviour cloning learns the
+policy. This command runs every stage on a simulated UR10 workcell.
+
+Start here:
+  l2d2 camera place --scene examples/scenes/ur10-table.toml --heatmap heatmap.png
+  l2d2 fk --q -1.5708,-1.5708,-1.5708,-1.5708,1.5708,0 --json
+
+Every command prints a short table for people, or JSON with --json.
+Exit status: 0 success, 1 the request cannot be met (e.g. unreachable pose), 2 bad usage.";
+
+/// The `l2d2` command.
+#[derive(Debug, Parser)]
+#[command(name = "l2d2", version, about = ABOUT, long_about = LONG_ABOUT)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Forward kinematics: the pose of the tip link (tool0) for joint angles.
+    Fk(kinematics_cmd::FkArgs),
+    /// Inverse kinematics: joint angles that put the tip link (tool0) at a pose.
+    Ik(kinematics_cmd::IkArgs),
+    /// Camera placement by information loss, and projection of points.
+    #[command(subcommand)]
+    Camera(camera_cmd::CameraCommand),
+}
+
+/// Runs the command line with the process arguments.
+pub fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match cli.command {
+        Command::Fk(a) => kinematics_cmd::fk(a),
+        Command::Ik(a) => kinematics_cmd::ik(a),
+        Command::Camera(c) => camera_cmd::run(c),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {}", e.message);
+            ExitCode::from(e.code)
+        }
+    }
+}
+
+/// Prints a value as pretty JSON on stdout.
+pub(crate) fn print_json<T: serde::Serialize>(value: &T) -> CliResult {
+    let s = serde_json::to_string_pretty(value).map_err(|e| CliError::domain(format!("encoding JSON: {e}")))?;
+    println!("{s}");
+    Ok(())
+}

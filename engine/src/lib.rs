@@ -1,0 +1,25 @@
+//! # l2d2: robot learning from 2D drawings
+//!
+//! The engine behind the `l2d2` command: the UR10 kinematics, the camera model with PCA
+//! camera placement, and (in later modules) the workcell simulation, the WASM plugin host,
+//! the 2D-to-3D mapping net, behaviour cloning and the experiments of the L2D2 paper.
+//!
+//! Start with [`scene::Scene::load`] for a workcell, [`robot::Robot`] for kinematics and
+//! [`camera`] for projection and placement.
+
+pub mod camera;
+pub mod cli;
+pub mod files;
+pub mod plot;
+pub mod rng;
+pub mod robot;
+pub mod scene;
+pub mod spatial;
+
+pub use camera::{Camera, Intrinsics, Pixel};
+pub use robot::Robot;
+pub use scene::Scene;
+pub use spatial::{Pose, Twist};
+
+#[cfg(test)]
+mod scene_tests;

@@ -1,0 +1,3 @@
+fn main() -> std::process::ExitCode {
+    l2d2::cli::main()
+}
