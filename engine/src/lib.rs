@@ -10,11 +10,18 @@
 pub mod camera;
 pub mod cli;
 pub mod files;
+pub mod learn;
+pub mod log;
 pub mod plot;
+pub mod plugin;
+pub mod render;
 pub mod rng;
 pub mod robot;
 pub mod scene;
+pub mod sim;
+pub mod sketch;
 pub mod spatial;
+pub mod world;
 
 pub use camera::{Camera, Intrinsics, Pixel};
 pub use robot::Robot;

@@ -467,6 +467,33 @@ impl Scene {
         })
     }
 
+    /// The example workcell shipped with the engine (`examples/scenes/ur10-table.toml`, with
+    /// the built-in UR10), used when a command is given no `--scene`.
+    pub fn builtin_default() -> Self {
+        let text = include_str!("../../examples/scenes/ur10-table.toml")
+            .replace("urdf = \"../../engine/assets/ur10.urdf\"", "urdf = \"builtin:ur10\"");
+        Self::from_str_at(&text, Path::new("builtin:ur10-table.toml")).expect("the built-in scene is valid")
+    }
+
+    /// A scene file, or the built-in default when `path` is `None`.
+    pub fn load_or_default(path: Option<&Path>) -> Result<Self, SceneError> {
+        match path {
+            Some(p) => Self::load(p),
+            None => Ok(Self::builtin_default()),
+        }
+    }
+
+    /// What plugins may ask of this scene: its cameras (the drawing camera as "main") and
+    /// its robot.
+    pub fn host_context(&self) -> crate::plugin::HostContext {
+        let mut cameras = Vec::new();
+        if let Ok((_, main)) = self.drawing_camera() {
+            cameras.push(("main".to_string(), main));
+        }
+        cameras.extend(self.candidates.iter().cloned());
+        crate::plugin::HostContext { cameras, robot: Some(self.robot.clone()) }
+    }
+
     /// Scores the candidates and places the camera (Algorithm 1, line 2).
     pub fn placement(&self) -> crate::camera::Placement {
         crate::camera::place(self.intrinsics, &self.candidates, &self.workspace, self.samples, self.seed)

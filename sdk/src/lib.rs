@@ -190,6 +190,7 @@ pub mod baseline_bindings {
 
 pub mod geometry;
 pub mod math;
+pub mod plan;
 pub mod rng;
 
 /// The shared records of the interface (vectors, poses, scenes, drawings, images, ...).
@@ -236,6 +237,7 @@ pub use baseline_bindings::exports::l2d2::plugin::baseline_api::{
 pub mod prelude {
     pub use crate::geometry::*;
     pub use crate::host;
+    pub use crate::plan::*;
     pub use crate::rng::SplitMix;
     pub use crate::types::*;
     pub use crate::{

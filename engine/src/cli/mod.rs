@@ -5,6 +5,9 @@
 mod args;
 mod camera_cmd;
 mod kinematics_cmd;
+mod plugin_args;
+mod plugins_cmd;
+mod sim_cmd;
 
 use std::process::ExitCode;
 
@@ -63,6 +66,8 @@ Exit status: 0 success, 1 the request cannot be met (e.g. unreachable pose), 2 b
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
+    #[command(flatten)]
+    plugin_args: plugin_args::PluginArgs,
 }
 
 #[derive(Debug, Subcommand)]
@@ -74,6 +79,15 @@ enum Command {
     /// Camera placement by information loss, and projection of points.
     #[command(subcommand)]
     Camera(camera_cmd::CameraCommand),
+    /// List and check plugins (tasks, dynamics rules, segmenters, baselines).
+    #[command(subcommand)]
+    Plugins(plugins_cmd::PluginsCommand),
+    /// The tasks the engine can see, with their objects and prompts.
+    Tasks(sim_cmd::TasksArgs),
+    /// Render a task's scene as a person would see it (PNG), optionally with the expert's path.
+    Render(sim_cmd::RenderArgs),
+    /// Run a task's expert plan in the simulator for some seeds and score it.
+    Expert(sim_cmd::ExpertArgs),
 }
 
 /// Runs the command line with the process arguments.
@@ -90,6 +104,10 @@ pub fn main() -> ExitCode {
         Command::Fk(a) => kinematics_cmd::fk(a),
         Command::Ik(a) => kinematics_cmd::ik(a),
         Command::Camera(c) => camera_cmd::run(c),
+        Command::Plugins(c) => plugins_cmd::run(c, &cli.plugin_args),
+        Command::Tasks(a) => sim_cmd::tasks(a, &cli.plugin_args),
+        Command::Render(a) => sim_cmd::render(a, &cli.plugin_args),
+        Command::Expert(a) => sim_cmd::expert(a, &cli.plugin_args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -98,6 +116,22 @@ pub fn main() -> ExitCode {
             ExitCode::from(e.code)
         }
     }
+}
+
+/// A progress bar on stderr for long work (hidden with `--json` and when stderr is not a
+/// terminal).
+pub(crate) fn progress(len: u64, message: &str, quiet: bool) -> indicatif::ProgressBar {
+    if quiet {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} ({eta} left)")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_message(message.to_string());
+    bar
 }
 
 /// Prints a value as pretty JSON on stdout.

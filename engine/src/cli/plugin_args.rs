@@ -1,0 +1,65 @@
+//! The options every command shares for finding and sandboxing plugins.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use clap::Args;
+
+use super::CliError;
+use crate::plugin::{DiscoveryOptions, Grants, Plugins, PluginsOptions, SandboxConfig};
+
+/// Plugin discovery and sandbox options (global: valid before or after the subcommand).
+#[derive(Debug, Clone, Args)]
+pub struct PluginArgs {
+    /// Load extra plugins from this folder (repeatable); L2D2_PLUGIN_PATH (colon-separated)
+    /// adds more. A plugin is NAME.wasm with its manifest NAME.toml beside it.
+    #[arg(long = "plugins", value_name = "DIR", global = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Let a user plugin replace the built-in plugin of this name (repeatable).
+    #[arg(long = "override", value_name = "NAME", global = true)]
+    pub overrides: Vec<String>,
+    /// Grant a plugin a capability its manifest asks for: NAME (all it asks) or NAME=CAP with
+    /// CAP one of clock, random, env, read:DIR (repeatable).
+    #[arg(long = "grant", value_name = "NAME[=CAP]", global = true)]
+    pub grants: Vec<String>,
+    /// Load a trusted native segmentation library (.so); it runs unsandboxed (repeatable).
+    #[arg(long = "native-segmenter", value_name = "LIB", global = true)]
+    pub native: Vec<PathBuf>,
+    /// Wall-clock deadline of one plugin call, milliseconds.
+    #[arg(long, value_name = "MS", default_value_t = 1500, global = true)]
+    pub plugin_timeout_ms: u64,
+    /// Memory cap of one plugin instance, MiB.
+    #[arg(long, value_name = "MIB", default_value_t = 64, global = true)]
+    pub plugin_memory_mib: usize,
+}
+
+impl PluginArgs {
+    /// The options as the plugin layer takes them.
+    pub fn options(&self) -> Result<PluginsOptions, CliError> {
+        if self.plugin_timeout_ms == 0 {
+            return Err(CliError::usage("--plugin-timeout-ms must be positive"));
+        }
+        if self.plugin_memory_mib == 0 || self.plugin_memory_mib > 4096 {
+            return Err(CliError::usage("--plugin-memory-mib must be within 1..=4096"));
+        }
+        Ok(PluginsOptions {
+            discovery: DiscoveryOptions { dirs: self.dirs.clone(), use_env: true, overrides: self.overrides.clone() },
+            grants: Grants::parse(&self.grants).map_err(CliError::usage)?,
+            sandbox: Some(SandboxConfig {
+                timeout: Duration::from_millis(self.plugin_timeout_ms),
+                memory_bytes: self.plugin_memory_mib << 20,
+                ..SandboxConfig::default()
+            }),
+            native_segmenters: self.native.clone(),
+        })
+    }
+
+    /// Discovers the plugins.
+    pub fn plugins(&self) -> Result<Plugins, CliError> {
+        let p = Plugins::new(&self.options()?).map_err(CliError::domain)?;
+        for problem in &p.registry.problems {
+            crate::log::write(crate::log::Level::Warn, "plugins", &problem.to_string());
+        }
+        Ok(p)
+    }
+}

@@ -1,0 +1,249 @@
+//! `l2d2 tasks`, `l2d2 render` and `l2d2 expert`: the tasks the engine sees, a scene's image as
+//! a person would see it, and the expert plans run in the simulator.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use nalgebra::Point3;
+use serde::Serialize;
+
+use super::plugin_args::PluginArgs;
+use super::{CliError, CliResult, print_json};
+use crate::plugin::PluginKind;
+use crate::render::{Pose3d, Renderer, overlay};
+use crate::scene::Scene;
+use crate::sim::Env;
+use crate::sim::expert::{FollowerGains, KeyframeFollower, run_expert_env};
+use crate::world::{GripperAction, ObjectSpec};
+
+/// Parses seeds: `N`, `A..B` (B excluded), `A..=B` or `a,b,c`.
+pub fn parse_seeds(text: &str) -> Result<Vec<u64>, CliError> {
+    let bad = || CliError::usage(format!("--seeds: expected N, A..B, A..=B or a,b,c; found '{text}'"));
+    let num = |s: &str| s.trim().parse::<u64>().map_err(|_| bad());
+    let seeds: Vec<u64> = if let Some((a, b)) = text.split_once("..=") {
+        (num(a)?..=num(b)?).collect()
+    } else if let Some((a, b)) = text.split_once("..") {
+        (num(a)?..num(b)?).collect()
+    } else {
+        text.split(',').map(num).collect::<Result<_, _>>()?
+    };
+    if seeds.is_empty() || seeds.len() > 100_000 {
+        return Err(CliError::usage(format!("--seeds: '{text}' gives {} seeds; expected 1 to 100000", seeds.len())));
+    }
+    Ok(seeds)
+}
+
+/// Arguments of `l2d2 tasks`.
+#[derive(Debug, Args)]
+pub struct TasksArgs {
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Serialize)]
+struct TaskRow {
+    name: String,
+    description: String,
+    prompts: Vec<String>,
+    objects: Vec<ObjectSpec>,
+    dynamics: Vec<String>,
+    segments: Vec<(String, f64)>,
+    horizon_s: f64,
+    budget: crate::world::Budget,
+    source: String,
+}
+
+pub fn tasks(a: TasksArgs, pa: &PluginArgs) -> CliResult {
+    let plugins = pa.plugins()?;
+    let scene = Scene::builtin_default();
+    let ctx = std::sync::Arc::new(scene.host_context());
+    let mut rows = Vec::new();
+    for entry in plugins.registry.entries().iter().filter(|e| e.manifest.kind == PluginKind::Task) {
+        let task = plugins.task(&entry.manifest.name, ctx.clone()).map_err(CliError::domain)?;
+        let i = task.info().clone();
+        rows.push(TaskRow {
+            name: i.name,
+            description: i.description,
+            prompts: i.objects.iter().map(|o| o.prompt.clone()).collect(),
+            objects: i.objects,
+            dynamics: i.dynamics,
+            segments: i.segments,
+            horizon_s: i.horizon_s,
+            budget: i.budget,
+            source: entry.origin(),
+        });
+    }
+    if a.json {
+        return print_json(&rows);
+    }
+    for r in &rows {
+        println!("{:<11} {}", r.name, r.description);
+        println!("{:<11} objects: {}; rules: {}", "", r.prompts.join(", "), r.dynamics.join(", "));
+    }
+    Ok(())
+}
+
+/// Arguments of `l2d2 render`.
+#[derive(Debug, Args)]
+#[command(after_help = "Example:\n  l2d2 render --task lift --seed 3 -o lift.png --overlay-expert")]
+pub struct RenderArgs {
+    /// Scene file (default: the built-in UR10 workcell).
+    #[arg(long, value_name = "FILE")]
+    scene: Option<PathBuf>,
+    /// Task whose objects to place.
+    #[arg(long)]
+    task: String,
+    /// Scene seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output PNG.
+    #[arg(short, long, value_name = "PNG")]
+    output: PathBuf,
+    /// Camera: a candidate name, its index, or pca-optimal (default: the drawing camera).
+    #[arg(long, value_name = "NAME_OR_INDEX")]
+    camera: Option<String>,
+    /// Draw the path the expert plan takes, with keyframes and gripper events.
+    #[arg(long)]
+    overlay_expert: bool,
+    /// Draw the working region W.
+    #[arg(long)]
+    overlay_region: bool,
+    /// Render at this width instead (height follows the aspect ratio), e.g. for perception.
+    #[arg(long, value_name = "PIXELS")]
+    width: Option<u32>,
+}
+
+pub fn render(a: RenderArgs, pa: &PluginArgs) -> CliResult {
+    let scene = Scene::load_or_default(a.scene.as_deref()).map_err(CliError::domain)?;
+    let plugins = pa.plugins()?;
+    let (_, mut camera) = scene.camera_by_name_or_index(a.camera.as_deref()).map_err(CliError::domain)?;
+    if let Some(w) = a.width {
+        if !(16..=8192).contains(&w) {
+            return Err(CliError::usage(format!("--width must be within 16..=8192, found {w}")));
+        }
+        let h = ((f64::from(w) * f64::from(camera.intrinsics.height) / f64::from(camera.intrinsics.width)).round()
+            as u32)
+            .max(1);
+        camera = camera.with_resolution(w, h);
+    }
+    let mut env = Env::new(&scene, &plugins, &a.task).map_err(CliError::domain)?;
+    let obs = env.reset(a.seed).map_err(CliError::domain)?;
+    let specs = env.info().objects.clone();
+    let renderer = Renderer::new(&scene, camera);
+    let mut canvas = renderer.render(&Pose3d {
+        q: &obs.q,
+        gripper_opening: obs.robot.gripper_opening,
+        specs: &specs,
+        objects: &obs.objects,
+    });
+    if a.overlay_region {
+        overlay::region(&mut canvas, &camera, &scene.workspace);
+    }
+    if a.overlay_expert {
+        let cell = *env.sim.workcell();
+        let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects).map_err(CliError::domain)?;
+        let start = if obs.robot.gripper_closed { GripperAction::Close } else { GripperAction::Open };
+        let mut follower = KeyframeFollower::new(plan.clone(), start, FollowerGains::default());
+        let mut path: Vec<Point3<f64>> = vec![Point3::from(obs.robot.tcp.translation.vector)];
+        let mut events: Vec<(Point3<f64>, GripperAction)> = Vec::new();
+        let mut last = start;
+        for _ in 0..env.horizon_steps() {
+            if follower.done() {
+                break;
+            }
+            let tcp = env.sim.robot_state().tcp;
+            let act = follower.action(&tcp);
+            if act.gripper != last {
+                events.push((Point3::from(tcp.translation.vector), act.gripper));
+                last = act.gripper;
+            }
+            env.advance(&act).map_err(CliError::domain)?;
+            path.push(Point3::from(env.sim.robot_state().tcp.translation.vector));
+        }
+        overlay::path_3d(&mut canvas, &camera, &path, overlay::PATH, 4.0);
+        for k in &plan {
+            if let Some(p) = camera.project(&Point3::from(k.tcp.translation.vector)).pixel() {
+                overlay::marker(&mut canvas, &camera, &p, overlay::KEYFRAME, 5.0);
+            }
+        }
+        for (p, g) in &events {
+            if let Some(px) = camera.project(p).pixel() {
+                let c = if *g == GripperAction::Close { overlay::CLOSE } else { overlay::OPEN };
+                overlay::marker(&mut canvas, &camera, &px, c, 8.0);
+            }
+        }
+    }
+    crate::files::write_png_rgb(&a.output, canvas.width, canvas.height, &canvas.rgb_bytes())
+        .map_err(|e| CliError::domain(format!("writing {}: {e}", a.output.display())))?;
+    println!("wrote {} ({} x {}, task {}, seed {})", a.output.display(), canvas.width, canvas.height, a.task, a.seed);
+    Ok(())
+}
+
+/// Arguments of `l2d2 expert`.
+#[derive(Debug, Args)]
+#[command(after_help = "Example:\n  l2d2 expert --task push --seeds 0..20 --json")]
+pub struct ExpertArgs {
+    /// Scene file (default: the built-in UR10 workcell).
+    #[arg(long, value_name = "FILE")]
+    scene: Option<PathBuf>,
+    /// Task.
+    #[arg(long)]
+    task: String,
+    /// Seeds: N, A..B (B excluded), A..=B or a,b,c.
+    #[arg(long, default_value = "0..20")]
+    seeds: String,
+    /// Print JSON: {"task", "runs": [{"seed", "success", "segments"}], "success_mean"}.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Serialize)]
+struct ExpertRun {
+    seed: u64,
+    success: f64,
+    segments: serde_json::Map<String, serde_json::Value>,
+    duration_s: f64,
+}
+
+#[derive(Serialize)]
+struct ExpertReport {
+    task: String,
+    runs: Vec<ExpertRun>,
+    success_mean: f64,
+}
+
+pub fn expert(a: ExpertArgs, pa: &PluginArgs) -> CliResult {
+    let seeds = parse_seeds(&a.seeds)?;
+    let scene = Scene::load_or_default(a.scene.as_deref()).map_err(CliError::domain)?;
+    let plugins = pa.plugins()?;
+    let mut env = Env::new(&scene, &plugins, &a.task).map_err(CliError::domain)?;
+    let bar = super::progress(seeds.len() as u64, &format!("expert {}", a.task), a.json);
+    let mut runs = Vec::new();
+    for &seed in &seeds {
+        let o = run_expert_env(&mut env, seed).map_err(CliError::domain)?;
+        let mut segments = serde_json::Map::new();
+        for s in &o.scores {
+            segments.insert(s.name.clone(), serde_json::json!(s.score));
+        }
+        runs.push(ExpertRun { seed, success: crate::world::success(&o.scores), segments, duration_s: o.duration_s });
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let mean = runs.iter().map(|r| r.success).sum::<f64>() / runs.len() as f64;
+    let report = ExpertReport { task: a.task.clone(), runs, success_mean: mean };
+    if a.json {
+        return print_json(&report);
+    }
+    println!(
+        "task {}: expert success {:.3} over {} seeds ({} at 1.0)",
+        report.task,
+        mean,
+        report.runs.len(),
+        report.runs.iter().filter(|r| r.success > 0.999).count()
+    );
+    for r in report.runs.iter().filter(|r| r.success < 0.999) {
+        println!("  seed {}: {:.2} {:?}", r.seed, r.success, r.segments);
+    }
+    Ok(())
+}

@@ -1,0 +1,16 @@
+//! Where burn runs. The one place that picks a backend: CPU (burn's ndarray backend,
+//! single-threaded, deterministic) by default. A GPU backend is a cargo feature and a line
+//! here away.
+
+use burn::tensor::Device;
+
+/// The device training runs on, with autodiff.
+pub fn training_device() -> Device {
+    inference_device().autodiff()
+}
+
+/// The device without autodiff.
+#[allow(deprecated)] // ndarray is burn 0.22's stable single-threaded CPU backend.
+pub fn inference_device() -> Device {
+    Device::ndarray()
+}

@@ -1,0 +1,262 @@
+//! A batched ensemble of multi-layer perceptrons: K members trained as one burn model (weights
+//! `[K, in, out]`), and the same weights as plain Rust for fast inference in control loops.
+
+use std::path::Path;
+
+use burn::module::{Module, Param};
+use burn::prelude::*;
+use burn::tensor::activation;
+use serde::{Deserialize, Serialize};
+
+use crate::rng::Rng;
+
+/// Hidden-layer activation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Activation {
+    /// max(0, x).
+    #[default]
+    Relu,
+    /// tanh(x).
+    Tanh,
+    /// GELU (tanh approximation at inference).
+    Gelu,
+}
+
+/// Shape of an ensemble MLP.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MlpConfig {
+    /// Input width.
+    pub inputs: usize,
+    /// Hidden widths.
+    pub hidden: Vec<usize>,
+    /// Output width.
+    pub outputs: usize,
+    /// Hidden activation.
+    pub activation: Activation,
+    /// Ensemble members (>= 1).
+    pub ensemble: usize,
+}
+
+impl MlpConfig {
+    /// Widths from input to output.
+    pub fn widths(&self) -> Vec<usize> {
+        let mut w = vec![self.inputs];
+        w.extend(&self.hidden);
+        w.push(self.outputs);
+        w
+    }
+
+    /// Checks that every width and the ensemble size are positive and modest.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.ensemble == 0 || self.ensemble > 64 {
+            return Err(format!("ensemble must be 1..=64, found {}", self.ensemble));
+        }
+        if self.widths().iter().any(|w| *w == 0 || *w > 4096) {
+            return Err(format!("layer widths must be 1..=4096, found {:?}", self.widths()));
+        }
+        if self.hidden.len() > 16 {
+            return Err(format!("at most 16 hidden layers, found {}", self.hidden.len()));
+        }
+        Ok(())
+    }
+}
+
+/// One layer of all members.
+#[derive(Module, Debug)]
+pub struct EnsembleLayer {
+    /// `[K, in, out]`.
+    pub weight: Param<Tensor<3>>,
+    /// `[K, 1, out]`.
+    pub bias: Param<Tensor<3>>,
+}
+
+/// The burn model: K MLPs evaluated with batched matrix products.
+#[derive(Module, Debug)]
+pub struct EnsembleMlp {
+    /// Layers, input to output.
+    pub layers: Vec<EnsembleLayer>,
+    /// Activation code (0 relu, 1 tanh, 2 gelu), a constant of the module.
+    pub activation: usize,
+}
+
+fn act_code(a: Activation) -> usize {
+    match a {
+        Activation::Relu => 0,
+        Activation::Tanh => 1,
+        Activation::Gelu => 2,
+    }
+}
+
+impl EnsembleMlp {
+    /// Builds the model on `device` from plain weights.
+    pub fn from_weights(w: &MlpWeights, device: &Device) -> Self {
+        let k = w.config.ensemble;
+        let widths = w.config.widths();
+        let layers = w
+            .layers
+            .iter()
+            .enumerate()
+            .map(|(l, (weight, bias))| {
+                let (i, o) = (widths[l], widths[l + 1]);
+                EnsembleLayer {
+                    weight: Param::from_data(TensorData::new(weight.clone(), [k, i, o]), device),
+                    bias: Param::from_data(TensorData::new(bias.clone(), [k, 1, o]), device),
+                }
+            })
+            .collect();
+        Self { layers, activation: act_code(w.config.activation) }
+    }
+
+    /// `x`: `[K, B, in]` (or `[1, B, in]`, shared by all members) to `[K, B, out]`.
+    pub fn forward(&self, x: Tensor<3>) -> Tensor<3> {
+        let n = self.layers.len();
+        let mut h = x;
+        for (i, layer) in self.layers.iter().enumerate() {
+            h = h.matmul(layer.weight.val()) + layer.bias.val();
+            if i + 1 < n {
+                h = match self.activation {
+                    1 => activation::tanh(h),
+                    2 => activation::gelu(h),
+                    _ => activation::relu(h),
+                };
+            }
+        }
+        h
+    }
+
+    /// The weights as plain vectors.
+    pub fn to_weights(&self, config: &MlpConfig) -> MlpWeights {
+        let layers = self
+            .layers
+            .iter()
+            .map(|l| {
+                let w = l.weight.val().try_into_vec_as::<f32>().expect("f32 weights");
+                let b = l.bias.val().try_into_vec_as::<f32>().expect("f32 biases");
+                (w, b)
+            })
+            .collect();
+        MlpWeights { config: config.clone(), layers }
+    }
+}
+
+/// Weights of all members as plain vectors: layer l holds `[K][in][out]` weights and `[K][out]`
+/// biases, row-major.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MlpWeights {
+    /// The shape.
+    pub config: MlpConfig,
+    /// (weights, biases) per layer.
+    pub layers: Vec<(Vec<f32>, Vec<f32>)>,
+}
+
+impl MlpWeights {
+    /// Xavier-uniform weights and zero biases, drawn from `seed` (members get different
+    /// draws), as the paper's code initialised its nets.
+    pub fn init(config: &MlpConfig, seed: u64) -> Self {
+        let mut rng = Rng::derive(seed, "mlp-init");
+        let widths = config.widths();
+        let k = config.ensemble;
+        let layers = widths
+            .windows(2)
+            .map(|w| {
+                let (i, o) = (w[0], w[1]);
+                let a = (6.0 / (i + o) as f64).sqrt();
+                let weight = (0..k * i * o).map(|_| rng.range(-a, a) as f32).collect();
+                (weight, vec![0.0; k * o])
+            })
+            .collect();
+        Self { config: config.clone(), layers }
+    }
+
+    /// Evaluates every member on one input row; `out` gets `[K][outputs]`. `scratch` is
+    /// reused between calls so the loop does not allocate.
+    pub fn forward_members(&self, input: &[f32], out: &mut Vec<f32>, scratch: &mut (Vec<f32>, Vec<f32>)) {
+        let widths = self.config.widths();
+        let k = self.config.ensemble;
+        let n_layers = self.layers.len();
+        out.clear();
+        for m in 0..k {
+            let (a, b) = scratch;
+            a.clear();
+            a.extend_from_slice(input);
+            for (l, (w, bias)) in self.layers.iter().enumerate() {
+                let (ni, no) = (widths[l], widths[l + 1]);
+                b.clear();
+                b.extend_from_slice(&bias[m * no..(m + 1) * no]);
+                let wm = &w[m * ni * no..(m + 1) * ni * no];
+                for (i, &x) in a.iter().enumerate() {
+                    if x == 0.0 {
+                        continue;
+                    }
+                    let row = &wm[i * no..(i + 1) * no];
+                    for (acc, wv) in b.iter_mut().zip(row) {
+                        *acc += x * wv;
+                    }
+                }
+                if l + 1 < n_layers {
+                    match self.config.activation {
+                        Activation::Relu => b.iter_mut().for_each(|v| *v = v.max(0.0)),
+                        Activation::Tanh => b.iter_mut().for_each(|v| *v = v.tanh()),
+                        Activation::Gelu => b.iter_mut().for_each(|v| {
+                            let x = *v;
+                            *v = 0.5 * x * (1.0 + (0.797_884_6 * (x + 0.044_715 * x * x * x)).tanh());
+                        }),
+                    }
+                }
+                std::mem::swap(a, b);
+            }
+            out.extend_from_slice(a);
+        }
+    }
+
+    /// Ensemble mean of one input row into `mean`, and the members' standard deviation per
+    /// output into `spread` (a confidence: large where members disagree).
+    pub fn predict(&self, input: &[f32], mean: &mut [f32], spread: Option<&mut [f32]>, scratch: &mut Scratch) {
+        let o = self.config.outputs;
+        let k = self.config.ensemble;
+        self.forward_members(input, &mut scratch.members, &mut scratch.buffers);
+        for (j, mj) in mean.iter_mut().enumerate().take(o) {
+            *mj = (0..k).map(|m| scratch.members[m * o + j]).sum::<f32>() / k as f32;
+        }
+        if let Some(s) = spread {
+            for j in 0..o {
+                let v = (0..k).map(|m| (scratch.members[m * o + j] - mean[j]).powi(2)).sum::<f32>() / k as f32;
+                s[j] = v.sqrt();
+            }
+        }
+    }
+
+    /// Saves the weights with burn's recorder (burnpack) at `path` (`.bpk`), and the shape beside
+    /// it as `path.json`, written atomically.
+    pub fn save(&self, path: &Path) -> Result<(), String> {
+        let device = super::inference_device();
+        let model = EnsembleMlp::from_weights(self, &device);
+        let tmp = path.with_extension("bpk.tmp");
+        model.save_file(&tmp).map_err(|e| format!("saving {}: {e}", path.display()))?;
+        let written = if tmp.exists() { tmp.clone() } else { tmp.with_extension("tmp.bpk") };
+        std::fs::rename(&written, path).map_err(|e| format!("saving {}: {e}", path.display()))?;
+        let json = serde_json::to_vec_pretty(&self.config).map_err(|e| e.to_string())?;
+        crate::files::write_atomic(&path.with_extension("json"), &json)
+            .map_err(|e| format!("saving {}: {e}", path.display()))
+    }
+
+    /// Loads weights saved by [`MlpWeights::save`].
+    pub fn load(path: &Path) -> Result<Self, String> {
+        let cfg_path = path.with_extension("json");
+        let text = std::fs::read_to_string(&cfg_path).map_err(|e| format!("reading {}: {e}", cfg_path.display()))?;
+        let config: MlpConfig = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", cfg_path.display()))?;
+        config.validate().map_err(|e| format!("{}: {e}", cfg_path.display()))?;
+        let device = super::inference_device();
+        let shell = EnsembleMlp::from_weights(&MlpWeights::init(&config, 0), &device);
+        let model = shell.try_load_file(path).map_err(|e| format!("loading {}: {e}", path.display()))?;
+        Ok(model.to_weights(&config))
+    }
+}
+
+/// Reusable buffers for [`MlpWeights::predict`].
+#[derive(Debug, Clone, Default)]
+pub struct Scratch {
+    members: Vec<f32>,
+    buffers: (Vec<f32>, Vec<f32>),
+}

@@ -1,0 +1,779 @@
+//! The wasmtime host: one `Engine` and one `Linker` per world, a `Store` per plugin instance,
+//! the sandbox (deadline, memory cap, optional fuel, no ambient capabilities, captured output),
+//! the compiled-component cache, the host imports plugins call, and the mapping of every
+//! failure to a named [`PluginError`].
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use sha2::{Digest, Sha256};
+use wasmtime::component::{Component, HasSelf, Linker, Resource, ResourceTable};
+use wasmtime::{Config, Engine, ResourceLimiter, Store, Trap, UpdateDeadline};
+use wasmtime_wasi::p2::pipe::MemoryOutputPipe;
+use wasmtime_wasi::{WasiCtx, WasiCtxBuilder, WasiCtxView, WasiView};
+
+use super::bindings::{self, wit, wit_host};
+use super::error::{PluginError, PluginErrorKind};
+use super::manifest::{Capability, INTERFACE_VERSION, PluginKind, interface_compatible, parse_version};
+use super::models::{ModelHandle, ModelRequest};
+use super::registry::PluginEntry;
+use crate::camera::{Camera, Pixel, Projection};
+use crate::log::{self, Level};
+use crate::robot::Robot;
+
+/// Sandbox limits of every plugin call.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SandboxConfig {
+    /// Wall-clock time a call may spend in plugin code (time in host imports, e.g. training a
+    /// learned model, does not count).
+    pub timeout: Duration,
+    /// Largest linear memory of one instance.
+    pub memory_bytes: usize,
+    /// Fuel per call, for deterministic limits in tests (`None`: no fuel metering).
+    pub fuel: Option<u64>,
+    /// Bytes of stdout and of stderr kept per instance.
+    pub output_cap_bytes: usize,
+    /// Where compiled components are cached (`None`: no disk cache).
+    pub cache_dir: Option<PathBuf>,
+}
+
+impl Default for SandboxConfig {
+    fn default() -> Self {
+        Self {
+            timeout: Duration::from_millis(1500),
+            memory_bytes: 64 << 20,
+            fuel: None,
+            output_cap_bytes: 64 << 10,
+            cache_dir: default_cache_dir(),
+        }
+    }
+}
+
+/// `$L2D2_CACHE_DIR`, else `$XDG_CACHE_HOME/l2d2/components`, else `~/.cache/l2d2/components`.
+pub fn default_cache_dir() -> Option<PathBuf> {
+    if let Some(d) = std::env::var_os("L2D2_CACHE_DIR") {
+        return Some(PathBuf::from(d));
+    }
+    let base = std::env::var_os("XDG_CACHE_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")))?;
+    Some(base.join("l2d2").join("components"))
+}
+
+/// What the engine exposes to plugins through host imports.
+#[derive(Debug, Clone, Default)]
+pub struct HostContext {
+    /// Cameras by name; the drawing camera is "main".
+    pub cameras: Vec<(String, Camera)>,
+    /// The robot, for forward and inverse kinematics.
+    pub robot: Option<Robot>,
+}
+
+/// Capabilities the user granted, per plugin name.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Grants {
+    granted: HashMap<String, Vec<Capability>>,
+    all: Vec<String>,
+}
+
+impl Grants {
+    /// Parses `--grant` values: `NAME` (everything its manifest asks for) or `NAME=CAP`.
+    pub fn parse(values: &[String]) -> Result<Self, String> {
+        let mut g = Self::default();
+        for v in values {
+            match v.split_once('=') {
+                None => g.all.push(v.clone()),
+                Some((name, cap)) => {
+                    let c = Capability::parse(cap).ok_or_else(|| {
+                        format!("--grant {v}: unknown capability '{cap}' (known: clock, random, env, read:DIR)")
+                    })?;
+                    g.granted.entry(name.to_string()).or_default().push(c);
+                }
+            }
+        }
+        Ok(g)
+    }
+
+    /// Whether `plugin` may have `cap`.
+    pub fn allows(&self, plugin: &str, cap: &Capability) -> bool {
+        self.all.iter().any(|n| n == plugin) || self.granted.get(plugin).is_some_and(|c| c.contains(cap))
+    }
+}
+
+/// Tracks memory growth against the cap and remembers a refusal, so the trap that follows is
+/// reported as out-of-memory.
+#[derive(Debug)]
+pub(crate) struct MemoryLimiter {
+    max_bytes: usize,
+    pub(crate) refused: Option<usize>,
+}
+
+impl ResourceLimiter for MemoryLimiter {
+    fn memory_growing(&mut self, _current: usize, desired: usize, _maximum: Option<usize>) -> wasmtime::Result<bool> {
+        if desired > self.max_bytes {
+            self.refused = Some(desired);
+            return Ok(false);
+        }
+        Ok(true)
+    }
+
+    fn table_growing(&mut self, _current: usize, desired: usize, _maximum: Option<usize>) -> wasmtime::Result<bool> {
+        Ok(desired <= 1_000_000)
+    }
+}
+
+/// Per-store state: WASI context, resources, limits, captured output and the host services.
+pub struct HostState {
+    wasi: WasiCtx,
+    table: ResourceTable,
+    pub(crate) limiter: MemoryLimiter,
+    stdout: MemoryOutputPipe,
+    stderr: MemoryOutputPipe,
+    seen_out: usize,
+    seen_err: usize,
+    plugin: String,
+    ctx: Arc<HostContext>,
+    call_started: Instant,
+    host_time: Duration,
+    timeout: Duration,
+}
+
+impl WasiView for HostState {
+    fn ctx(&mut self) -> WasiCtxView<'_> {
+        WasiCtxView { ctx: &mut self.wasi, table: &mut self.table }
+    }
+}
+
+impl HostState {
+    fn camera(&self, name: &str) -> Option<&Camera> {
+        self.ctx.cameras.iter().find(|(n, _)| n == name).map(|(_, c)| c)
+    }
+
+    /// Runs a host import and books its time so it does not count against the deadline.
+    fn timed<R>(&mut self, f: impl FnOnce(&mut Self) -> R) -> R {
+        let t = Instant::now();
+        let r = f(self);
+        self.host_time += t.elapsed();
+        r
+    }
+
+    fn forward_output(&mut self) {
+        for (pipe, seen, stream) in
+            [(&self.stdout, &mut self.seen_out, "stdout"), (&self.stderr, &mut self.seen_err, "stderr")]
+        {
+            let bytes = pipe.contents();
+            if bytes.len() > *seen {
+                let text = String::from_utf8_lossy(&bytes[*seen..]);
+                log::write(Level::Info, &format!("{} {stream}", self.plugin), text.trim_end());
+                *seen = bytes.len();
+            }
+        }
+    }
+
+    fn stderr_text(&self) -> String {
+        String::from_utf8_lossy(&self.stderr.contents()).into_owned()
+    }
+}
+
+impl wit::Host for HostState {}
+
+impl wit_host::Host for HostState {
+    fn log(&mut self, level: wit_host::LogLevel, message: String) {
+        let l = match level {
+            wit_host::LogLevel::Debug => Level::Debug,
+            wit_host::LogLevel::Info => Level::Info,
+            wit_host::LogLevel::Warn => Level::Warn,
+            wit_host::LogLevel::Error => Level::Error,
+        };
+        let msg: String = message.chars().take(4096).collect();
+        log::write(l, &self.plugin, &msg);
+    }
+
+    fn cameras(&mut self) -> Vec<wit::CameraInfo> {
+        self.ctx
+            .cameras
+            .iter()
+            .map(|(name, c)| {
+                let k = c.intrinsics;
+                wit::CameraInfo {
+                    name: name.clone(),
+                    fx: k.fx,
+                    fy: k.fy,
+                    cx: k.cx,
+                    cy: k.cy,
+                    width: k.width,
+                    height: k.height,
+                    extrinsic: super::convert::pose(&c.t_cr),
+                }
+            })
+            .collect()
+    }
+
+    fn project(&mut self, camera: String, point: wit::Vec3) -> Option<wit::Pixel> {
+        let cam = self.camera(&camera)?;
+        match cam.project(&nalgebra::Point3::new(point.x, point.y, point.z)) {
+            Projection::InFront { pixel, .. } => Some(wit::Pixel { u: pixel.u, v: pixel.v }),
+            Projection::Behind { .. } => None,
+        }
+    }
+
+    fn unproject(&mut self, camera: String, pixel: wit::Pixel, depth: f64) -> Result<wit::Vec3, String> {
+        let cam = self.camera(&camera).ok_or_else(|| format!("no camera named '{camera}'"))?;
+        if !(depth.is_finite() && depth > 0.0 && pixel.u.is_finite() && pixel.v.is_finite()) {
+            return Err(format!(
+                "unproject needs a finite pixel and a positive depth, got ({}, {}) at {depth}",
+                pixel.u, pixel.v
+            ));
+        }
+        let p = cam.unproject(&Pixel::new(pixel.u, pixel.v), depth);
+        Ok(wit::Vec3 { x: p.x, y: p.y, z: p.z })
+    }
+
+    fn forward_kinematics(&mut self, joints: Vec<f64>) -> Result<wit::Pose, String> {
+        let robot = self.ctx.robot.as_ref().ok_or("no robot in this context")?;
+        robot.model.check_config(&joints).map_err(|e| e.to_string())?;
+        Ok(super::convert::pose(&robot.fk_tcp(&joints)))
+    }
+
+    fn inverse_kinematics(&mut self, tcp: wit::Pose, seed: Vec<f64>) -> Result<Vec<f64>, String> {
+        self.timed(|s| {
+            let robot = s.ctx.robot.as_ref().ok_or("no robot in this context")?;
+            let target = super::convert::from_pose(&tcp, "tcp")?;
+            robot.ik_tcp(&target, &seed).map_err(|e| e.to_string())
+        })
+    }
+}
+
+impl wit_host::HostLearnedModel for HostState {
+    fn create(&mut self, spec: wit::ModelSpec, seed: u64) -> Result<Resource<ModelHandle>, String> {
+        let request = match spec {
+            wit::ModelSpec::Mlp(m) => ModelRequest::Mlp(crate::learn::MlpConfig {
+                inputs: m.inputs as usize,
+                hidden: m.hidden.iter().map(|h| *h as usize).collect(),
+                outputs: m.outputs as usize,
+                activation: super::models::activation(m.activation),
+                ensemble: m.ensemble.max(1) as usize,
+            }),
+            wit::ModelSpec::Transformer(_) => ModelRequest::Transformer,
+        };
+        let handle = ModelHandle::create(request, seed)?;
+        self.table.push(handle).map_err(|e| e.to_string())
+    }
+
+    fn fit(
+        &mut self,
+        model: Resource<ModelHandle>,
+        inputs: Vec<f32>,
+        targets: Vec<f32>,
+        rows: u32,
+        options: wit::FitOptions,
+    ) -> Result<wit::FitReport, String> {
+        self.timed(|s| {
+            let m = s.table.get_mut(&model).map_err(|e| e.to_string())?;
+            let opts = crate::learn::TrainOptions {
+                steps: options.steps as usize,
+                batch_size: options.batch_size.max(1) as usize,
+                learning_rate: options.learning_rate,
+                seed: options.seed,
+            };
+            let (steps, loss) = m.fit(&inputs, &targets, rows as usize, opts)?;
+            Ok(wit::FitReport { steps: steps as u32, final_loss: loss })
+        })
+    }
+
+    fn predict(&mut self, model: Resource<ModelHandle>, inputs: Vec<f32>, rows: u32) -> Result<Vec<f32>, String> {
+        self.timed(|s| {
+            let m = s.table.get(&model).map_err(|e| e.to_string())?;
+            m.predict(&inputs, rows as usize)
+        })
+    }
+
+    fn drop(&mut self, model: Resource<ModelHandle>) -> wasmtime::Result<()> {
+        self.table.delete(model)?;
+        Ok(())
+    }
+}
+
+/// A world the host can instantiate.
+pub(crate) trait WorldBinding: Sized + Send + 'static {
+    /// Pre-instantiated component.
+    type Pre: Clone + Send + Sync + 'static;
+    /// The kind this world serves.
+    const KIND: PluginKind;
+    fn pre(linker: &Linker<HostState>, component: &Component) -> wasmtime::Result<Self::Pre>;
+    fn instantiate(pre: &Self::Pre, store: &mut Store<HostState>) -> wasmtime::Result<Self>;
+}
+
+macro_rules! world_binding {
+    ($ty:ty, $pre:ty, $kind:expr) => {
+        impl WorldBinding for $ty {
+            type Pre = $pre;
+            const KIND: PluginKind = $kind;
+            fn pre(linker: &Linker<HostState>, component: &Component) -> wasmtime::Result<Self::Pre> {
+                <$pre>::new(linker.instantiate_pre(component)?)
+            }
+            fn instantiate(pre: &Self::Pre, store: &mut Store<HostState>) -> wasmtime::Result<Self> {
+                pre.instantiate(store)
+            }
+        }
+    };
+}
+
+world_binding!(bindings::task::Task, bindings::task::TaskPre<HostState>, PluginKind::Task);
+world_binding!(bindings::dynamics::Dynamics, bindings::dynamics::DynamicsPre<HostState>, PluginKind::Dynamics);
+world_binding!(bindings::segmenter::Segmenter, bindings::segmenter::SegmenterPre<HostState>, PluginKind::Segmenter);
+world_binding!(bindings::baseline::Baseline, bindings::baseline::BaselinePre<HostState>, PluginKind::Baseline);
+
+struct Shared {
+    engine: Engine,
+    linkers: HashMap<PluginKind, Linker<HostState>>,
+    config: SandboxConfig,
+    memo: Mutex<HashMap<String, Component>>,
+}
+
+/// The plugin host. Cheap to clone; one per process is enough.
+#[derive(Clone)]
+pub struct PluginHost {
+    shared: Arc<Shared>,
+}
+
+impl std::fmt::Debug for PluginHost {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PluginHost").field("config", &self.shared.config).finish()
+    }
+}
+
+const TICK: Duration = Duration::from_millis(5);
+
+fn host_error(call: &str, e: impl std::fmt::Display) -> PluginError {
+    PluginError::invalid("engine", call, e.to_string())
+}
+
+impl PluginHost {
+    /// Starts a host with these limits (and its epoch ticker thread).
+    pub fn new(config: SandboxConfig) -> Result<Self, PluginError> {
+        let mut cfg = Config::new();
+        cfg.epoch_interruption(true);
+        cfg.consume_fuel(config.fuel.is_some());
+        let engine = Engine::new(&cfg).map_err(|e| host_error("start", e))?;
+        let mut linkers = HashMap::new();
+        for kind in PluginKind::ALL {
+            let mut l: Linker<HostState> = Linker::new(&engine);
+            wasmtime_wasi::p2::add_to_linker_sync(&mut l).map_err(|e| host_error("start", e))?;
+            let r = match kind {
+                PluginKind::Task => bindings::task::Task::add_to_linker::<HostState, HasSelf<HostState>>(&mut l, |s| s),
+                PluginKind::Dynamics => {
+                    bindings::dynamics::Dynamics::add_to_linker::<HostState, HasSelf<HostState>>(&mut l, |s| s)
+                }
+                PluginKind::Segmenter => {
+                    bindings::segmenter::Segmenter::add_to_linker::<HostState, HasSelf<HostState>>(&mut l, |s| s)
+                }
+                PluginKind::Baseline => {
+                    bindings::baseline::Baseline::add_to_linker::<HostState, HasSelf<HostState>>(&mut l, |s| s)
+                }
+            };
+            r.map_err(|e| host_error("start", e))?;
+            linkers.insert(kind, l);
+        }
+        let weak = engine.weak();
+        std::thread::Builder::new()
+            .name("l2d2-epoch".into())
+            .spawn(move || {
+                loop {
+                    std::thread::sleep(TICK);
+                    match weak.upgrade() {
+                        Some(e) => e.increment_epoch(),
+                        None => break,
+                    }
+                }
+            })
+            .map_err(|e| host_error("start", e))?;
+        Ok(Self { shared: Arc::new(Shared { engine, linkers, config, memo: Mutex::new(HashMap::new()) }) })
+    }
+
+    /// The limits in force.
+    pub fn config(&self) -> &SandboxConfig {
+        &self.shared.config
+    }
+
+    /// Compiles (or fetches from the cache) and checks a plugin's component: a component, of
+    /// the manifest's world, built for a compatible interface version.
+    pub(crate) fn component(&self, entry: &PluginEntry) -> Result<Component, PluginError> {
+        let name = &entry.manifest.name;
+        let bytes = entry.wasm_bytes()?;
+        if bytes.len() < 8 || &bytes[0..4] != b"\0asm" {
+            return Err(PluginError::invalid(name, "load", format!("{} is not a WebAssembly file", entry.origin())));
+        }
+        if bytes[4..8] == [1, 0, 0, 0] {
+            return Err(PluginError::invalid(
+                name,
+                "load",
+                format!(
+                    "{} is a core WebAssembly module, not a component: build it with `cargo build --target wasm32-wasip2` against l2d2-sdk",
+                    entry.origin()
+                ),
+            ));
+        }
+        let digest = Sha256::digest(&bytes[..]);
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        std::hash::Hash::hash(&self.shared.engine.precompile_compatibility_hash(), &mut h);
+        let key = format!("{}-{:016x}", hex(&digest), std::hash::Hasher::finish(&h));
+        if let Some(c) = self.shared.memo.lock().ok().and_then(|m| m.get(&key).cloned()) {
+            return Ok(c);
+        }
+        let component = self.compile_cached(&key, &bytes, name, &entry.origin())?;
+        self.check_interface(&component, entry)?;
+        if let Ok(mut m) = self.shared.memo.lock() {
+            m.insert(key, component.clone());
+        }
+        Ok(component)
+    }
+
+    fn compile_cached(&self, key: &str, bytes: &[u8], name: &str, origin: &str) -> Result<Component, PluginError> {
+        let engine = &self.shared.engine;
+        let file = self.shared.config.cache_dir.as_ref().map(|d| d.join(format!("{key}.cwasm")));
+        if let Some(f) = &file
+            && f.exists()
+        {
+            // SAFETY: the file is ours: written by `serialize` below under a key that includes
+            // the sha256 of the source and the engine's compatibility hash; wasmtime also
+            // re-checks version and settings and fails cleanly on a mismatch.
+            match unsafe { Component::deserialize_file(engine, f) } {
+                Ok(c) => return Ok(c),
+                Err(e) => log::write(
+                    Level::Debug,
+                    "plugin-cache",
+                    &format!("ignoring stale cache entry {}: {e}", f.display()),
+                ),
+            }
+        }
+        let component = Component::new(engine, bytes).map_err(|e| {
+            PluginError::invalid(name, "load", format!("{origin} is not a valid component: {}", e.root_cause()))
+        })?;
+        if let Some(f) = &file {
+            match component.serialize() {
+                Ok(data) => {
+                    if let Err(e) = crate::files::write_atomic(f, &data) {
+                        log::write(Level::Debug, "plugin-cache", &format!("cannot write {}: {e}", f.display()));
+                    }
+                }
+                Err(e) => log::write(Level::Debug, "plugin-cache", &format!("cannot serialise {name}: {e}")),
+            }
+        }
+        Ok(component)
+    }
+
+    fn check_interface(&self, component: &Component, entry: &PluginEntry) -> Result<(), PluginError> {
+        let name = &entry.manifest.name;
+        let ty = component.component_type();
+        let mut ours = Vec::new();
+        for (export, _) in ty.exports(&self.shared.engine) {
+            if let Some(rest) = export.strip_prefix("l2d2:plugin/") {
+                let (iface, version) = rest.split_once('@').unwrap_or((rest, ""));
+                ours.push((iface.to_string(), version.to_string()));
+            }
+        }
+        let Some((_, version)) = ours.first() else {
+            return Err(PluginError::invalid(
+                name,
+                "load",
+                format!("{} exports no l2d2:plugin interface: it was not built against l2d2-sdk", entry.origin()),
+            ));
+        };
+        if !interface_compatible(version) {
+            return Err(PluginError::new(
+                PluginErrorKind::Incompatible,
+                name.as_str(),
+                "load",
+                format!(
+                    "the component was built for interface l2d2:plugin@{version}, but this engine implements l2d2:plugin@{INTERFACE_VERSION}{}",
+                    if parse_version(version) == parse_version(&entry.manifest.interface) {
+                        String::new()
+                    } else {
+                        format!(" (its manifest claims {})", entry.manifest.interface)
+                    }
+                ),
+            ));
+        }
+        let want = entry.manifest.kind.export_interface();
+        if !ours.iter().any(|(i, _)| i == want) {
+            let found: Vec<String> = ours.iter().map(|(i, v)| format!("l2d2:plugin/{i}@{v}")).collect();
+            return Err(PluginError::invalid(
+                name,
+                "load",
+                format!(
+                    "wrong world: the manifest says kind '{}', which exports l2d2:plugin/{want}, but the component exports {}",
+                    entry.manifest.kind.as_str(),
+                    found.join(", ")
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Instantiates a plugin of world `W` in a fresh sandbox.
+    pub(crate) fn instantiate<W: WorldBinding>(
+        &self,
+        entry: &PluginEntry,
+        ctx: Arc<HostContext>,
+        grants: &Grants,
+    ) -> Result<Sandboxed<W>, PluginError> {
+        let name = entry.manifest.name.clone();
+        if entry.manifest.kind != W::KIND {
+            return Err(PluginError::invalid(
+                &name,
+                "load",
+                format!("plugin '{name}' is a {} plugin, not a {}", entry.manifest.kind.as_str(), W::KIND.as_str()),
+            ));
+        }
+        for cap in &entry.manifest.capabilities {
+            if !grants.allows(&name, cap) {
+                return Err(PluginError::invalid(
+                    &name,
+                    "load",
+                    format!(
+                        "plugin '{name}' asks for capability '{c}'; grant it with --grant {name}={c} (or --grant {name} for all it asks)",
+                        c = cap.as_string()
+                    ),
+                ));
+            }
+        }
+        let component = self.component(entry)?;
+        let linker = &self.shared.linkers[&W::KIND];
+        let pre = W::pre(linker, &component).map_err(|e| {
+            PluginError::invalid(
+                &name,
+                "load",
+                format!("the component does not fit the '{}' world: {}", W::KIND.as_str(), e.root_cause()),
+            )
+        })?;
+        let template =
+            StoreTemplate { name: name.clone(), ctx, caps: entry.manifest.capabilities.clone(), dir: entry.dir() };
+        let mut store = self.new_store(&template)?;
+        let world = W::instantiate(&pre, &mut store).map_err(|e| self.classify(&mut store, e, &name, "instantiate"))?;
+        Ok(Sandboxed { store, world, pre, live: true, host: self.clone(), template })
+    }
+
+    fn new_store(&self, t: &StoreTemplate) -> Result<Store<HostState>, PluginError> {
+        let cfg = &self.shared.config;
+        let stdout = MemoryOutputPipe::new(cfg.output_cap_bytes);
+        let stderr = MemoryOutputPipe::new(cfg.output_cap_bytes);
+        let mut b = WasiCtxBuilder::new();
+        b.stdout(stdout.clone()).stderr(stderr.clone());
+        if !t.caps.contains(&Capability::Clock) {
+            b.wall_clock(FrozenClock).monotonic_clock(FrozenClock);
+        }
+        if !t.caps.contains(&Capability::Random) {
+            b.secure_random(wasmtime_wasi::Deterministic::new(vec![0x5a, 0x17, 0xc3, 0x88]));
+            b.insecure_random(wasmtime_wasi::Deterministic::new(vec![0x3c, 0x91, 0x02, 0xee]));
+            b.insecure_random_seed(0x1d2d);
+        }
+        if t.caps.contains(&Capability::Env) {
+            b.inherit_env();
+        }
+        for cap in &t.caps {
+            if let Capability::Read(dir) = cap {
+                let base = t.dir.clone().ok_or_else(|| {
+                    PluginError::invalid(
+                        &t.name,
+                        "load",
+                        format!("capability read:{dir} needs a plugin folder; built-in plugins have none"),
+                    )
+                })?;
+                b.preopened_dir(base.join(dir), dir, wasmtime_wasi::FsPerms::ReadOnly).map_err(|e| {
+                    PluginError::invalid(
+                        &t.name,
+                        "load",
+                        format!("cannot open read:{dir} at {}: {e}", base.join(dir).display()),
+                    )
+                })?;
+            }
+        }
+        let state = HostState {
+            wasi: b.build(),
+            table: ResourceTable::new(),
+            limiter: MemoryLimiter { max_bytes: cfg.memory_bytes, refused: None },
+            stdout,
+            stderr,
+            seen_out: 0,
+            seen_err: 0,
+            plugin: t.name.clone(),
+            ctx: t.ctx.clone(),
+            call_started: Instant::now(),
+            host_time: Duration::ZERO,
+            timeout: cfg.timeout,
+        };
+        let mut store = Store::new(&self.shared.engine, state);
+        store.limiter(|s| &mut s.limiter);
+        store.epoch_deadline_callback(|ctx| {
+            let s = ctx.data();
+            let spent = s.call_started.elapsed().saturating_sub(s.host_time);
+            if spent >= s.timeout {
+                return Ok(UpdateDeadline::Interrupt);
+            }
+            let left = (s.timeout - spent).as_millis() as u64 / TICK.as_millis() as u64;
+            Ok(UpdateDeadline::Continue(left.max(1)))
+        });
+        store.set_epoch_deadline(deadline_ticks(cfg.timeout));
+        Ok(store)
+    }
+
+    /// Names a failure: timeout, out of memory, panic (with the plugin's message), trap.
+    fn classify(&self, store: &mut Store<HostState>, err: wasmtime::Error, plugin: &str, call: &str) -> PluginError {
+        let state = store.data_mut();
+        state.forward_output();
+        let stderr = state.stderr_text();
+        if let Some(bytes) = state.limiter.refused.take() {
+            return PluginError::new(
+                PluginErrorKind::OutOfMemory,
+                plugin,
+                call,
+                format!(
+                    "tried to grow its memory to {:.1} MiB, over the {:.1} MiB cap",
+                    bytes as f64 / 1048576.0,
+                    self.shared.config.memory_bytes as f64 / 1048576.0
+                ),
+            );
+        }
+        match err.downcast_ref::<Trap>() {
+            Some(Trap::Interrupt) => PluginError::new(
+                PluginErrorKind::Timeout,
+                plugin,
+                call,
+                format!("did not return within its {} ms deadline", self.shared.config.timeout.as_millis()),
+            ),
+            Some(Trap::OutOfFuel) => PluginError::new(
+                PluginErrorKind::Timeout,
+                plugin,
+                call,
+                format!("ran out of fuel ({} units per call)", self.shared.config.fuel.unwrap_or(0)),
+            ),
+            Some(Trap::UnreachableCodeReached) if stderr.contains("panicked at") => {
+                PluginError::new(PluginErrorKind::Panic, plugin, call, panic_message(&stderr))
+            }
+            Some(Trap::UnreachableCodeReached) if stderr.contains("memory allocation of") => {
+                PluginError::new(PluginErrorKind::OutOfMemory, plugin, call, stderr.trim().to_string())
+            }
+            Some(t) => PluginError::new(PluginErrorKind::Trap, plugin, call, t.to_string()),
+            None => PluginError::new(PluginErrorKind::Trap, plugin, call, format!("{}", err.root_cause())),
+        }
+    }
+}
+
+fn deadline_ticks(timeout: Duration) -> u64 {
+    (timeout.as_millis() as u64 / TICK.as_millis() as u64).max(1)
+}
+
+/// The panic text from a Rust guest's stderr: the lines after "panicked at file:line:col:".
+fn panic_message(stderr: &str) -> String {
+    let Some(i) = stderr.find("panicked at") else { return stderr.trim().to_string() };
+    let rest = &stderr[i..];
+    let mut lines = rest.lines();
+    let head = lines.next().unwrap_or_default();
+    let location = head.trim_start_matches("panicked at").trim().trim_end_matches(':');
+    let msg: Vec<&str> = lines.take_while(|l| !l.starts_with("note:")).collect();
+    format!("panicked at {location}: {}", msg.join(" ").trim())
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// A clock that always reads zero: plugins get no time source unless granted `clock`.
+struct FrozenClock;
+
+impl wasmtime_wasi::HostWallClock for FrozenClock {
+    fn resolution(&self) -> Duration {
+        Duration::from_secs(1)
+    }
+    fn now(&self) -> Duration {
+        Duration::ZERO
+    }
+}
+
+impl wasmtime_wasi::HostMonotonicClock for FrozenClock {
+    fn resolution(&self) -> u64 {
+        1_000_000_000
+    }
+    fn now(&self) -> u64 {
+        0
+    }
+}
+
+struct StoreTemplate {
+    name: String,
+    ctx: Arc<HostContext>,
+    caps: Vec<Capability>,
+    dir: Option<PathBuf>,
+}
+
+/// One plugin instance in its sandbox. After a failed call the store is discarded and the next
+/// call starts a fresh instance, so one bad call never poisons the engine.
+pub(crate) struct Sandboxed<W: WorldBinding> {
+    store: Store<HostState>,
+    world: W,
+    pre: W::Pre,
+    live: bool,
+    host: PluginHost,
+    template: StoreTemplate,
+}
+
+impl<W: WorldBinding> Sandboxed<W> {
+    /// The plugin's name.
+    pub fn name(&self) -> &str {
+        &self.template.name
+    }
+
+    /// Whether the last call failed (state held in the instance is gone).
+    pub fn was_reset(&self) -> bool {
+        !self.live
+    }
+
+    fn revive(&mut self) -> Result<(), PluginError> {
+        if self.live {
+            return Ok(());
+        }
+        let mut store = self.host.new_store(&self.template)?;
+        let world = W::instantiate(&self.pre, &mut store)
+            .map_err(|e| self.host.classify(&mut store, e, &self.template.name, "instantiate"))?;
+        self.store = store;
+        self.world = world;
+        self.live = true;
+        Ok(())
+    }
+
+    /// Runs one call under the sandbox limits. `hot` calls (the per-step dynamics call) skip
+    /// forwarding captured output; it is forwarded on the next ordinary call or a failure.
+    pub fn call<R>(
+        &mut self,
+        call: &str,
+        hot: bool,
+        f: impl FnOnce(&W, &mut Store<HostState>) -> wasmtime::Result<R>,
+    ) -> Result<R, PluginError> {
+        self.revive()?;
+        let cfg = self.host.config();
+        {
+            let s = self.store.data_mut();
+            s.call_started = Instant::now();
+            s.host_time = Duration::ZERO;
+        }
+        self.store.set_epoch_deadline(deadline_ticks(cfg.timeout));
+        if let Some(fuel) = cfg.fuel {
+            let _ = self.store.set_fuel(fuel);
+        }
+        match f(&self.world, &mut self.store) {
+            Ok(v) => {
+                if !hot {
+                    self.store.data_mut().forward_output();
+                }
+                Ok(v)
+            }
+            Err(e) => {
+                self.live = false;
+                Err(self.host.classify(&mut self.store, e, &self.template.name, call))
+            }
+        }
+    }
+}
