@@ -607,6 +607,10 @@ impl PluginHost {
         };
         let mut store = Store::new(&self.shared.engine, state);
         store.limiter(|s| &mut s.limiter);
+        if let Some(fuel) = cfg.fuel {
+            // Instantiation runs guest code too.
+            let _ = store.set_fuel(fuel);
+        }
         store.epoch_deadline_callback(|ctx| {
             let s = ctx.data();
             let spent = s.call_started.elapsed().saturating_sub(s.host_time);

@@ -231,6 +231,10 @@ impl Registry {
     /// The plugin of `kind` named `name`.
     pub fn find(&self, kind: PluginKind, name: &str) -> Result<&PluginEntry, PluginError> {
         self.entries.iter().find(|e| e.manifest.kind == kind && e.manifest.name == name).ok_or_else(|| {
+            // A plugin of that name that could not be read: its own error says why.
+            if let Some(p) = self.problems.iter().find(|p| p.plugin == name) {
+                return p.clone();
+            }
             let known: Vec<&str> =
                 self.entries.iter().filter(|e| e.manifest.kind == kind).map(|e| e.manifest.name.as_str()).collect();
             let problem =
@@ -249,3 +253,7 @@ impl Registry {
         self.entries.iter().filter(|e| e.manifest.kind == kind).map(|e| e.manifest.name.clone()).collect()
     }
 }
+
+/// Where the engine's build script put the built plugin components (fixtures included); for
+/// tests and benchmarks run from the source tree.
+pub const BUILD_DIR: &str = env!("L2D2_PLUGIN_BUILD_DIR");

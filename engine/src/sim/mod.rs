@@ -409,3 +409,6 @@ impl Env {
         self.task.score(&cell, &self.rollout)
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,13 @@
+//! End-to-end tests: the `l2d2` binary as a user runs it.
+
+mod camera;
+mod kinematics;
+mod plugins;
+mod tasks;
+
+pub use l2d2_tests::{Run, install_fixture, root, run_bin, scene, temp_dir};
+
+/// Runs the binary under test.
+pub fn l2d2(args: &[&str]) -> Run {
+    run_bin(env!("CARGO_BIN_EXE_l2d2-under-test"), args)
+}

@@ -1,0 +1,57 @@
+//! The tasks through the command line: the expert solves every one, images render.
+
+use crate::l2d2;
+
+#[test]
+fn the_expert_solves_every_task() {
+    for task in ["lift", "push", "pick-place", "scoop", "set-table"] {
+        let r = l2d2(&["expert", "--task", task, "--seeds", "0..20", "--json"]);
+        assert_eq!(r.code, 0, "{task}: {}", r.stderr);
+        let j = r.json();
+        assert_eq!(j["task"], task);
+        let runs = j["runs"].as_array().unwrap();
+        assert_eq!(runs.len(), 20);
+        let perfect = runs.iter().filter(|r| r["success"].as_f64().unwrap() > 0.999).count();
+        assert!(perfect >= 19, "{task}: the expert scores 1.0 on only {perfect} of 20 seeds: {}", r.stdout);
+        for run in runs {
+            assert!(run["segments"].as_object().unwrap().values().all(|v| (0.0..=1.0).contains(&v.as_f64().unwrap())));
+        }
+    }
+}
+
+#[test]
+fn tasks_are_listed_with_prompts() {
+    let r = l2d2(&["tasks", "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let j = r.json();
+    let lift = j.as_array().unwrap().iter().find(|t| t["name"] == "lift").unwrap();
+    assert_eq!(lift["prompts"][0], "red cube");
+    assert_eq!(lift["dynamics"][0], "grasp-attach");
+    assert!(lift["description"].as_str().unwrap().contains("lift"));
+}
+
+#[test]
+fn render_writes_an_image_of_the_camera_size() {
+    let dir = crate::temp_dir("render");
+    let out = dir.join("push.png");
+    let r = l2d2(&[
+        "render",
+        "--task",
+        "push",
+        "--seed",
+        "4",
+        "-o",
+        out.to_str().unwrap(),
+        "--overlay-expert",
+        "--overlay-region",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let img = image::open(&out).unwrap().to_rgb8();
+    assert_eq!((img.width(), img.height()), (1080, 810));
+    // The blue bowl is in the picture.
+    let blue = img.pixels().filter(|p| p[2] > 150 && p[0] < 80 && p[1] < 110).count();
+    assert!(blue > 300, "{blue} blue pixels");
+    let r = l2d2(&["render", "--task", "no-such-task", "-o", out.to_str().unwrap()]);
+    assert_eq!(r.code, 1);
+    assert!(r.stderr.contains("no task plugin named 'no-such-task'"), "{}", r.stderr);
+}
