@@ -1,17 +1,23 @@
 //! # l2d2: robot learning from 2D drawings
 //!
 //! The engine behind the `l2d2` command: the UR10 kinematics, the camera model with PCA
-//! camera placement, and (in later modules) the workcell simulation, the WASM plugin host,
-//! the 2D-to-3D mapping net, behaviour cloning and the experiments of the L2D2 paper.
+//! camera placement, the workcell simulation and its renderer, the WASM plugin host, the
+//! 2D-to-3D mapping net, drawings and their aggregation into demonstrations, behaviour
+//! cloning, the simulated teachers and the experiments of the L2D2 paper.
 //!
-//! Start with [`scene::Scene::load`] for a workcell, [`robot::Robot`] for kinematics and
-//! [`camera`] for projection and placement.
+//! Start with [`scene::Scene::load`] for a workcell, [`robot::Robot`] for kinematics,
+//! [`camera`] for projection and placement, [`sim::Env`] for the simulator, [`plugin::Plugins`]
+//! for tasks and rules, and [`eval::experiment`] for the paper's experiments.
 
 pub mod camera;
 pub mod cli;
+pub mod demo;
+pub mod eval;
 pub mod files;
 pub mod learn;
 pub mod log;
+pub mod method;
+pub mod perception;
 pub mod plot;
 pub mod plugin;
 pub mod render;
@@ -21,6 +27,7 @@ pub mod scene;
 pub mod sim;
 pub mod sketch;
 pub mod spatial;
+pub mod teacher;
 pub mod world;
 
 pub use camera::{Camera, Intrinsics, Pixel};

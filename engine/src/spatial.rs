@@ -153,3 +153,21 @@ impl Aabb {
         )
     }
 }
+
+/// The gripper's default orientation: pointing straight down (half a turn about x), the
+/// fingers closing along the base x axis.
+pub fn gripper_down() -> UnitQuaternion<f64> {
+    UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0)
+}
+
+/// The drawing interface's slider angles (rot_x, rot_y, rot_z) for a gripper orientation:
+/// roll, pitch, yaw about the base axes of the rotation that takes the default pointing-down
+/// orientation to `rotation`. Zero for the default, so small tilts never wrap around.
+pub fn slider_angles(rotation: &UnitQuaternion<f64>) -> [f64; 3] {
+    rotation_to_rpy(&(rotation * gripper_down().inverse()))
+}
+
+/// The gripper orientation the sliders describe (inverse of [`slider_angles`]).
+pub fn rotation_from_sliders(angles: &[f64; 3]) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_euler_angles(angles[0], angles[1], angles[2]) * gripper_down()
+}

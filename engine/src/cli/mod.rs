@@ -7,6 +7,7 @@ mod camera_cmd;
 mod kinematics_cmd;
 mod plugin_args;
 mod plugins_cmd;
+mod reproduce_cmd;
 mod sim_cmd;
 
 use std::process::ExitCode;
@@ -88,6 +89,8 @@ enum Command {
     Render(sim_cmd::RenderArgs),
     /// Run a task's expert plan in the simulator for some seeds and score it.
     Expert(sim_cmd::ExpertArgs),
+    /// Reproduce one of the paper's experiments in the simulator and write a report.
+    Reproduce(reproduce_cmd::ReproduceArgs),
 }
 
 /// Runs the command line with the process arguments.
@@ -108,6 +111,7 @@ pub fn main() -> ExitCode {
         Command::Tasks(a) => sim_cmd::tasks(a, &cli.plugin_args),
         Command::Render(a) => sim_cmd::render(a, &cli.plugin_args),
         Command::Expert(a) => sim_cmd::expert(a, &cli.plugin_args),
+        Command::Reproduce(a) => reproduce_cmd::reproduce(a, &cli.plugin_args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,6 +1,6 @@
-//! Where burn runs. The one place that picks a backend: CPU (burn's ndarray backend,
-//! single-threaded, deterministic) by default. A GPU backend is a cargo feature and a line
-//! here away.
+//! Where burn runs. The one place that picks a backend: burn's pure-Rust CPU backend (Flex,
+//! single-threaded, deterministic) by default. A GPU backend is a cargo feature and a line here
+//! away.
 
 use burn::tensor::Device;
 
@@ -10,7 +10,6 @@ pub fn training_device() -> Device {
 }
 
 /// The device without autodiff.
-#[allow(deprecated)] // ndarray is burn 0.22's stable single-threaded CPU backend.
 pub fn inference_device() -> Device {
-    Device::ndarray()
+    Device::flex()
 }

@@ -2,8 +2,10 @@
 //! behaviour-cloning policy and the models plugins ask the engine to train.
 
 pub mod device;
+pub mod mapping;
 pub mod mlp;
 pub mod normalize;
+pub mod policy;
 pub mod train;
 
 pub use device::{inference_device, training_device};

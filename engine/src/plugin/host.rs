@@ -781,3 +781,46 @@ impl<W: WorldBinding> Sandboxed<W> {
         }
     }
 }
+
+/// Timing hooks for `cargo bench` (not a stable API): the stages of loading a component.
+#[doc(hidden)]
+pub mod probe {
+    use super::*;
+
+    /// A compiled component.
+    pub struct Compiled(Component);
+    /// A component linked and ready to instantiate.
+    pub struct Ready(bindings::dynamics::DynamicsPre<HostState>);
+
+    /// Compiles a plugin's component from scratch (no memory or disk cache).
+    pub fn compile(host: &PluginHost, entry: &PluginEntry) -> Result<Compiled, PluginError> {
+        let bytes = entry.wasm_bytes()?;
+        Component::new(&host.shared.engine, &bytes[..]).map(Compiled).map_err(|e| host_error("compile", e))
+    }
+
+    /// The compiled form as the disk cache stores it.
+    pub fn serialize(c: &Compiled) -> Vec<u8> {
+        c.0.serialize().unwrap_or_default()
+    }
+
+    /// Loads bytes produced by [`serialize`] with this host.
+    pub fn deserialize(host: &PluginHost, bytes: &[u8]) -> Result<Compiled, PluginError> {
+        // SAFETY: only bytes from `serialize` above reach here (benchmark code).
+        unsafe { Component::deserialize(&host.shared.engine, bytes) }
+            .map(Compiled)
+            .map_err(|e| host_error("deserialize", e))
+    }
+
+    /// Links a dynamics-rule component.
+    pub fn link_dynamics(host: &PluginHost, c: &Compiled) -> Result<Ready, PluginError> {
+        let linker = &host.shared.linkers[&PluginKind::Dynamics];
+        bindings::dynamics::Dynamics::pre(linker, &c.0).map(Ready).map_err(|e| host_error("link", e))
+    }
+
+    /// Instantiates a linked component in a fresh store.
+    pub fn instantiate(host: &PluginHost, ready: &Ready) -> Result<(), PluginError> {
+        let t = StoreTemplate { name: "probe".into(), ctx: Arc::new(HostContext::default()), caps: vec![], dir: None };
+        let mut store = host.new_store(&t)?;
+        ready.0.instantiate(&mut store).map(|_| ()).map_err(|e| host_error("instantiate", e))
+    }
+}

@@ -35,6 +35,7 @@ pub struct Robot {
     /// Closed-form IK data when the chain is a UR-type arm.
     pub ur: Option<UrGeometry>,
     revolute: Vec<bool>,
+    tcp_frame: model::Frame,
 }
 
 /// Every inverse-kinematics solution of a pose, and the one nearest the seed.
@@ -52,7 +53,7 @@ impl Robot {
     pub fn new(model: RobotModel, tcp: Pose) -> Self {
         let ur = UrGeometry::from_model(&model);
         let revolute = model.joints.iter().map(|j| j.kind == JointKind::Revolute).collect();
-        Self { model, tcp, ur, revolute }
+        Self { model, tcp, ur, revolute, tcp_frame: model::Frame::from_pose(&tcp) }
     }
 
     /// The built-in UR10 with no tool offset.
@@ -66,7 +67,7 @@ impl Robot {
 
     /// Pose of the tool centre point in the base frame.
     pub fn fk_tcp(&self, q: &[f64]) -> Pose {
-        self.model.fk(q) * self.tcp
+        self.model.fk_frame(q).mul(&self.tcp_frame).to_pose()
     }
 
     /// Geometric Jacobian at the TCP (6 x dof, base frame).

@@ -97,6 +97,13 @@ pub struct Sim {
     table_contact: bool,
 }
 
+/// Moves held objects with the gripper: each keeps its grasp offset from the TCP.
+pub fn carry(objects: &mut [ObjectState], tcp: &Pose) {
+    for o in objects.iter_mut().filter(|o| o.held) {
+        o.pose = tcp * o.grasp;
+    }
+}
+
 /// Width of an object across the closing direction `x` (unit, world frame).
 pub fn width_along(shape: &Shape, pose: &Pose, x: &Vector3<f64>) -> f64 {
     let h = shape.half_extents();
@@ -268,8 +275,9 @@ impl Sim {
             self.table_contact = true;
         }
         self.state.time += dt;
-        // Rules, in order; each sees what the previous ones did.
         let robot = self.robot_state();
+        carry(&mut self.state.objects, &robot.tcp);
+        // Rules, in order; each sees what the previous ones did.
         for r in 0..self.rules.len() {
             if self.dirty[r] {
                 self.rules[r].set_states(&self.state.objects)?;

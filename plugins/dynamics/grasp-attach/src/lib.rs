@@ -56,12 +56,12 @@ impl RuleState for Scene {
         for (i, (spec, s)) in self.specs.iter().zip(states.iter_mut()).enumerate() {
             let bit = if i < 64 { 1u64 << i } else { u64::MAX };
             if s.held {
-                if robot.gripper_closed {
-                    s.pose = held_pose(&robot.tcp, &s.grasp);
-                } else {
+                s.pose = held_pose(&robot.tcp, &s.grasp);
+                // Following the gripper is the engine's job; only a release is news.
+                if !robot.gripper_closed {
                     s.held = false;
+                    changed |= bit;
                 }
-                changed |= bit;
                 continue;
             }
             if !spec.movable || holding || !robot.gripper_closed {

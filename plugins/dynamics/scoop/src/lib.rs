@@ -55,11 +55,9 @@ impl RuleState for Scene {
     fn step(&self, robot: RobotState, dt: f64) -> u64 {
         let mut states = self.states.borrow_mut();
         let mut changed = 0u64;
-        for (i, s) in states.iter_mut().enumerate() {
-            if s.held {
-                s.pose = held_pose(&robot.tcp, &s.grasp);
-                changed |= 1 << i.min(63);
-            }
+        // Held objects follow the gripper (the engine moves its copy the same way).
+        for s in states.iter_mut().filter(|s| s.held) {
+            s.pose = held_pose(&robot.tcp, &s.grasp);
         }
         let spoon = self.specs.iter().position(|o| matches!(o.shape, Shape::Spoon(_)));
         let bowl = self.specs.iter().position(|o| matches!(o.shape, Shape::Bowl(_)));

@@ -6,8 +6,9 @@ use l2d2_sdk::prelude::*;
 const CUBE: f64 = 0.05;
 /// The cube's bottom must rise this far above the table.
 const LIFT_THRESHOLD_M: f64 = 0.15;
-/// The TCP must come this close to the cube's centre to count as reaching it.
-const REACH_M: f64 = 0.04;
+/// The TCP must come this close to the cube's surface to count as reaching it (the distance
+/// at which closing the gripper grasps it).
+const REACH_M: f64 = 0.02;
 
 struct Lift;
 
@@ -52,7 +53,8 @@ impl Task for Lift {
     }
 
     fn score(cell: Workcell, rollout: Vec<Frame>) -> Vec<SegmentScore> {
-        let reached = ever(&rollout, |f| f.robot.tcp.position.distance(f.objects[0].pose.position) < REACH_M);
+        let cube = Shape::Box(Vec3::new(CUBE, CUBE, CUBE));
+        let reached = ever(&rollout, |f| distance_to_object(&cube, &f.objects[0], f.robot.tcp.position) < REACH_M);
         let lifted =
             ever(&rollout, |f| f.objects[0].pose.position.z - CUBE * 0.5 - cell.table_top_z > LIFT_THRESHOLD_M);
         vec![segment("reach", 0.5, reached), segment("lift", 0.5, lifted)]

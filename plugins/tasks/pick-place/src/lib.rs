@@ -72,7 +72,8 @@ impl Task for PickPlace {
     }
 
     fn score(cell: Workcell, rollout: Vec<Frame>) -> Vec<SegmentScore> {
-        let reached = ever(&rollout, |f| f.robot.tcp.position.distance(f.objects[0].pose.position) < 0.04);
+        let block = Shape::Box(Vec3::new(BLOCK, BLOCK, BLOCK));
+        let reached = ever(&rollout, |f| distance_to_object(&block, &f.objects[0], f.robot.tcp.position) < 0.02);
         let lifted = ever(&rollout, |f| {
             f.objects[0].held && f.objects[0].pose.position.z - BLOCK * 0.5 - cell.table_top_z > 0.05
         });

@@ -1,0 +1,53 @@
+//! Learning: the paper's mapping net (2-32-32-3, 6,000 points, minibatch 600, Adam) as a 5-net
+//! ensemble trained as one batched model, the BC policy (16-128x4-7, same data sizes), and one
+//! batch-1 policy step as a rollout runs it (plain Rust on the trained weights).
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use l2d2::learn::{Activation, Dataset, LossSpec, MlpConfig, MlpWeights, Scratch, TrainOptions, train};
+use l2d2::rng::Rng;
+
+fn data(rows: usize, inputs: usize, outputs: usize) -> (Vec<f32>, Vec<f32>) {
+    let mut r = Rng::new(1);
+    let x = (0..rows * inputs).map(|_| r.normal() as f32).collect();
+    let y = (0..rows * outputs).map(|_| r.normal() as f32).collect();
+    (x, y)
+}
+
+fn benches(c: &mut Criterion) {
+    let mut g = c.benchmark_group("train_1000_steps");
+    g.sample_size(10);
+    let (x, y) = data(6000, 2, 3);
+    let mapping = MlpConfig { inputs: 2, hidden: vec![32, 32], outputs: 3, activation: Activation::Relu, ensemble: 5 };
+    let w = MlpWeights::init(&mapping, 0);
+    let opts = TrainOptions { steps: 1000, batch_size: 600, learning_rate: 1e-3, seed: 0 };
+    g.bench_function("mapping_ensemble_5x_2-32-32-3_batch600", |b| {
+        b.iter(|| {
+            black_box(
+                train(&w, &Dataset { inputs: &x, targets: &y, rows: 6000 }, &LossSpec::mse(3), &opts, |_| {}).unwrap(),
+            )
+        })
+    });
+    let (x, y) = data(6000, 16, 7);
+    let policy = MlpConfig { inputs: 16, hidden: vec![128; 4], outputs: 7, activation: Activation::Relu, ensemble: 1 };
+    let w = MlpWeights::init(&policy, 0);
+    let loss = LossSpec { mse_columns: 6, bce_weight: 2.0 };
+    g.bench_function("policy_16-128x4-7_batch600", |b| {
+        b.iter(|| black_box(train(&w, &Dataset { inputs: &x, targets: &y, rows: 6000 }, &loss, &opts, |_| {}).unwrap()))
+    });
+    g.finish();
+    let mut scratch = Scratch::default();
+    let input = vec![0.3f32; 16];
+    let mut out = [0f32; 7];
+    c.bench_function("policy_forward_batch1", |b| {
+        b.iter(|| w.predict(black_box(&input), &mut out, None, &mut scratch))
+    });
+    let five = MlpWeights::init(&MlpConfig { ensemble: 5, ..policy }, 0);
+    c.bench_function("policy_forward_batch1_ensemble5", |b| {
+        b.iter(|| five.predict(black_box(&input), &mut out, None, &mut scratch))
+    });
+}
+
+criterion_group!(learning, benches);
+criterion_main!(learning);

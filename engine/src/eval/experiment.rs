@@ -1,0 +1,446 @@
+//! The short-horizon experiment (paper Section 5.1): Lift and Push, taught by L2D2, L2D2-D,
+//! Teleop and Teleop-min with the same demonstration budget, each policy evaluated on the same
+//! held-out configurations over several training seeds.
+
+use std::sync::{Arc, Mutex};
+
+use serde::Serialize;
+
+use super::rollout::{RolloutConfig, RolloutOutcome, rollout};
+use crate::camera::Camera;
+use crate::demo::ImageSize;
+use crate::learn::mapping::{MappingConfig, MappingNet, MappingReport, PixelPairs};
+use crate::learn::policy::PolicyConfig;
+use crate::method::{Context, DrawnScene, Method, TeachingData};
+use crate::perception::{Perception, PerceptionMode, tracked_objects};
+use crate::plugin::{PluginError, Plugins, PluginsOptions};
+use crate::render::{Pose3d, Renderer};
+use crate::rng::Rng;
+use crate::scene::Scene;
+use crate::sim::Env;
+use crate::sketch::{ImageRef, Smoothing};
+use crate::teacher::{DrawerProfile, OperatorProfile, TimeModel, draw, teleoperate};
+use crate::world::GripperAction;
+
+/// Everything that defines a run of the experiment.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExperimentConfig {
+    /// Experiment name.
+    pub experiment: String,
+    /// Tasks.
+    pub tasks: Vec<String>,
+    /// Methods.
+    pub methods: Vec<Method>,
+    /// Drawings L2D2 and L2D2-D get.
+    pub drawings: usize,
+    /// Physical demonstrations L2D2 and Teleop-min get.
+    pub physical_few: usize,
+    /// Physical demonstrations Teleop gets.
+    pub physical_all: usize,
+    /// Held-out configurations per task.
+    pub eval_configs: usize,
+    /// Training seeds.
+    pub train_seeds: usize,
+    /// f_phi.
+    pub mapping: MappingConfig,
+    /// The policy.
+    pub policy: PolicyConfig,
+    /// Perception in rollouts and for physical demonstrations.
+    #[serde(skip)]
+    pub perception: PerceptionMode,
+    /// Perception, described.
+    pub perception_label: String,
+    /// The drawer.
+    pub drawer: DrawerProfile,
+    /// The tele-operator.
+    pub operator: OperatorProfile,
+    /// Teaching-time model.
+    pub time: TimeModel,
+    /// Policy-to-command conversion.
+    pub rollout: RolloutConfig,
+    /// Stroke smoothing.
+    pub smoothing: Smoothing,
+    /// Points per demonstration.
+    pub points: usize,
+    /// Worker threads.
+    pub threads: usize,
+    /// Master seed.
+    pub seed: u64,
+    /// Segmenter plugin for image perception and for the drawings' object centroids.
+    pub segmenter: String,
+    /// Also evaluate one L2D2 policy with both perception modes.
+    pub perception_check: bool,
+}
+
+impl ExperimentConfig {
+    /// The paper's protocol: 50 drawings + 10 physical (L2D2), 60 physical (Teleop), 10
+    /// held-out configurations, 3 training seeds.
+    pub fn short_horizon() -> Self {
+        Self {
+            experiment: "short-horizon".into(),
+            tasks: vec!["lift".into(), "push".into()],
+            methods: Method::ALL.to_vec(),
+            drawings: 50,
+            physical_few: 10,
+            physical_all: 60,
+            eval_configs: 10,
+            train_seeds: 3,
+            mapping: MappingConfig::default(),
+            policy: PolicyConfig::default(),
+            perception: PerceptionMode::Image { width: 270, every_steps: 10 },
+            perception_label: String::new(),
+            drawer: DrawerProfile::expert(),
+            operator: OperatorProfile::expert(),
+            time: TimeModel::default(),
+            rollout: RolloutConfig::default(),
+            smoothing: Smoothing::default(),
+            points: 100,
+            threads: 2,
+            seed: 0,
+            segmenter: "color".into(),
+            perception_check: true,
+        }
+        .labelled()
+    }
+
+    /// A smaller run with the same protocol shape (fewer training steps, one seed fewer,
+    /// projected perception) for a first look in a couple of minutes.
+    pub fn quick() -> Self {
+        let mut c = Self::short_horizon();
+        c.train_seeds = 2;
+        c.mapping.steps = 1500;
+        c.policy.steps = 1500;
+        c.perception = PerceptionMode::Projected { noise_px: 1.5 };
+        c.perception_check = false;
+        c.labelled()
+    }
+
+    /// Updates the perception label.
+    pub fn labelled(mut self) -> Self {
+        self.perception_label = self.perception.label();
+        self
+    }
+}
+
+/// The outcome of one method on one task (all training seeds).
+#[derive(Debug, Clone, Serialize)]
+pub struct MethodResult {
+    /// Task.
+    pub task: String,
+    /// Method.
+    pub method: Method,
+    /// Every rollout (training seeds x held-out configurations).
+    pub rollouts: Vec<RolloutOutcome>,
+    /// Teaching time per training seed, s.
+    pub teaching_time_s: Vec<f64>,
+    /// Demonstrations used (drawings, physical).
+    pub demonstrations: (usize, usize),
+}
+
+/// f_phi's quality for one camera.
+#[derive(Debug, Clone, Serialize)]
+pub struct CameraMapping {
+    /// Which camera.
+    pub camera: String,
+    /// Its report.
+    pub report: MappingReport,
+}
+
+/// Everything the experiment produced.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExperimentOutcome {
+    /// The configuration.
+    pub config: ExperimentConfig,
+    /// The drawing camera's name.
+    pub camera: String,
+    /// Per task and method.
+    pub results: Vec<MethodResult>,
+    /// f_phi on the drawing camera, the PCA-optimal camera and a poor candidate.
+    pub mapping: Vec<CameraMapping>,
+    /// The image path against the projected mode for one policy (task, method, success image,
+    /// success projected).
+    pub perception_check: Option<(String, String, f64, f64)>,
+    /// Wall-clock seconds.
+    pub wall_s: f64,
+}
+
+/// Seeds of the held-out configurations (the same for every method and training seed).
+pub fn eval_seed(i: usize) -> u64 {
+    9_000_000 + i as u64
+}
+
+fn scene_seed(train_seed: u64, kind: u64, i: usize) -> u64 {
+    1_000_000 * (train_seed + 1) + kind * 100_000 + i as u64
+}
+
+/// Produces the teachers' data for one task and training seed: drawings on images of freshly
+/// sampled scenes, and tele-operated physical demonstrations.
+pub fn teach(
+    scene: &Scene,
+    plugins: &Plugins,
+    task: &str,
+    camera: &Camera,
+    cfg: &ExperimentConfig,
+    train_seed: u64,
+) -> Result<TeachingData, PluginError> {
+    let ctx = Arc::new(scene.host_context());
+    let mut env = Env::new(scene, plugins, task)?;
+    let specs = env.info().objects.clone();
+    let renderer = Renderer::new(scene, *camera);
+    let mut segmenter = plugins.segmenter(&cfg.segmenter, ctx)?;
+    let mut rng = Rng::derive(cfg.seed ^ train_seed, &format!("teach-{task}"));
+    let mut drawings = Vec::with_capacity(cfg.drawings);
+    for i in 0..cfg.drawings {
+        let seed = scene_seed(train_seed, 1, i);
+        let obs = env.reset(seed)?;
+        let tracked = tracked_objects(&obs.objects);
+        // The image the person draws on, and where the segmenter finds the objects in it.
+        let canvas = renderer.render(&Pose3d {
+            q: &obs.q,
+            gripper_opening: obs.robot.gripper_opening,
+            specs: &specs,
+            objects: &obs.objects,
+        });
+        let prompts: Vec<String> = tracked.iter().map(|&j| specs[j].prompt.clone()).collect();
+        let dets = segmenter.segment(&canvas.to_rgba(), &prompts)?;
+        let object_pixels = tracked
+            .iter()
+            .enumerate()
+            .map(|(k, &j)| {
+                dets.iter()
+                    .filter(|d| d.prompt_index == k)
+                    .max_by(|a, b| a.score.total_cmp(&b.score))
+                    .map(|d| d.centroid)
+                    .or_else(|| camera.project(&obs.objects[j].position()).pixel())
+                    .unwrap_or(crate::camera::Pixel::new(camera.intrinsics.cx, camera.intrinsics.cy))
+            })
+            .collect();
+        let cell = *env.sim.workcell();
+        let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects)?;
+        let start = if obs.robot.gripper_closed { GripperAction::Close } else { GripperAction::Open };
+        let image =
+            ImageRef { id: format!("{task}-{seed}"), width: camera.intrinsics.width, height: camera.intrinsics.height };
+        let drawing = draw(&cfg.drawer, camera, image, &obs.robot.tcp, start, &plan, &mut rng)
+            .map_err(|e| PluginError::invalid("drawer", "draw", e.to_string()))?;
+        let untracked = (0..obs.objects.len()).filter(|j| !tracked.contains(j)).map(|j| (j, obs.objects[j])).collect();
+        drawings.push(DrawnScene { drawing, object_pixels, untracked });
+    }
+    let mut physical = Vec::with_capacity(cfg.physical_all);
+    for i in 0..cfg.physical_all.max(cfg.physical_few) {
+        physical.push(teleoperate(&mut env, scene_seed(train_seed, 2, i), &cfg.operator, &mut rng)?);
+    }
+    Ok(TeachingData { drawings, physical, few: cfg.physical_few })
+}
+
+/// Trains f_phi for `camera` (task-agnostic D_map from W).
+pub fn train_mapping(scene: &Scene, camera: &Camera, cfg: &MappingConfig, seed: u64) -> Result<MappingNet, String> {
+    let pairs = PixelPairs::synthetic(camera, &scene.workspace, cfg.samples, seed);
+    MappingNet::train(&pairs, cfg, Some(&scene.workspace), seed)
+}
+
+/// What one job produced for one method: rollouts, teaching time, (drawings, physical).
+type JobMethod = (Method, Vec<RolloutOutcome>, f64, (usize, usize));
+
+/// One (task, training seed) job: teach, train every method, evaluate.
+fn run_job(
+    scene: &Scene,
+    plugins: &Plugins,
+    camera: &Camera,
+    cfg: &ExperimentConfig,
+    task: &str,
+    train_seed: u64,
+    tick: &(dyn Fn() + Sync),
+) -> Result<Vec<JobMethod>, PluginError> {
+    let seed = cfg.seed.wrapping_mul(1_000_003) ^ train_seed;
+    let mapping =
+        train_mapping(scene, camera, &cfg.mapping, seed).map_err(|e| PluginError::invalid("mapping", "train", e))?;
+    let data = teach(scene, plugins, task, camera, cfg, train_seed)?;
+    tick();
+    let mut env = Env::new(scene, plugins, task)?;
+    let obs = env.reset(eval_seed(0))?;
+    let specs = env.info().objects.clone();
+    let rules = env.info().dynamics.clone();
+    let tracked = tracked_objects(&obs.objects);
+    let ctx = Context {
+        scene,
+        plugins,
+        rules: &rules,
+        camera: *camera,
+        specs: &specs,
+        tracked: &tracked,
+        mapping: &mapping,
+        policy: &cfg.policy,
+        points: cfg.points,
+        step_s: cfg.rollout.step_s,
+        smoothing: cfg.smoothing,
+        perception: cfg.perception,
+        segmenter: &cfg.segmenter,
+        time: &cfg.time,
+        seed,
+    };
+    let image = ImageSize { width: f64::from(camera.intrinsics.width), height: f64::from(camera.intrinsics.height) };
+    let host = Arc::new(scene.host_context());
+    let mut segmenter = plugins.segmenter(&cfg.segmenter, host)?;
+    let renderer = Renderer::new(scene, *camera);
+    let mut out = Vec::new();
+    for &method in &cfg.methods {
+        let trained = ctx.train(method, &data)?;
+        let mut rollouts = Vec::with_capacity(cfg.eval_configs);
+        for i in 0..cfg.eval_configs {
+            let mut perception = Perception::new(
+                cfg.perception,
+                *camera,
+                Some(renderer.with_camera(*camera)),
+                Some(segmenter.as_mut()),
+                &specs,
+                tracked.clone(),
+                seed ^ (i as u64) << 8,
+            );
+            rollouts.push(rollout(
+                &mut env,
+                eval_seed(i),
+                &trained.policy,
+                &trained.mapping,
+                &mut perception,
+                image,
+                &cfg.rollout,
+            )?);
+        }
+        out.push((method, rollouts, trained.teaching_time_s, trained.demonstrations));
+        tick();
+    }
+    Ok(out)
+}
+
+/// Work units [`run`] reports through its `tick` callback.
+pub fn ticks(cfg: &ExperimentConfig) -> u64 {
+    (cfg.tasks.len() * cfg.train_seeds * (1 + cfg.methods.len())) as u64
+}
+
+/// Runs the experiment; `tick` is called as work completes (see [`ticks`]).
+pub fn run(
+    scene: &Scene,
+    opts: &PluginsOptions,
+    cfg: &ExperimentConfig,
+    tick: &(dyn Fn() + Sync),
+) -> Result<ExperimentOutcome, PluginError> {
+    let started = std::time::Instant::now();
+    let (camera_name, camera) =
+        scene.drawing_camera().map_err(|e| PluginError::invalid("scene", "camera", e.to_string()))?;
+    let jobs: Vec<(String, u64)> =
+        cfg.tasks.iter().flat_map(|t| (0..cfg.train_seeds as u64).map(move |s| (t.clone(), s))).collect();
+    let queue = Mutex::new(jobs.clone().into_iter().enumerate().collect::<Vec<_>>());
+    let results: Mutex<Vec<(usize, Result<Vec<_>, PluginError>)>> = Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..cfg.threads.max(1) {
+            s.spawn(|| {
+                let plugins = match Plugins::new(opts) {
+                    Ok(p) => p,
+                    Err(e) => {
+                        if let Ok(mut r) = results.lock() {
+                            r.push((usize::MAX, Err(e)));
+                        }
+                        return;
+                    }
+                };
+                loop {
+                    let next = queue.lock().ok().and_then(|mut q| q.pop());
+                    let Some((k, (task, seed))) = next else { break };
+                    let r = run_job(scene, &plugins, &camera, cfg, &task, seed, tick);
+                    if let Ok(mut all) = results.lock() {
+                        all.push((k, r));
+                    }
+                }
+            });
+        }
+    });
+    let mut done = results.into_inner().map_err(|_| PluginError::invalid("experiment", "run", "a worker panicked"))?;
+    done.sort_by_key(|(k, _)| *k);
+    let mut per: Vec<MethodResult> = Vec::new();
+    for (k, r) in done {
+        let r = r?;
+        let (task, _) = &jobs[k];
+        for (method, rollouts, t, demos) in r {
+            match per.iter_mut().find(|m| &m.task == task && m.method == method) {
+                Some(m) => {
+                    m.rollouts.extend(rollouts);
+                    m.teaching_time_s.push(t);
+                }
+                None => per.push(MethodResult {
+                    task: task.clone(),
+                    method,
+                    rollouts,
+                    teaching_time_s: vec![t],
+                    demonstrations: demos,
+                }),
+            }
+        }
+    }
+    per.sort_by(|a, b| {
+        (cfg.tasks.iter().position(|t| t == &a.task), a.method)
+            .cmp(&(cfg.tasks.iter().position(|t| t == &b.task), b.method))
+    });
+    let mapping = mapping_reports(scene, &camera_name, &camera, &cfg.mapping, cfg.seed)?;
+    let perception_check = perception_check(scene, opts, &camera, cfg)?;
+    Ok(ExperimentOutcome {
+        config: cfg.clone(),
+        camera: camera_name,
+        results: per,
+        mapping,
+        perception_check,
+        wall_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// f_phi on the drawing camera, the PCA-optimal camera and the worst candidate that still sees
+/// W: held-out error and the information loss left, next to the linear figure.
+pub fn mapping_reports(
+    scene: &Scene,
+    name: &str,
+    camera: &Camera,
+    cfg: &MappingConfig,
+    seed: u64,
+) -> Result<Vec<CameraMapping>, PluginError> {
+    let placement = scene.placement();
+    let worst = placement
+        .scores
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.sees_workspace)
+        .max_by(|a, b| a.1.i_loss.total_cmp(&b.1.i_loss))
+        .map(|(i, _)| scene.candidates[i].clone());
+    let mut cams = vec![(format!("{name} (drawing camera)"), *camera), ("pca-optimal".to_string(), placement.optimal)];
+    if let Some((n, c)) = worst {
+        cams.push((format!("{n} (worst candidate)"), c));
+    }
+    cams.into_iter()
+        .map(|(n, c)| {
+            let net = train_mapping(scene, &c, cfg, seed).map_err(|e| PluginError::invalid("mapping", "train", e))?;
+            Ok(CameraMapping { camera: n, report: net.evaluate(&c, &scene.workspace, 5000, seed) })
+        })
+        .collect()
+}
+
+/// Evaluates one L2D2 policy (first task, first training seed) with both perception modes.
+fn perception_check(
+    scene: &Scene,
+    opts: &PluginsOptions,
+    camera: &Camera,
+    cfg: &ExperimentConfig,
+) -> Result<Option<(String, String, f64, f64)>, PluginError> {
+    let Some(task) = cfg.tasks.first() else { return Ok(None) };
+    if !cfg.perception_check || !cfg.methods.contains(&Method::L2d2) {
+        return Ok(None);
+    }
+    let plugins = Plugins::new(opts)?;
+    let mut small = cfg.clone();
+    small.methods = vec![Method::L2d2];
+    let mut success = Vec::new();
+    for mode in [PerceptionMode::Image { width: 270, every_steps: 10 }, PerceptionMode::Projected { noise_px: 1.5 }] {
+        small.perception = mode;
+        let r = run_job(scene, &plugins, camera, &small, task, 0, &|| {})?;
+        let s: Vec<f64> = r[0].1.iter().map(|o| o.success).collect();
+        success.push(super::stats::mean(&s));
+    }
+    Ok(Some((task.clone(), Method::L2d2.label().to_string(), success[0], success[1])))
+}

@@ -1,0 +1,10 @@
+//! Evaluation: policy rollouts in the simulator, the paper's experiments, statistics and the
+//! reports (JSON, Markdown, PNG charts).
+
+pub mod experiment;
+pub mod report;
+pub mod rollout;
+pub mod stats;
+
+pub use experiment::{ExperimentConfig, ExperimentOutcome, run};
+pub use rollout::{RolloutConfig, RolloutOutcome, rollout};

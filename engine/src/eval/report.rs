@@ -1,0 +1,314 @@
+//! The experiment's report: `report.json` (machines), `report.md` (people) and PNG bar charts
+//! of success per method and task (mean and SEM) and of teaching time.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use plotters::prelude::*;
+use serde::Serialize;
+
+use super::experiment::ExperimentOutcome;
+use super::stats::{mean, sem, welch_p};
+use crate::method::Method;
+use crate::plot::{PlotError, render_png};
+
+/// One row of `report.json`'s results.
+#[derive(Debug, Clone, Serialize)]
+pub struct ResultRow {
+    /// Task.
+    pub task: String,
+    /// Method (paper name).
+    pub method: String,
+    /// Mean weighted success over all rollouts.
+    pub success_mean: f64,
+    /// Its standard error.
+    pub success_sem: f64,
+    /// Rollouts (training seeds x held-out configurations).
+    pub n_rollouts: usize,
+    /// Modelled teaching time, mean over training seeds, s.
+    pub teaching_time_s: f64,
+    /// Mean score of each success segment.
+    pub segments: Vec<(String, f64)>,
+    /// Welch's t-test p-value against L2D2 on the same task (absent for L2D2).
+    pub p_vs_l2d2: Option<f64>,
+}
+
+/// `report.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    /// Experiment name.
+    pub experiment: String,
+    /// Per task and method.
+    pub results: Vec<ResultRow>,
+    /// The drawing camera.
+    pub camera: String,
+    /// f_phi per camera.
+    pub mapping: Vec<super::experiment::CameraMapping>,
+    /// (task, method, success with the image path, success with projected perception).
+    pub perception_check: Option<(String, String, f64, f64)>,
+    /// The configuration.
+    pub config: super::experiment::ExperimentConfig,
+    /// Wall-clock seconds.
+    pub wall_s: f64,
+}
+
+/// Builds the report rows.
+pub fn report(o: &ExperimentOutcome) -> Report {
+    let mut results = Vec::new();
+    for r in &o.results {
+        let s: Vec<f64> = r.rollouts.iter().map(|x| x.success).collect();
+        let names: Vec<String> =
+            r.rollouts.first().map(|x| x.segments.iter().map(|g| g.name.clone()).collect()).unwrap_or_default();
+        let segments = names
+            .iter()
+            .enumerate()
+            .map(|(k, n)| (n.clone(), mean(&r.rollouts.iter().map(|x| x.segments[k].score).collect::<Vec<_>>())))
+            .collect();
+        let base = o.results.iter().find(|b| b.task == r.task && b.method == Method::L2d2);
+        let p = base
+            .filter(|_| r.method != Method::L2d2)
+            .map(|b| welch_p(&b.rollouts.iter().map(|x| x.success).collect::<Vec<_>>(), &s));
+        results.push(ResultRow {
+            task: r.task.clone(),
+            method: r.method.label().into(),
+            success_mean: mean(&s),
+            success_sem: sem(&s),
+            n_rollouts: s.len(),
+            teaching_time_s: mean(&r.teaching_time_s),
+            segments,
+            p_vs_l2d2: p,
+        });
+    }
+    Report {
+        experiment: o.config.experiment.clone(),
+        results,
+        camera: o.camera.clone(),
+        mapping: o.mapping.clone(),
+        perception_check: o.perception_check.clone(),
+        config: o.config.clone(),
+        wall_s: o.wall_s,
+    }
+}
+
+fn verdict(r: &ResultRow, base: &ResultRow) -> String {
+    match r.p_vs_l2d2 {
+        Some(p) if p < 0.05 && base.success_mean > r.success_mean => format!("L2D2 better (p = {p:.3})"),
+        Some(p) if p < 0.05 => format!("L2D2 worse (p = {p:.3})"),
+        Some(p) if p.is_finite() => format!("no significant difference (p = {p:.2})"),
+        _ => "-".into(),
+    }
+}
+
+/// `report.md`.
+pub fn markdown(r: &Report) -> String {
+    let mut s = String::new();
+    let c = &r.config;
+    let _ = writeln!(s, "# L2D2 reproduction: {} experiment\n", r.experiment);
+    let _ = writeln!(
+        s,
+        "Simulated UR10 workcell; drawings by a simulated expert drawer on the `{}` camera; physical demonstrations by a \
+         simulated tele-operator. {} drawings + {} physical demonstrations for L2D2, {} physical for Teleop; each policy \
+         evaluated on the same {} held-out configurations per task, over {} training seeds. Perception: {}. \
+         Wall-clock time {:.0} s.\n",
+        r.camera,
+        c.drawings,
+        c.physical_few,
+        c.physical_all,
+        c.eval_configs,
+        c.train_seeds,
+        c.perception_label,
+        r.wall_s
+    );
+    let _ = writeln!(s, "## Success (mean +- SEM over rollouts)\n");
+    let _ = writeln!(s, "| task | method | success | n | segments | teaching time (model) | vs L2D2 |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+    for row in &r.results {
+        let base = r.results.iter().find(|b| b.task == row.task && b.method == "L2D2");
+        let segs = row.segments.iter().map(|(n, v)| format!("{n} {v:.2}")).collect::<Vec<_>>().join(", ");
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.2} +- {:.2} | {} | {} | {:.0} s | {} |",
+            row.task,
+            row.method,
+            row.success_mean,
+            row.success_sem,
+            row.n_rollouts,
+            segs,
+            row.teaching_time_s,
+            base.map(|b| if row.method == "L2D2" { "-".to_string() } else { verdict(row, b) }).unwrap_or_default()
+        );
+    }
+    let _ = writeln!(s, "\n![success](success.png)\n\n![teaching time](teaching_time.png)\n");
+    let _ = writeln!(s, "## What the paper found, and what this run shows\n");
+    let _ = writeln!(
+        s,
+        "The paper found L2D2 as good as Teleop on both tasks, better than L2D2-D on both, and better than Teleop-min on \
+         Lift. Here (Welch's t-test over rollouts, p < 0.05 counts as a difference):\n"
+    );
+    for task in &c.tasks {
+        let get = |m: &str| r.results.iter().find(|x| &x.task == task && x.method == m);
+        let Some(base) = get("L2D2") else { continue };
+        for (m, paper) in [
+            ("Teleop", "as good"),
+            ("L2D2-D", "better"),
+            ("Teleop-min", if task == "lift" { "better" } else { "as good or better" }),
+        ] {
+            if let Some(row) = get(m) {
+                let _ = writeln!(
+                    s,
+                    "- {task}: L2D2 {:.2} vs {m} {:.2}: {} (paper: L2D2 {paper}).",
+                    base.success_mean,
+                    row.success_mean,
+                    verdict(row, base)
+                );
+            }
+        }
+    }
+    let _ = writeln!(s, "\n## The 2D-to-3D mapping f_phi\n");
+    let _ = writeln!(
+        s,
+        "Held-out reconstruction of positions sampled from W, and the information loss the mapping leaves (the fraction of W's variance it does not explain) next to the linear figure I_loss(C) of the same camera (Eq. 4; lambda_3 / sum for the PCA-optimal camera). The paper's Eq. 9 claims nonlinear <= linear.\n"
+    );
+    let _ = writeln!(s, "| camera | mean error | 95th percentile | I_loss nonlinear | I_loss linear |");
+    let _ = writeln!(s, "|---|---|---|---|---|");
+    for m in &r.mapping {
+        let _ = writeln!(
+            s,
+            "| {} | {:.1} mm | {:.1} mm | {:.4} | {:.4} |",
+            m.camera, m.report.mean_error_mm, m.report.p95_error_mm, m.report.i_loss_nonlinear, m.report.i_loss_linear
+        );
+    }
+    if let Some((task, method, img, proj)) = &r.perception_check {
+        let _ = writeln!(
+            s,
+            "\n## Perception check\n\nThe same {method} policy on {task} (first training seed): success {img:.2} with the image path \
+             (render, segmenter plugin, centroid) and {proj:.2} with projected object centres plus noise."
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n## Notes\n\n- Teaching times come from a model (`TimeModel`), not from timing people.\n\
+         - Drawings are made on rendered images of freshly sampled scenes; the paper moved segmented objects in a photo.\n\
+         - L2D2's physical data are tele-operated demonstrations (the paper allows these or corrections of a drawing-trained policy).\n\
+         - Differences from the paper's code: no BatchNorm in the policy (inputs and outputs are standardised instead); \
+         fewer gradient steps; Adam epsilon 1e-8."
+    );
+    s
+}
+
+/// Writes the charts.
+pub fn charts(r: &Report, dir: &Path) -> Result<(), PlotError> {
+    let tasks: Vec<String> = r.config.tasks.clone();
+    let methods: Vec<&str> = r.config.methods.iter().map(|m| m.label()).collect();
+    let colours = [RGBColor(230, 97, 1), RGBColor(94, 60, 153), RGBColor(253, 184, 99), RGBColor(178, 171, 210)];
+    render_png(&dir.join("success.png"), 900, 520, |root| {
+        root.fill(&WHITE)?;
+        let n = methods.len() as f64;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(format!("{}: success per method (mean +- SEM)", r.experiment), ("sans-serif", 20))
+            .margin(15)
+            .x_label_area_size(35)
+            .y_label_area_size(50)
+            .build_cartesian_2d(-0.5..(tasks.len() as f64 - 0.5), 0.0..1.05)?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(tasks.len())
+            .x_label_formatter(&|x| {
+                tasks.get(x.round() as usize).filter(|_| (x - x.round()).abs() < 0.01).cloned().unwrap_or_default()
+            })
+            .y_desc("success")
+            .draw()?;
+        let width = 0.8 / n;
+        for (mi, m) in methods.iter().enumerate() {
+            let c = colours[mi % colours.len()];
+            let rows: Vec<(f64, f64, f64)> = tasks
+                .iter()
+                .enumerate()
+                .filter_map(|(ti, t)| {
+                    r.results
+                        .iter()
+                        .find(|x| &x.task == t && x.method == *m)
+                        .map(|x| (ti as f64 - 0.4 + width * (mi as f64 + 0.5), x.success_mean, x.success_sem))
+                })
+                .collect();
+            chart
+                .draw_series(
+                    rows.iter()
+                        .map(|(x, y, _)| Rectangle::new([(x - width * 0.45, 0.0), (x + width * 0.45, *y)], c.filled())),
+                )?
+                .label(*m)
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], c.filled()));
+            chart.draw_series(rows.iter().map(|(x, y, e)| {
+                ErrorBar::new_vertical(*x, (y - e).max(0.0), *y, (y + e).min(1.05), BLACK.stroke_width(2), 8)
+            }))?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()?;
+        Ok(())
+    })?;
+    render_png(&dir.join("teaching_time.png"), 900, 520, |root| {
+        root.fill(&WHITE)?;
+        let max = r.results.iter().map(|x| x.teaching_time_s).fold(1.0f64, f64::max) * 1.15;
+        let n = methods.len() as f64;
+        let mut chart = ChartBuilder::on(&root)
+            .caption("Teaching time per method (time model, mean over training seeds)", ("sans-serif", 20))
+            .margin(15)
+            .x_label_area_size(35)
+            .y_label_area_size(60)
+            .build_cartesian_2d(-0.5..(tasks.len() as f64 - 0.5), 0.0..max / 60.0)?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(tasks.len())
+            .x_label_formatter(&|x| {
+                tasks.get(x.round() as usize).filter(|_| (x - x.round()).abs() < 0.01).cloned().unwrap_or_default()
+            })
+            .y_desc("minutes")
+            .draw()?;
+        let width = 0.8 / n;
+        for (mi, m) in methods.iter().enumerate() {
+            let c = colours[mi % colours.len()];
+            let rows: Vec<(f64, f64)> = tasks
+                .iter()
+                .enumerate()
+                .filter_map(|(ti, t)| {
+                    r.results
+                        .iter()
+                        .find(|x| &x.task == t && x.method == *m)
+                        .map(|x| (ti as f64 - 0.4 + width * (mi as f64 + 0.5), x.teaching_time_s / 60.0))
+                })
+                .collect();
+            chart
+                .draw_series(
+                    rows.iter()
+                        .map(|(x, y)| Rectangle::new([(x - width * 0.45, 0.0), (x + width * 0.45, *y)], c.filled())),
+                )?
+                .label(*m)
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], c.filled()));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()?;
+        Ok(())
+    })
+}
+
+/// Writes `report.json`, `report.md`, `success.png` and `teaching_time.png` into `dir`.
+pub fn write(o: &ExperimentOutcome, dir: &Path) -> Result<Report, String> {
+    let r = report(o);
+    let json = serde_json::to_vec_pretty(&r).map_err(|e| e.to_string())?;
+    crate::files::write_atomic(&dir.join("report.json"), &json)
+        .map_err(|e| format!("writing {}: {e}", dir.join("report.json").display()))?;
+    crate::files::write_atomic(&dir.join("report.md"), markdown(&r).as_bytes())
+        .map_err(|e| format!("writing {}: {e}", dir.join("report.md").display()))?;
+    charts(&r, dir).map_err(|e| e.to_string())?;
+    Ok(r)
+}

@@ -1,0 +1,169 @@
+//! The behaviour-cloning policy (paper Eq. 1, 11): an MLP from the state (TCP position,
+//! slider angles, gripper, perceived objects) to the action (TCP displacement, slider-angle
+//! change, next gripper state). Squared error on the displacements, binary cross-entropy on
+//! the gripper; inputs and outputs standardised. Trained in sequence for L2D2: theta' on the
+//! reconstructed drawings, then theta'' fine-tuned on the physical demonstrations.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::{
+    Activation, Dataset, LossSpec, MlpConfig, MlpWeights, Scratch, Standardizer, TrainOptions, TrainReport, train,
+};
+use crate::demo::Rows;
+
+/// Shape and training of the policy.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PolicyConfig {
+    /// Hidden widths (the paper's code: four layers of 128).
+    pub hidden: Vec<usize>,
+    /// Ensemble members (their actions are averaged).
+    pub ensemble: usize,
+    /// Gradient steps of a training run.
+    pub steps: usize,
+    /// Minibatch per member.
+    pub batch_size: usize,
+    /// Adam learning rate.
+    pub learning_rate: f64,
+    /// Weight of the gripper's cross-entropy against the squared error (the paper's code: 2).
+    pub gripper_weight: f32,
+}
+
+impl Default for PolicyConfig {
+    fn default() -> Self {
+        Self {
+            hidden: vec![128, 128, 128, 128],
+            ensemble: 5,
+            steps: 3000,
+            batch_size: 256,
+            learning_rate: 1e-3,
+            gripper_weight: 2.0,
+        }
+    }
+}
+
+/// A trained policy.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Policy {
+    /// How it was built.
+    pub config: PolicyConfig,
+    /// Input standardisation.
+    pub x_norm: Standardizer,
+    /// Output standardisation (the gripper column passes through).
+    pub y_norm: Standardizer,
+    /// Weights.
+    #[serde(skip)]
+    pub weights: Option<MlpWeights>,
+}
+
+/// What the policy says to do.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PolicyAction {
+    /// TCP displacement to the next state, m.
+    pub displacement: [f64; 3],
+    /// Slider-angle change, rad.
+    pub rotation: [f64; 3],
+    /// Probability the gripper should be closed.
+    pub close_probability: f64,
+}
+
+/// Reusable buffers for [`Policy::act`].
+#[derive(Debug, Clone, Default)]
+pub struct PolicyScratch {
+    x: Vec<f32>,
+    y: [f32; 7],
+    mlp: Scratch,
+}
+
+impl Policy {
+    /// Trains a policy on `rows` from scratch (fitting the standardisation to them).
+    pub fn train(
+        rows: &Rows,
+        config: &PolicyConfig,
+        seed: u64,
+        progress: impl FnMut(usize),
+    ) -> Result<(Self, TrainReport), String> {
+        if rows.rows == 0 {
+            return Err("no demonstration rows to train the policy on".into());
+        }
+        let inputs = rows.inputs.len() / rows.rows;
+        let x_norm = Standardizer::fit(&rows.inputs, inputs, &[]);
+        let y_norm = Standardizer::fit(&rows.targets, 7, &[6]);
+        let mlp = MlpConfig {
+            inputs,
+            hidden: config.hidden.clone(),
+            outputs: 7,
+            activation: Activation::Relu,
+            ensemble: config.ensemble,
+        };
+        mlp.validate()?;
+        let shell = Self { config: config.clone(), x_norm, y_norm, weights: Some(MlpWeights::init(&mlp, seed)) };
+        shell.fine_tune(rows, config.steps, config.learning_rate, seed, progress)
+    }
+
+    /// Continues training on `rows` (Eq. 11's second step), keeping the standardisation.
+    pub fn fine_tune(
+        &self,
+        rows: &Rows,
+        steps: usize,
+        learning_rate: f64,
+        seed: u64,
+        progress: impl FnMut(usize),
+    ) -> Result<(Self, TrainReport), String> {
+        let w = self.weights.as_ref().ok_or("the policy has no weights")?;
+        if rows.rows == 0 {
+            return Err("no demonstration rows to train the policy on".into());
+        }
+        let inputs = rows.inputs.len() / rows.rows;
+        if inputs != w.config.inputs {
+            return Err(format!("rows have {inputs} inputs, the policy takes {}", w.config.inputs));
+        }
+        let mut x = rows.inputs.clone();
+        let mut y = rows.targets.clone();
+        self.x_norm.apply(&mut x);
+        self.y_norm.apply(&mut y);
+        let opts = TrainOptions {
+            steps,
+            batch_size: self.config.batch_size.min(rows.rows),
+            learning_rate,
+            seed: seed ^ 0xb0c1,
+        };
+        let loss = LossSpec { mse_columns: 6, bce_weight: self.config.gripper_weight };
+        let (w2, report) = train(w, &Dataset { inputs: &x, targets: &y, rows: rows.rows }, &loss, &opts, progress)?;
+        Ok((Self { weights: Some(w2), ..self.clone() }, report))
+    }
+
+    /// The action for one state's features.
+    pub fn act(&self, features: &[f32], scratch: &mut PolicyScratch) -> PolicyAction {
+        let Some(w) = &self.weights else { return PolicyAction::default() };
+        scratch.x.clear();
+        scratch.x.extend_from_slice(features);
+        self.x_norm.apply(&mut scratch.x);
+        w.predict(&scratch.x, &mut scratch.y, None, &mut scratch.mlp);
+        self.y_norm.invert(&mut scratch.y);
+        let y = scratch.y;
+        PolicyAction {
+            displacement: [f64::from(y[0]), f64::from(y[1]), f64::from(y[2])],
+            rotation: [f64::from(y[3]), f64::from(y[4]), f64::from(y[5])],
+            close_probability: 1.0 / (1.0 + (-f64::from(y[6])).exp()),
+        }
+    }
+
+    /// Saves the policy (weights through burn's recorder at `path`, the rest as
+    /// `path.policy.json`).
+    pub fn save(&self, path: &Path) -> Result<(), String> {
+        self.weights.as_ref().ok_or("the policy has no weights")?.save(path)?;
+        let json = serde_json::to_vec_pretty(self).map_err(|e| e.to_string())?;
+        crate::files::write_atomic(&path.with_extension("policy.json"), &json).map_err(|e| e.to_string())
+    }
+
+    /// Loads a policy saved by [`Policy::save`].
+    pub fn load(path: &Path) -> Result<Self, String> {
+        let meta = path.with_extension("policy.json");
+        let text = std::fs::read_to_string(&meta).map_err(|e| format!("reading {}: {e}", meta.display()))?;
+        let mut p: Policy = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", meta.display()))?;
+        p.weights = Some(MlpWeights::load(path)?);
+        Ok(p)
+    }
+}

@@ -1,0 +1,256 @@
+//! The teaching methods the paper compares (Section 5): L2D2 (drawings grounded by a few
+//! physical demonstrations, Algorithms 1 and 2 with Eq. 10-11), its ablations L2D2-D (drawings
+//! only) and Teleop-min (only L2D2's few physical demonstrations), and Teleop (all physical).
+//! Every method trains the same policy architecture with the same number of gradient steps.
+
+use std::sync::Arc;
+
+use serde::Serialize;
+
+use crate::camera::{Camera, Pixel};
+use crate::demo::{Demonstration, ImageSize, Rows};
+use crate::learn::mapping::{MappingNet, PixelPairs};
+use crate::learn::policy::{Policy, PolicyConfig};
+use crate::perception::{Perception, PerceptionMode};
+use crate::plugin::{PluginError, Plugins};
+use crate::render::Renderer;
+use crate::scene::Scene;
+use crate::sketch::{Aggregator, Drawing, Smoothing};
+use crate::teacher::{PhysicalDemo, TimeModel, demonstration_from_recording};
+use crate::world::{ObjectSpec, ObjectState, Workcell};
+
+/// A teaching method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, PartialOrd, Ord)]
+pub enum Method {
+    /// Drawings + a few physical demonstrations, grounded (the paper's method).
+    #[serde(rename = "L2D2")]
+    L2d2,
+    /// Drawings only.
+    #[serde(rename = "L2D2-D")]
+    L2d2Drawings,
+    /// Physical demonstrations only, as many as L2D2 has drawings and physical together.
+    #[serde(rename = "Teleop")]
+    Teleop,
+    /// Only L2D2's few physical demonstrations.
+    #[serde(rename = "Teleop-min")]
+    TeleopMin,
+}
+
+impl Method {
+    /// All four, in report order.
+    pub const ALL: [Method; 4] = [Method::L2d2, Method::Teleop, Method::L2d2Drawings, Method::TeleopMin];
+
+    /// The paper's name.
+    pub fn label(&self) -> &'static str {
+        match self {
+            Method::L2d2 => "L2D2",
+            Method::L2d2Drawings => "L2D2-D",
+            Method::Teleop => "Teleop",
+            Method::TeleopMin => "Teleop-min",
+        }
+    }
+}
+
+/// One drawing with what perception found in its image.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DrawnScene {
+    /// The teacher's drawing.
+    pub drawing: Drawing,
+    /// The tracked objects' centroids in the image (from the segmenter).
+    pub object_pixels: Vec<Pixel>,
+    /// Objects not tracked (a spoon in the gripper) and their states.
+    pub untracked: Vec<(usize, ObjectState)>,
+}
+
+/// What the teachers produced for one task.
+#[derive(Debug, Clone)]
+pub struct TeachingData {
+    /// Drawings (L2D2, L2D2-D).
+    pub drawings: Vec<DrawnScene>,
+    /// Physical demonstrations; the first `few` are L2D2's (and Teleop-min's), all of them are
+    /// Teleop's.
+    pub physical: Vec<PhysicalDemo>,
+    /// How many physical demonstrations L2D2 gets.
+    pub few: usize,
+}
+
+/// Everything the methods share for one task and training seed.
+pub struct Context<'a> {
+    /// The workcell.
+    pub scene: &'a Scene,
+    /// Plugins (the task's rules, the segmenter).
+    pub plugins: &'a Plugins,
+    /// The task's rules, by name.
+    pub rules: &'a [String],
+    /// The drawing camera.
+    pub camera: Camera,
+    /// The task's objects.
+    pub specs: &'a [ObjectSpec],
+    /// Tracked objects.
+    pub tracked: &'a [usize],
+    /// The task-agnostic f_phi.
+    pub mapping: &'a MappingNet,
+    /// Policy settings.
+    pub policy: &'a PolicyConfig,
+    /// Points per drawing.
+    pub points: usize,
+    /// Seconds between the states kept of a physical demonstration (the rollout's step).
+    pub step_s: f64,
+    /// Stroke smoothing.
+    pub smoothing: Smoothing,
+    /// How physical demonstrations' objects are perceived.
+    pub perception: PerceptionMode,
+    /// The segmenter plugin's name (image perception).
+    pub segmenter: &'a str,
+    /// Teaching-time model.
+    pub time: &'a TimeModel,
+    /// Seed for everything random in training.
+    pub seed: u64,
+}
+
+/// A trained method.
+#[derive(Debug, Clone)]
+pub struct Trained {
+    /// The policy.
+    pub policy: Policy,
+    /// The mapping its object features use at test time.
+    pub mapping: MappingNet,
+    /// Modelled teaching time, s.
+    pub teaching_time_s: f64,
+    /// Demonstrations it learned from (drawings, physical).
+    pub demonstrations: (usize, usize),
+}
+
+impl Context<'_> {
+    fn image(&self) -> ImageSize {
+        ImageSize { width: f64::from(self.camera.intrinsics.width), height: f64::from(self.camera.intrinsics.height) }
+    }
+
+    /// Algorithm 2's aggregation of every drawing with mapping `m`.
+    pub fn aggregate(&self, drawings: &[DrawnScene], m: &MappingNet) -> Result<Vec<Demonstration>, PluginError> {
+        let ctx = Arc::new(self.scene.host_context());
+        let mut rules =
+            self.rules.iter().map(|r| self.plugins.dynamics(r, ctx.clone())).collect::<Result<Vec<_>, _>>()?;
+        let cell = Workcell::of_scene(self.scene);
+        let mut agg = Aggregator {
+            mapping: m,
+            camera: &self.camera,
+            cell: &cell,
+            specs: self.specs,
+            tracked: self.tracked,
+            rules: &mut rules,
+            points: self.points,
+            smoothing: self.smoothing,
+        };
+        drawings
+            .iter()
+            .map(|d| {
+                agg.aggregate(&d.drawing, &d.object_pixels, &d.untracked).map_err(|e| match e {
+                    crate::sketch::AggregateError::Rule(p) => p,
+                    other => PluginError::invalid("aggregation", "aggregate", other.to_string()),
+                })
+            })
+            .collect()
+    }
+
+    /// Physical demonstrations as policy data, their objects perceived through `m`.
+    pub fn physical(&self, demos: &[PhysicalDemo], m: &MappingNet) -> Result<Vec<Demonstration>, PluginError> {
+        let ctx = Arc::new(self.scene.host_context());
+        let mut segmenter = match self.perception {
+            PerceptionMode::Image { .. } => Some(self.plugins.segmenter(self.segmenter, ctx)?),
+            PerceptionMode::Projected { .. } => None,
+        };
+        let renderer =
+            matches!(self.perception, PerceptionMode::Image { .. }).then(|| Renderer::new(self.scene, self.camera));
+        demos
+            .iter()
+            .enumerate()
+            .map(|(i, d)| {
+                let mut p = Perception::new(
+                    self.perception,
+                    self.camera,
+                    renderer.as_ref().map(|r| r.with_camera(self.camera)),
+                    segmenter.as_deref_mut().map(|s| s as &mut dyn crate::plugin::Segmenter),
+                    self.specs,
+                    self.tracked.to_vec(),
+                    self.seed ^ (i as u64 * 7919),
+                );
+                demonstration_from_recording(d, self.step_s, self.specs, &mut p, m)
+            })
+            .collect()
+    }
+
+    /// f_phi fine-tuned on the TCP positions of physical demonstrations (Eq. 10): each
+    /// recorded TCP position paired with where it appears in the image.
+    pub fn grounded_mapping(&self, demos: &[PhysicalDemo]) -> Result<MappingNet, String> {
+        let mut pairs = PixelPairs::default();
+        for d in demos {
+            for f in d.frames.iter().step_by(5) {
+                let p = f.tcp.translation.vector.into();
+                if let Some(px) = self.camera.project(&p).pixel()
+                    && self.camera.in_image(&px)
+                {
+                    pairs.pixels.push(px);
+                    pairs.positions.push(p);
+                }
+            }
+        }
+        self.mapping.fine_tune(&pairs, self.seed)
+    }
+
+    /// Trains `method` on `data`.
+    pub fn train(&self, method: Method, data: &TeachingData) -> Result<Trained, PluginError> {
+        let err = |m: String| PluginError::invalid("training", method.label(), m);
+        let image = self.image();
+        let few = &data.physical[..data.few.min(data.physical.len())];
+        let drawing_time: f64 = data.drawings.iter().map(|d| self.time.drawing_s(&d.drawing)).sum();
+        let physical_time = |demos: &[PhysicalDemo]| -> f64 {
+            demos.iter().map(|d| self.time.physical_s(d.attempts, d.robot_time_s)).sum()
+        };
+        let cfg = self.policy;
+        let seed = self.seed ^ (method as u64 + 1).wrapping_mul(0x9e37);
+        match method {
+            Method::L2d2Drawings => {
+                let demos = self.aggregate(&data.drawings, self.mapping)?;
+                let (policy, _) = Policy::train(&Rows::of(&demos, image), cfg, seed, |_| {}).map_err(err)?;
+                Ok(Trained {
+                    policy,
+                    mapping: self.mapping.clone(),
+                    teaching_time_s: drawing_time,
+                    demonstrations: (demos.len(), 0),
+                })
+            }
+            Method::Teleop | Method::TeleopMin => {
+                let demos_src = if method == Method::Teleop { &data.physical[..] } else { few };
+                let demos = self.physical(demos_src, self.mapping)?;
+                let (policy, _) = Policy::train(&Rows::of(&demos, image), cfg, seed, |_| {}).map_err(err)?;
+                Ok(Trained {
+                    policy,
+                    mapping: self.mapping.clone(),
+                    teaching_time_s: physical_time(demos_src),
+                    demonstrations: (0, demos.len()),
+                })
+            }
+            Method::L2d2 => {
+                // Ground f_phi in the physical data, re-aggregate the drawings with it, then
+                // train theta' on the drawings and fine-tune theta'' on the physical data.
+                let grounded = self.grounded_mapping(few).map_err(err)?;
+                let drawn = self.aggregate(&data.drawings, &grounded)?;
+                let physical = self.physical(few, &grounded)?;
+                // The paper's code spent about 40% of its updates fine-tuning on the physical
+                // data (500 epochs at minibatch 128 after 1000 epochs at N/10), same rate.
+                let stage1 = PolicyConfig { steps: cfg.steps * 3 / 5, ..cfg.clone() };
+                let (theta1, _) = Policy::train(&Rows::of(&drawn, image), &stage1, seed, |_| {}).map_err(err)?;
+                let (theta2, _) = theta1
+                    .fine_tune(&Rows::of(&physical, image), cfg.steps - stage1.steps, cfg.learning_rate, seed, |_| {})
+                    .map_err(err)?;
+                Ok(Trained {
+                    policy: theta2,
+                    mapping: grounded,
+                    teaching_time_s: drawing_time + physical_time(few),
+                    demonstrations: (drawn.len(), physical.len()),
+                })
+            }
+        }
+    }
+}

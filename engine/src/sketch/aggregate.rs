@@ -1,0 +1,166 @@
+//! Data aggregation from drawings (paper Algorithm 2): every resampled stroke point goes
+//! through f_phi to a TCP position; the sliders give the orientation and the buttons the
+//! gripper; the objects start at f_phi of their image centroids and move as the task's
+//! dynamics rules say; the states then become (state, next-state difference) rows.
+
+use nalgebra::Point3;
+
+use super::drawing::Drawing;
+use super::stroke::{Resampled, Smoothing, resample, savitzky_golay};
+use crate::camera::{Camera, Pixel};
+use crate::demo::{DemoState, Demonstration, ObjectFeature, Source};
+use crate::learn::mapping::{MapScratch, MappingNet};
+use crate::plugin::{DynamicsRule, PluginError};
+use crate::spatial::{Pose, rotation_from_sliders};
+use crate::world::{ObjectSpec, ObjectState, RobotState, Workcell};
+
+/// Why a drawing could not be aggregated.
+#[derive(Debug, thiserror::Error)]
+pub enum AggregateError {
+    /// The drawing was made on an image of another size than the camera's.
+    #[error("drawing '{image}' is {got_w} x {got_h} pixels, but the camera's images are {want_w} x {want_h}")]
+    WrongImage {
+        /// The drawing's image id.
+        image: String,
+        /// Its width.
+        got_w: u32,
+        /// Its height.
+        got_h: u32,
+        /// The camera's width.
+        want_w: u32,
+        /// The camera's height.
+        want_h: u32,
+    },
+    /// The object list does not match the task.
+    #[error("expected {expected} object centroids (one per tracked object), got {got}")]
+    Objects {
+        /// Tracked objects.
+        expected: usize,
+        /// Centroids given.
+        got: usize,
+    },
+    /// A dynamics rule failed.
+    #[error(transparent)]
+    Rule(#[from] PluginError),
+}
+
+/// Everything aggregation needs besides the drawing.
+pub struct Aggregator<'a> {
+    /// f_phi.
+    pub mapping: &'a MappingNet,
+    /// The camera the drawings are made on.
+    pub camera: &'a Camera,
+    /// The workcell.
+    pub cell: &'a Workcell,
+    /// The task's objects.
+    pub specs: &'a [ObjectSpec],
+    /// Which objects perception tracks (indices into `specs`), in feature order.
+    pub tracked: &'a [usize],
+    /// The task's dynamics rules, in order.
+    pub rules: &'a mut [Box<dyn DynamicsRule>],
+    /// Points per drawing.
+    pub points: usize,
+    /// Stroke smoothing.
+    pub smoothing: Smoothing,
+}
+
+impl Aggregator<'_> {
+    /// Turns one drawing into a demonstration. `object_pixels` are the tracked objects'
+    /// centroids in the drawing's image (from the segmenter); `untracked` gives the states of
+    /// the other objects (e.g. a spoon that starts in the gripper, placed by its grasp).
+    pub fn aggregate(
+        &mut self,
+        drawing: &Drawing,
+        object_pixels: &[Pixel],
+        untracked: &[(usize, ObjectState)],
+    ) -> Result<Demonstration, AggregateError> {
+        let k = self.camera.intrinsics;
+        if drawing.image.width != k.width || drawing.image.height != k.height {
+            return Err(AggregateError::WrongImage {
+                image: drawing.image.id.clone(),
+                got_w: drawing.image.width,
+                got_h: drawing.image.height,
+                want_w: k.width,
+                want_h: k.height,
+            });
+        }
+        if object_pixels.len() != self.tracked.len() {
+            return Err(AggregateError::Objects { expected: self.tracked.len(), got: object_pixels.len() });
+        }
+        let stroke: Resampled = resample(drawing, self.points, &self.smoothing);
+        let mut scratch = MapScratch::default();
+        // Positions through f_phi, then smoothed again in 3D (as the paper's code did).
+        let raw: Vec<Point3<f64>> = stroke.points.iter().map(|p| self.mapping.map(p, &mut scratch).0).collect();
+        let axis = |k: usize| savitzky_golay(&raw.iter().map(|p| p[k]).collect::<Vec<_>>(), &self.smoothing);
+        let (xs, ys, zs) = (axis(0), axis(1), axis(2));
+        let tcp: Vec<Point3<f64>> = (0..raw.len()).map(|i| Point3::new(xs[i], ys[i], zs[i])).collect();
+        // Objects: f_phi of their centroids; the untracked ones as given.
+        let mut objects: Vec<ObjectState> = vec![ObjectState::resting(Pose::identity()); self.specs.len()];
+        for (j, &i) in self.tracked.iter().enumerate() {
+            let (p, _) = self.mapping.map(&object_pixels[j], &mut scratch);
+            objects[i] = ObjectState::resting(Pose::translation(p.x, p.y, p.z));
+        }
+        for (i, s) in untracked {
+            if *i < objects.len() {
+                objects[*i] = *s;
+            }
+        }
+        let robot_at = |i: usize, opening: f64| RobotState {
+            tcp: Pose::from_parts(tcp[i].into(), rotation_from_sliders(&stroke.rotations[i])),
+            gripper_opening: opening,
+            gripper_closed: stroke.closed[i],
+        };
+        let max_open = self.cell.gripper.max_opening_m;
+        let first = robot_at(0, if stroke.closed[0] { 0.0 } else { max_open });
+        crate::sim::carry(&mut objects, &first.tcp);
+        for rule in self.rules.iter_mut() {
+            rule.start(self.cell, self.specs, &objects, &first)?;
+        }
+        let mut buffer = Vec::new();
+        let mut dirty = vec![false; self.rules.len()];
+        let mut states = Vec::with_capacity(tcp.len());
+        for (i, p) in tcp.iter().enumerate() {
+            // A drawing has no timing: the fingers are still open on the point where the close
+            // button was pressed, and shut from the next one.
+            let just_closed = stroke.closed[i] && (i == 0 || !stroke.closed[i - 1]);
+            let opening = if !stroke.closed[i] || just_closed { max_open } else { 0.0 };
+            let robot = robot_at(i, opening);
+            crate::sim::carry(&mut objects, &robot.tcp);
+            for r in 0..self.rules.len() {
+                if dirty[r] {
+                    self.rules[r].set_states(&objects)?;
+                    dirty[r] = false;
+                }
+                let mask = self.rules[r].step(&robot, crate::sim::DT_S)?;
+                if mask != 0 {
+                    self.rules[r].states(&mut buffer)?;
+                    for (k, o) in buffer.iter().enumerate() {
+                        if k >= 64 || mask & (1u64 << k) != 0 {
+                            objects[k] = *o;
+                        }
+                    }
+                    for (m, d) in dirty.iter_mut().enumerate() {
+                        *d |= m != r;
+                    }
+                }
+            }
+            let features = self
+                .tracked
+                .iter()
+                .map(|&j| {
+                    // What perception would report: the object's image position, then f_phi.
+                    let pixel = self.camera.project(&objects[j].position()).pixel().unwrap_or(object_pixels[0]);
+                    let (position, _) = self.mapping.map(&pixel, &mut scratch);
+                    ObjectFeature { pixel, position }
+                })
+                .collect();
+            states.push(DemoState {
+                tcp: *p,
+                rotation: stroke.rotations[i],
+                closed: stroke.closed[i],
+                objects: features,
+            });
+        }
+        Ok(Demonstration { states, source: Source::Drawing })
+    }
+}
