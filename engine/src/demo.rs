@@ -28,6 +28,10 @@ pub struct DemoState {
     pub closed: bool,
     /// Perceived objects, in the order the task lists the tracked ones.
     pub objects: Vec<ObjectFeature>,
+    /// Where the tracked objects are in the robot frame as far as this demonstration knows
+    /// (the dynamics rules' positions for drawings, the simulator's for physical runs). Not a
+    /// policy input; used to measure reconstructions.
+    pub rule_objects: Vec<Point3<f64>>,
 }
 
 /// Where a demonstration came from.

@@ -145,6 +145,11 @@ impl<'a> Perception<'a> {
         Ok(&self.last)
     }
 
+    /// The tracked objects (indices into the task's objects).
+    pub fn tracked(&self) -> &[usize] {
+        &self.tracked
+    }
+
     /// Features of the last observation: centroid and f_phi(centroid) per tracked object.
     pub fn features(&mut self, mapping: &MappingNet) -> Vec<ObjectFeature> {
         let mut out = Vec::with_capacity(self.last.len());

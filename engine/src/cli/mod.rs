@@ -4,6 +4,7 @@
 
 mod args;
 mod camera_cmd;
+mod drawing_cmd;
 mod kinematics_cmd;
 mod plugin_args;
 mod plugins_cmd;
@@ -91,6 +92,9 @@ enum Command {
     Expert(sim_cmd::ExpertArgs),
     /// Reproduce one of the paper's experiments in the simulator and write a report.
     Reproduce(reproduce_cmd::ReproduceArgs),
+    /// Check drawing files.
+    #[command(subcommand)]
+    Drawing(drawing_cmd::DrawingCommand),
 }
 
 /// Runs the command line with the process arguments.
@@ -112,6 +116,7 @@ pub fn main() -> ExitCode {
         Command::Render(a) => sim_cmd::render(a, &cli.plugin_args),
         Command::Expert(a) => sim_cmd::expert(a, &cli.plugin_args),
         Command::Reproduce(a) => reproduce_cmd::reproduce(a, &cli.plugin_args),
+        Command::Drawing(c) => drawing_cmd::run(c),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

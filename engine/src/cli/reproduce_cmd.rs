@@ -46,6 +46,9 @@ pub struct ReproduceArgs {
     /// How the policy perceives objects (default: image, or projected with --quick).
     #[arg(long, value_enum)]
     perception: Option<PerceptionArg>,
+    /// Only these tasks (comma-separated; default: the experiment's, lift and push).
+    #[arg(long, value_name = "TASK,...", value_delimiter = ',')]
+    tasks: Vec<String>,
     /// Master seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -91,6 +94,9 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
             PerceptionArg::Image => PerceptionMode::Image { width: 270, every_steps: 10 },
             PerceptionArg::Projected => PerceptionMode::Projected { noise_px: 1.5 },
         };
+    }
+    if !a.tasks.is_empty() {
+        cfg.tasks = a.tasks.clone();
     }
     if a.threads == 0 || a.threads > 64 {
         return Err(CliError::usage(format!("--threads must be within 1..=64, found {}", a.threads)));

@@ -11,16 +11,18 @@ use crate::camera::Camera;
 use crate::demo::ImageSize;
 use crate::learn::mapping::{MappingConfig, MappingNet, MappingReport, PixelPairs};
 use crate::learn::policy::PolicyConfig;
-use crate::method::{Context, DrawnScene, Method, TeachingData};
+use crate::method::{Context, DrawnScene, Intent, Method, ReconstructionDiagnostics, TeachingData};
 use crate::perception::{Perception, PerceptionMode, tracked_objects};
 use crate::plugin::{PluginError, Plugins, PluginsOptions};
 use crate::render::{Pose3d, Renderer};
 use crate::rng::Rng;
 use crate::scene::Scene;
 use crate::sim::Env;
+use crate::sim::expert::run_expert_env;
 use crate::sketch::{ImageRef, Smoothing};
 use crate::teacher::{DrawerProfile, OperatorProfile, TimeModel, draw, teleoperate};
 use crate::world::GripperAction;
+use nalgebra::Point3;
 
 /// Everything that defines a run of the experiment.
 #[derive(Debug, Clone, Serialize)]
@@ -135,6 +137,9 @@ pub struct MethodResult {
     pub teaching_time_s: Vec<f64>,
     /// Demonstrations used (drawings, physical).
     pub demonstrations: (usize, usize),
+    /// Per training seed, for the drawing methods: how much of the drawings survived
+    /// reconstruction.
+    pub diagnostics: Vec<ReconstructionDiagnostics>,
 }
 
 /// f_phi's quality for one camera.
@@ -157,8 +162,8 @@ pub struct ExperimentOutcome {
     pub results: Vec<MethodResult>,
     /// f_phi on the drawing camera, the PCA-optimal camera and a poor candidate.
     pub mapping: Vec<CameraMapping>,
-    /// The image path against the projected mode for one policy (task, method, success image,
-    /// success projected).
+    /// The image path against the projected mode for the same L2D2 policy (task, method,
+    /// success with the image path, success with projected perception).
     pub perception_check: Option<(String, String, f64, f64)>,
     /// Wall-clock seconds.
     pub wall_s: f64,
@@ -223,7 +228,26 @@ pub fn teach(
         let drawing = draw(&cfg.drawer, camera, image, &obs.robot.tcp, start, &plan, &mut rng)
             .map_err(|e| PluginError::invalid("drawer", "draw", e.to_string()))?;
         let untracked = (0..obs.objects.len()).filter(|j| !tracked.contains(j)).map(|j| (j, obs.objects[j])).collect();
-        drawings.push(DrawnScene { drawing, object_pixels, untracked });
+        // For the diagnostics only: where the plan works the gripper, and how far the first
+        // tracked object goes when the plan is carried out.
+        let mut gripper_points = Vec::new();
+        let mut state = start;
+        for k in &plan {
+            if k.gripper != state {
+                gripper_points.push(Point3::from(k.tcp.translation.vector));
+                state = k.gripper;
+            }
+        }
+        let before = tracked.first().map(|&j| obs.objects[j].position());
+        run_expert_env(&mut env, seed)?;
+        let after = tracked.first().map(|&j| env.sim.state().objects[j].position());
+        let object_travel_m = before.zip(after).map(|(a, b)| (b - a).norm()).unwrap_or(0.0);
+        drawings.push(DrawnScene {
+            drawing,
+            object_pixels,
+            untracked,
+            intent: Intent { gripper_points, object_travel_m },
+        });
     }
     let mut physical = Vec::with_capacity(cfg.physical_all);
     for i in 0..cfg.physical_all.max(cfg.physical_few) {
@@ -238,19 +262,34 @@ pub fn train_mapping(scene: &Scene, camera: &Camera, cfg: &MappingConfig, seed: 
     MappingNet::train(&pairs, cfg, Some(&scene.workspace), seed)
 }
 
-/// What one job produced for one method: rollouts, teaching time, (drawings, physical).
-type JobMethod = (Method, Vec<RolloutOutcome>, f64, (usize, usize));
+/// What one job produced for one method.
+struct JobMethod {
+    method: Method,
+    rollouts: Vec<RolloutOutcome>,
+    teaching_time_s: f64,
+    demonstrations: (usize, usize),
+    diagnostics: Option<ReconstructionDiagnostics>,
+    /// Mean success of the same policy under the other perception mode (first job only).
+    other_perception: Option<f64>,
+}
+
+/// What every job of a run shares.
+struct Shared<'a> {
+    scene: &'a Scene,
+    plugins: &'a Plugins,
+    camera: &'a Camera,
+    cfg: &'a ExperimentConfig,
+}
 
 /// One (task, training seed) job: teach, train every method, evaluate.
 fn run_job(
-    scene: &Scene,
-    plugins: &Plugins,
-    camera: &Camera,
-    cfg: &ExperimentConfig,
+    sh: &Shared,
     task: &str,
     train_seed: u64,
+    check_perception: bool,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Vec<JobMethod>, PluginError> {
+    let Shared { scene, plugins, camera, cfg } = *sh;
     let seed = cfg.seed.wrapping_mul(1_000_003) ^ train_seed;
     let mapping =
         train_mapping(scene, camera, &cfg.mapping, seed).map_err(|e| PluginError::invalid("mapping", "train", e))?;
@@ -285,28 +324,50 @@ fn run_job(
     let mut out = Vec::new();
     for &method in &cfg.methods {
         let trained = ctx.train(method, &data)?;
-        let mut rollouts = Vec::with_capacity(cfg.eval_configs);
-        for i in 0..cfg.eval_configs {
-            let mut perception = Perception::new(
-                cfg.perception,
-                *camera,
-                Some(renderer.with_camera(*camera)),
-                Some(segmenter.as_mut()),
-                &specs,
-                tracked.clone(),
-                seed ^ (i as u64) << 8,
-            );
-            rollouts.push(rollout(
-                &mut env,
-                eval_seed(i),
-                &trained.policy,
-                &trained.mapping,
-                &mut perception,
-                image,
-                &cfg.rollout,
-            )?);
-        }
-        out.push((method, rollouts, trained.teaching_time_s, trained.demonstrations));
+        let mut evaluate = |mode: PerceptionMode| -> Result<Vec<RolloutOutcome>, PluginError> {
+            (0..cfg.eval_configs)
+                .map(|i| {
+                    let mut perception = Perception::new(
+                        mode,
+                        *camera,
+                        Some(renderer.with_camera(*camera)),
+                        Some(segmenter.as_mut()),
+                        &specs,
+                        tracked.clone(),
+                        seed ^ (i as u64) << 8,
+                    );
+                    rollout(
+                        &mut env,
+                        eval_seed(i),
+                        &trained.policy,
+                        &trained.mapping,
+                        &mut perception,
+                        image,
+                        &cfg.rollout,
+                    )
+                })
+                .collect()
+        };
+        let rollouts = evaluate(cfg.perception)?;
+        // The same policy under the other perception mode, once.
+        let other_perception = if check_perception && method == Method::L2d2 {
+            let other = match cfg.perception {
+                PerceptionMode::Image { .. } => PerceptionMode::Projected { noise_px: 1.5 },
+                PerceptionMode::Projected { .. } => PerceptionMode::Image { width: 270, every_steps: 10 },
+            };
+            let r = evaluate(other)?;
+            Some(super::stats::mean(&r.iter().map(|o| o.success).collect::<Vec<_>>()))
+        } else {
+            None
+        };
+        out.push(JobMethod {
+            method,
+            rollouts,
+            teaching_time_s: trained.teaching_time_s,
+            demonstrations: trained.demonstrations,
+            diagnostics: trained.diagnostics,
+            other_perception,
+        });
         tick();
     }
     Ok(out)
@@ -346,7 +407,9 @@ pub fn run(
                 loop {
                     let next = queue.lock().ok().and_then(|mut q| q.pop());
                     let Some((k, (task, seed))) = next else { break };
-                    let r = run_job(scene, &plugins, &camera, cfg, &task, seed, tick);
+                    let check = cfg.perception_check && k == 0;
+                    let shared = Shared { scene, plugins: &plugins, camera: &camera, cfg };
+                    let r = run_job(&shared, &task, seed, check, tick);
                     if let Ok(mut all) = results.lock() {
                         all.push((k, r));
                     }
@@ -357,21 +420,32 @@ pub fn run(
     let mut done = results.into_inner().map_err(|_| PluginError::invalid("experiment", "run", "a worker panicked"))?;
     done.sort_by_key(|(k, _)| *k);
     let mut per: Vec<MethodResult> = Vec::new();
+    let mut perception_check = None;
     for (k, r) in done {
         let r = r?;
         let (task, _) = &jobs[k];
-        for (method, rollouts, t, demos) in r {
-            match per.iter_mut().find(|m| &m.task == task && m.method == method) {
+        for j in r {
+            let mean_success = super::stats::mean(&j.rollouts.iter().map(|o| o.success).collect::<Vec<_>>());
+            if let Some(other) = j.other_perception {
+                let (image, projected) = match cfg.perception {
+                    PerceptionMode::Image { .. } => (mean_success, other),
+                    PerceptionMode::Projected { .. } => (other, mean_success),
+                };
+                perception_check = Some((task.clone(), j.method.label().to_string(), image, projected));
+            }
+            match per.iter_mut().find(|m| &m.task == task && m.method == j.method) {
                 Some(m) => {
-                    m.rollouts.extend(rollouts);
-                    m.teaching_time_s.push(t);
+                    m.rollouts.extend(j.rollouts);
+                    m.teaching_time_s.push(j.teaching_time_s);
+                    m.diagnostics.extend(j.diagnostics);
                 }
                 None => per.push(MethodResult {
                     task: task.clone(),
-                    method,
-                    rollouts,
-                    teaching_time_s: vec![t],
-                    demonstrations: demos,
+                    method: j.method,
+                    rollouts: j.rollouts,
+                    teaching_time_s: vec![j.teaching_time_s],
+                    demonstrations: j.demonstrations,
+                    diagnostics: j.diagnostics.into_iter().collect(),
                 }),
             }
         }
@@ -381,7 +455,6 @@ pub fn run(
             .cmp(&(cfg.tasks.iter().position(|t| t == &b.task), b.method))
     });
     let mapping = mapping_reports(scene, &camera_name, &camera, &cfg.mapping, cfg.seed)?;
-    let perception_check = perception_check(scene, opts, &camera, cfg)?;
     Ok(ExperimentOutcome {
         config: cfg.clone(),
         camera: camera_name,
@@ -419,28 +492,4 @@ pub fn mapping_reports(
             Ok(CameraMapping { camera: n, report: net.evaluate(&c, &scene.workspace, 5000, seed) })
         })
         .collect()
-}
-
-/// Evaluates one L2D2 policy (first task, first training seed) with both perception modes.
-fn perception_check(
-    scene: &Scene,
-    opts: &PluginsOptions,
-    camera: &Camera,
-    cfg: &ExperimentConfig,
-) -> Result<Option<(String, String, f64, f64)>, PluginError> {
-    let Some(task) = cfg.tasks.first() else { return Ok(None) };
-    if !cfg.perception_check || !cfg.methods.contains(&Method::L2d2) {
-        return Ok(None);
-    }
-    let plugins = Plugins::new(opts)?;
-    let mut small = cfg.clone();
-    small.methods = vec![Method::L2d2];
-    let mut success = Vec::new();
-    for mode in [PerceptionMode::Image { width: 270, every_steps: 10 }, PerceptionMode::Projected { noise_px: 1.5 }] {
-        small.perception = mode;
-        let r = run_job(scene, &plugins, camera, &small, task, 0, &|| {})?;
-        let s: Vec<f64> = r[0].1.iter().map(|o| o.success).collect();
-        success.push(super::stats::mean(&s));
-    }
-    Ok(Some((task.clone(), Method::L2d2.label().to_string(), success[0], success[1])))
 }

@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use super::experiment::ExperimentOutcome;
 use super::stats::{mean, sem, welch_p};
-use crate::method::Method;
+use crate::method::{Method, ReconstructionDiagnostics};
 use crate::plot::{PlotError, render_png};
 
 /// One row of `report.json`'s results.
@@ -31,6 +31,9 @@ pub struct ResultRow {
     pub segments: Vec<(String, f64)>,
     /// Welch's t-test p-value against L2D2 on the same task (absent for L2D2).
     pub p_vs_l2d2: Option<f64>,
+    /// For the drawing methods, averaged over training seeds: how much of the drawers'
+    /// intent survived reconstruction (with f_phi for L2D2-D, the grounded f_phi' for L2D2).
+    pub reconstruction: Option<ReconstructionDiagnostics>,
 }
 
 /// `report.json`.
@@ -77,6 +80,7 @@ pub fn report(o: &ExperimentOutcome) -> Report {
             teaching_time_s: mean(&r.teaching_time_s),
             segments,
             p_vs_l2d2: p,
+            reconstruction: average(&r.diagnostics),
         });
     }
     Report {
@@ -88,6 +92,19 @@ pub fn report(o: &ExperimentOutcome) -> Report {
         config: o.config.clone(),
         wall_s: o.wall_s,
     }
+}
+
+fn average(d: &[ReconstructionDiagnostics]) -> Option<ReconstructionDiagnostics> {
+    if d.is_empty() {
+        return None;
+    }
+    let m = |f: fn(&ReconstructionDiagnostics) -> f64| mean(&d.iter().map(f).collect::<Vec<_>>());
+    Some(ReconstructionDiagnostics {
+        gripper_point_error_mm: m(|x| x.gripper_point_error_mm),
+        gripper_point_height_error_mm: m(|x| x.gripper_point_height_error_mm),
+        object_travel_reconstructed_m: m(|x| x.object_travel_reconstructed_m),
+        object_travel_intended_m: m(|x| x.object_travel_intended_m),
+    })
 }
 
 fn verdict(r: &ResultRow, base: &ResultRow) -> String {
@@ -164,6 +181,41 @@ pub fn markdown(r: &Report) -> String {
             }
         }
     }
+    let _ = writeln!(s, "\n## Why: what survives of the drawings\n");
+    let _ = writeln!(
+        s,
+        "Each drawing is reconstructed through f_phi (L2D2-D) or the grounded f_phi' (L2D2). Below, the reconstructed TCP \
+         where the gripper buttons were pressed against where the drawer's plan opens or closes the gripper, and how far the \
+         task's object travels in the reconstructed demonstrations (moved by the dynamics rules) against how far it goes when \
+         the plans are carried out. The drawer's intent is kept only for this measurement; no learner sees it.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| task | method | gripper point error | of which height | object travel reconstructed | intended |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    for row in r.results.iter().filter(|x| x.reconstruction.is_some()) {
+        let d = row.reconstruction.expect("filtered");
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.0} mm | {:.0} mm | {:.3} m | {:.3} m |",
+            row.task,
+            row.method,
+            d.gripper_point_error_mm,
+            d.gripper_point_height_error_mm,
+            d.object_travel_reconstructed_m,
+            d.object_travel_intended_m
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nA single image cannot tell how far along its ray a point lies (the depth the mapping must guess), so the gripper \
+         points of a drawing come back as the average position along the ray over W unless the mapping is grounded in the \
+         task's states. Where a drawing's motion runs along the camera's rays (lifting, seen from a camera that looks down) \
+         it barely shows in the image at all, and the reconstructed objects do not move as the plan would move them: the \
+         drawings then teach the policy the reach but not the lift or the push, and what the policy needs beyond that must \
+         come from the physical demonstrations.\n"
+    );
     let _ = writeln!(s, "\n## The 2D-to-3D mapping f_phi\n");
     let _ = writeln!(
         s,

@@ -82,8 +82,13 @@ pub fn rollout(
         perception.observe(&st.q, st.gripper_opening, &specs, &st.objects)?;
         let objects = perception.features(mapping);
         let rotation = slider_angles(&robot.tcp.rotation);
-        let state =
-            DemoState { tcp: robot.tcp.translation.vector.into(), rotation, closed: robot.gripper_closed, objects };
+        let state = DemoState {
+            tcp: robot.tcp.translation.vector.into(),
+            rotation,
+            closed: robot.gripper_closed,
+            objects,
+            rule_objects: Vec::new(),
+        };
         features(&state, image, &mut x);
         let out = policy.act(&x, &mut scratch);
         let a = command(&out, &robot.tcp.rotation, &rotation, cfg);

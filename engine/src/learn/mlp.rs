@@ -184,16 +184,7 @@ impl MlpWeights {
                 let (ni, no) = (widths[l], widths[l + 1]);
                 b.clear();
                 b.extend_from_slice(&bias[m * no..(m + 1) * no]);
-                let wm = &w[m * ni * no..(m + 1) * ni * no];
-                for (i, &x) in a.iter().enumerate() {
-                    if x == 0.0 {
-                        continue;
-                    }
-                    let row = &wm[i * no..(i + 1) * no];
-                    for (acc, wv) in b.iter_mut().zip(row) {
-                        *acc += x * wv;
-                    }
-                }
+                dense(a, &w[m * ni * no..(m + 1) * ni * no], b);
                 if l + 1 < n_layers {
                     match self.config.activation {
                         Activation::Relu => b.iter_mut().for_each(|v| *v = v.max(0.0)),
@@ -252,6 +243,38 @@ impl MlpWeights {
         let model = shell.try_load_file(path).map_err(|e| format!("loading {}: {e}", path.display()))?;
         Ok(model.to_weights(&config))
     }
+}
+
+/// `out += x W` for row-major `W` (`x.len()` rows of `out.len()`): the inner loop of plain
+/// inference. Uses AVX2 where the processor has it; both paths add in the same order without
+/// fused multiply-add, so the results are bit-identical.
+fn dense(x: &[f32], w: &[f32], out: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor supports AVX2 (checked just above).
+        unsafe { dense_avx2(x, w, out) };
+        return;
+    }
+    dense_portable(x, w, out);
+}
+
+#[inline(always)]
+fn dense_portable(x: &[f32], w: &[f32], out: &mut [f32]) {
+    let no = out.len();
+    for (i, &xi) in x.iter().enumerate() {
+        if xi == 0.0 {
+            continue;
+        }
+        for (acc, wv) in out.iter_mut().zip(&w[i * no..(i + 1) * no]) {
+            *acc += xi * wv;
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn dense_avx2(x: &[f32], w: &[f32], out: &mut [f32]) {
+    dense_portable(x, w, out);
 }
 
 /// Reusable buffers for [`MlpWeights::predict`].

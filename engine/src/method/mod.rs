@@ -5,6 +5,7 @@
 
 use std::sync::Arc;
 
+use nalgebra::Point3;
 use serde::Serialize;
 
 use crate::camera::{Camera, Pixel};
@@ -60,6 +61,62 @@ pub struct DrawnScene {
     pub object_pixels: Vec<Pixel>,
     /// Objects not tracked (a spoon in the gripper) and their states.
     pub untracked: Vec<(usize, ObjectState)>,
+    /// What the drawer meant, kept only to measure how much of it survives reconstruction;
+    /// no learner ever sees it.
+    pub intent: Intent,
+}
+
+/// What a drawer intended, for diagnostics only.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Intent {
+    /// TCP positions where the plan opens or closes the gripper, in order.
+    pub gripper_points: Vec<Point3<f64>>,
+    /// How far the first tracked object travels when the plan is executed, m.
+    pub object_travel_m: f64,
+}
+
+/// How much of the drawers' intent survives reconstruction with one mapping.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ReconstructionDiagnostics {
+    /// Mean distance between the reconstructed TCP at the gripper buttons and where the plan
+    /// opens or closes, mm.
+    pub gripper_point_error_mm: f64,
+    /// The height part of that error (mean absolute), mm.
+    pub gripper_point_height_error_mm: f64,
+    /// Mean travel of the first tracked object in the reconstructed demonstrations (moved by
+    /// the dynamics rules), m.
+    pub object_travel_reconstructed_m: f64,
+    /// Mean travel of the same object when the plans are executed, m.
+    pub object_travel_intended_m: f64,
+}
+
+/// Compares reconstructed drawings with what the drawers intended.
+pub fn diagnose(drawings: &[DrawnScene], demos: &[Demonstration]) -> ReconstructionDiagnostics {
+    let (mut err, mut dz, mut n) = (0.0, 0.0, 0usize);
+    let (mut rec, mut int) = (0.0, 0.0);
+    for (d, demo) in drawings.iter().zip(demos) {
+        let events: Vec<usize> =
+            (1..demo.states.len()).filter(|&i| demo.states[i].closed != demo.states[i - 1].closed).collect();
+        for (k, p) in events.iter().zip(&d.intent.gripper_points) {
+            let e = demo.states[*k].tcp - p;
+            err += e.norm();
+            dz += e.z.abs();
+            n += 1;
+        }
+        if let (Some(a), Some(b)) = (demo.states.first(), demo.states.last())
+            && let (Some(oa), Some(ob)) = (a.rule_objects.first(), b.rule_objects.first())
+        {
+            rec += (ob - oa).norm();
+        }
+        int += d.intent.object_travel_m;
+    }
+    let m = drawings.len().max(1) as f64;
+    ReconstructionDiagnostics {
+        gripper_point_error_mm: if n > 0 { err / n as f64 * 1e3 } else { f64::NAN },
+        gripper_point_height_error_mm: if n > 0 { dz / n as f64 * 1e3 } else { f64::NAN },
+        object_travel_reconstructed_m: rec / m,
+        object_travel_intended_m: int / m,
+    }
 }
 
 /// What the teachers produced for one task.
@@ -119,6 +176,8 @@ pub struct Trained {
     pub teaching_time_s: f64,
     /// Demonstrations it learned from (drawings, physical).
     pub demonstrations: (usize, usize),
+    /// For the drawing methods: how much of the drawers' intent survived reconstruction.
+    pub diagnostics: Option<ReconstructionDiagnostics>,
 }
 
 impl Context<'_> {
@@ -218,6 +277,7 @@ impl Context<'_> {
                     mapping: self.mapping.clone(),
                     teaching_time_s: drawing_time,
                     demonstrations: (demos.len(), 0),
+                    diagnostics: Some(diagnose(&data.drawings, &demos)),
                 })
             }
             Method::Teleop | Method::TeleopMin => {
@@ -229,6 +289,7 @@ impl Context<'_> {
                     mapping: self.mapping.clone(),
                     teaching_time_s: physical_time(demos_src),
                     demonstrations: (0, demos.len()),
+                    diagnostics: None,
                 })
             }
             Method::L2d2 => {
@@ -249,8 +310,12 @@ impl Context<'_> {
                     mapping: grounded,
                     teaching_time_s: drawing_time + physical_time(few),
                     demonstrations: (drawn.len(), physical.len()),
+                    diagnostics: Some(diagnose(&data.drawings, &drawn)),
                 })
             }
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

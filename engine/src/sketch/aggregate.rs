@@ -154,11 +154,13 @@ impl Aggregator<'_> {
                     ObjectFeature { pixel, position }
                 })
                 .collect();
+            let rule_objects = self.tracked.iter().map(|&j| objects[j].position()).collect();
             states.push(DemoState {
                 tcp: *p,
                 rotation: stroke.rotations[i],
                 closed: stroke.closed[i],
                 objects: features,
+                rule_objects,
             });
         }
         Ok(Demonstration { states, source: Source::Drawing })

@@ -61,11 +61,13 @@ pub fn demonstration_from_recording(
         let r = &f[i];
         perception.observe(&r.q, r.gripper_opening, specs, &r.objects)?;
         let objects = perception.features(mapping);
+        let rule_objects = perception.tracked().iter().map(|&j| r.objects[j].position()).collect();
         states.push(DemoState {
             tcp: r.tcp.translation.vector.into(),
             rotation: slider_angles(&r.tcp.rotation),
             closed: r.closed,
             objects,
+            rule_objects,
         });
     }
     Ok(Demonstration { states, source: Source::Physical })

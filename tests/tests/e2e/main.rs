@@ -2,6 +2,7 @@
 
 mod camera;
 mod kinematics;
+mod learning;
 mod plugins;
 mod tasks;
 

@@ -1,0 +1,103 @@
+//! The reproduction and drawings through the command line.
+
+use crate::{l2d2, temp_dir};
+
+#[test]
+fn a_seeded_quick_reproduction_is_deterministic_and_writes_its_report() {
+    let (a, b) = (temp_dir("repro-a"), temp_dir("repro-b"));
+    let args = |d: &std::path::Path| {
+        vec![
+            "reproduce",
+            "--experiment",
+            "short-horizon",
+            "--quick",
+            "--train-seeds",
+            "1",
+            "--tasks",
+            "lift",
+            "--threads",
+            "1",
+            "--out",
+        ]
+        .into_iter()
+        .map(String::from)
+        .chain(std::iter::once(d.display().to_string()))
+        .collect::<Vec<_>>()
+    };
+    // Both runs at once: one core each.
+    let (aa, ba) = (args(&a), args(&b));
+    let ta = std::thread::spawn(move || l2d2(&aa.iter().map(String::as_str).collect::<Vec<_>>()));
+    let rb = l2d2(&ba.iter().map(String::as_str).collect::<Vec<_>>());
+    let ra = ta.join().unwrap();
+    assert_eq!(ra.code, 0, "{}", ra.stderr);
+    assert_eq!(rb.code, 0, "{}", rb.stderr);
+    let read = |d: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).unwrap()).unwrap()
+    };
+    let (ja, jb) = (read(&a), read(&b));
+    assert_eq!(ja["experiment"], "short-horizon");
+    let results = ja["results"].as_array().unwrap();
+    assert_eq!(results.len(), 4);
+    for r in results {
+        for key in ["task", "method", "success_mean", "success_sem", "n_rollouts", "teaching_time_s"] {
+            assert!(r.get(key).is_some(), "{key} missing in {r}");
+        }
+        assert_eq!(r["n_rollouts"], 10);
+        let s = r["success_mean"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&s));
+    }
+    let methods: Vec<&str> = results.iter().map(|r| r["method"].as_str().unwrap()).collect();
+    for m in ["L2D2", "L2D2-D", "Teleop", "Teleop-min"] {
+        assert!(methods.contains(&m), "{m} missing: {methods:?}");
+    }
+    assert_eq!(ja["results"], jb["results"], "the same seed gives the same numbers");
+    for f in ["report.md", "success.png", "teaching_time.png"] {
+        assert!(a.join(f).is_file(), "{f} written");
+    }
+    assert!(std::fs::read_to_string(a.join("report.md")).unwrap().contains("| lift | L2D2 |"));
+    let img = image::open(a.join("success.png")).unwrap();
+    assert!(img.width() >= 800);
+}
+
+#[test]
+fn bad_drawings_are_rejected_with_the_field() {
+    let d = temp_dir("drawings");
+    let good = d.join("good.json");
+    std::fs::write(&good, r#"{"format":"l2d2-drawing","version":1,"image":{"id":"a","width":100,"height":80},"stroke":[[1,2],[30,40]],"gripper":[{"index":1,"action":"close"}]}"#).unwrap();
+    let r = l2d2(&["drawing", "check", good.to_str().unwrap(), "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!(r.json()[0]["points"], 2);
+    for (name, text, needle) in [
+        (
+            "empty.json",
+            r#"{"format":"l2d2-drawing","version":1,"image":{"id":"a","width":100,"height":80},"stroke":[]}"#,
+            "the stroke is empty",
+        ),
+        (
+            "outside.json",
+            r#"{"format":"l2d2-drawing","version":1,"image":{"id":"a","width":100,"height":80},"stroke":[[1,2],[130,40]]}"#,
+            "stroke[1]",
+        ),
+        (
+            "index.json",
+            r#"{"format":"l2d2-drawing","version":1,"image":{"id":"a","width":100,"height":80},"stroke":[[1,2]],"rotations":[{"index":4,"rpy_rad":[0,0,0]}]}"#,
+            "rotations[0].index",
+        ),
+        (
+            "nan.json",
+            r#"{"format":"l2d2-drawing","version":1,"image":{"id":"a","width":100,"height":80},"stroke":[[1,NaN]]}"#,
+            "not a drawing",
+        ),
+        (
+            "version.json",
+            r#"{"format":"l2d2-drawing","version":9,"image":{"id":"a","width":100,"height":80},"stroke":[[1,2]]}"#,
+            "`version`",
+        ),
+    ] {
+        let f = d.join(name);
+        std::fs::write(&f, text).unwrap();
+        let r = l2d2(&["drawing", "check", f.to_str().unwrap()]);
+        assert_eq!(r.code, 1, "{name}");
+        assert!(r.stderr.contains(name) && r.stderr.contains(needle), "{name}: {}", r.stderr);
+    }
+}
