@@ -5,8 +5,16 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use l2d2::learn::{Activation, Dataset, LossSpec, MlpConfig, MlpWeights, Scratch, TrainOptions, train};
+use l2d2::demo::{DemoState, ImageSize, features};
+use l2d2::eval::rollout::{RolloutConfig, command};
+use l2d2::learn::mapping::{MappingConfig, MappingNet, PixelPairs};
+use l2d2::learn::policy::{Policy, PolicyConfig, PolicyScratch};
+use l2d2::learn::{Activation, Dataset, LossSpec, MlpConfig, MlpWeights, Scratch, Standardizer, TrainOptions, train};
+use l2d2::perception::{Perception, PerceptionMode};
 use l2d2::rng::Rng;
+use l2d2::scene::Scene;
+use l2d2::spatial::{Pose, slider_angles};
+use l2d2::world::{ObjectSpec, ObjectState, Shape};
 
 fn data(rows: usize, inputs: usize, outputs: usize) -> (Vec<f32>, Vec<f32>) {
     let mut r = Rng::new(1);
@@ -43,10 +51,65 @@ fn benches(c: &mut Criterion) {
     c.bench_function("policy_forward_batch1", |b| {
         b.iter(|| w.predict(black_box(&input), &mut out, None, &mut scratch))
     });
-    let five = MlpWeights::init(&MlpConfig { ensemble: 5, ..policy }, 0);
+    let five = MlpWeights::init(&MlpConfig { ensemble: 5, ..policy.clone() }, 0);
     c.bench_function("policy_forward_batch1_ensemble5", |b| {
         b.iter(|| five.predict(black_box(&input), &mut out, None, &mut scratch))
     });
+
+    // One control step of a rollout in fast perception mode: perceive (project + noise),
+    // f_phi of the centroid, build the features, run the policy, make the command.
+    let scene = Scene::builtin_default();
+    let (_, cam) = scene.drawing_camera().unwrap();
+    let mapping_cfg = MappingConfig { steps: 20, ..MappingConfig::default() };
+    let mapping = MappingNet::train(
+        &PixelPairs::synthetic(&cam, &scene.workspace, 600, 0),
+        &mapping_cfg,
+        Some(&scene.workspace),
+        0,
+    )
+    .unwrap();
+    let specs = vec![ObjectSpec {
+        name: "cube".into(),
+        prompt: "red cube".into(),
+        shape: Shape::Box { size: [0.05; 3] },
+        color: [200, 30, 30],
+        movable: true,
+    }];
+    let objects = vec![ObjectState::resting(Pose::translation(0.1, 0.7, 0.025))];
+    let tcp = scene.robot.fk_tcp(&scene.home);
+    let image = ImageSize { width: 1080.0, height: 810.0 };
+    for k in [1usize, 5] {
+        let mlp = MlpConfig { inputs: 12, ensemble: k, ..policy.clone() };
+        let pc = PolicyConfig { hidden: mlp.hidden.clone(), ensemble: k, ..PolicyConfig::default() };
+        let pol = Policy {
+            config: pc,
+            x_norm: Standardizer::identity(12),
+            y_norm: Standardizer::identity(7),
+            weights: Some(MlpWeights::init(&mlp, 1)),
+        };
+        let mut perception =
+            Perception::new(PerceptionMode::Projected { noise_px: 1.5 }, cam, None, None, &specs, vec![0], 0);
+        let mut ps = PolicyScratch::default();
+        let mut x = Vec::new();
+        let cfg = RolloutConfig::default();
+        c.bench_function(&format!("rollout_policy_step_fast_perception_ensemble{k}"), |b| {
+            b.iter(|| {
+                perception.observe(&scene.home, 0.085, &specs, &objects).unwrap();
+                let feats = perception.features(&mapping);
+                let rot = slider_angles(&tcp.rotation);
+                let s = DemoState {
+                    tcp: tcp.translation.vector.into(),
+                    rotation: rot,
+                    closed: false,
+                    objects: feats,
+                    rule_objects: vec![],
+                };
+                features(&s, image, &mut x);
+                let a = pol.act(&x, &mut ps);
+                black_box(command(&a, &tcp.rotation, &rot, &cfg))
+            })
+        });
+    }
 }
 
 criterion_group!(learning, benches);

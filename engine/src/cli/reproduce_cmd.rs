@@ -62,6 +62,9 @@ pub struct ReproduceArgs {
     /// loss), e.g. front-high.
     #[arg(long, value_name = "NAME")]
     camera: Option<String>,
+    /// Also save every trained policy and mapping under DIR/checkpoints.
+    #[arg(long)]
+    checkpoints: bool,
     /// Print report.json to stdout too.
     #[arg(long)]
     json: bool,
@@ -102,6 +105,9 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
         return Err(CliError::usage(format!("--threads must be within 1..=64, found {}", a.threads)));
     }
     cfg.threads = a.threads;
+    if a.checkpoints {
+        cfg.checkpoints = Some(a.out.join("checkpoints"));
+    }
     cfg.seed = a.seed;
     let cfg = cfg.labelled();
     std::fs::create_dir_all(&a.out).map_err(|e| CliError::domain(format!("cannot create {}: {e}", a.out.display())))?;

@@ -72,6 +72,9 @@ pub struct ExperimentConfig {
     pub segmenter: String,
     /// Also evaluate one L2D2 policy with both perception modes.
     pub perception_check: bool,
+    /// Save every trained policy and mapping here (burn records with their configs).
+    #[serde(skip)]
+    pub checkpoints: Option<std::path::PathBuf>,
 }
 
 impl ExperimentConfig {
@@ -101,6 +104,7 @@ impl ExperimentConfig {
             seed: 0,
             segmenter: "color".into(),
             perception_check: true,
+            checkpoints: None,
         }
         .labelled()
     }
@@ -324,6 +328,13 @@ fn run_job(
     let mut out = Vec::new();
     for &method in &cfg.methods {
         let trained = ctx.train(method, &data)?;
+        if let Some(dir) = &cfg.checkpoints {
+            let stem = format!("{task}-{}-seed{train_seed}", method.label().to_lowercase());
+            let save = |r: Result<(), String>| r.map_err(|e| PluginError::invalid("checkpoint", "save", e));
+            save(std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display())))?;
+            save(trained.policy.save(&dir.join(format!("{stem}-policy.bpk"))))?;
+            save(trained.mapping.save(&dir.join(format!("{stem}-mapping.bpk"))))?;
+        }
         let mut evaluate = |mode: PerceptionMode| -> Result<Vec<RolloutOutcome>, PluginError> {
             (0..cfg.eval_configs)
                 .map(|i| {

@@ -248,20 +248,26 @@ pub fn markdown(r: &Report) -> String {
     s
 }
 
-/// Writes the charts.
-pub fn charts(r: &Report, dir: &Path) -> Result<(), PlotError> {
-    let tasks: Vec<String> = r.config.tasks.clone();
-    let methods: Vec<&str> = r.config.methods.iter().map(|m| m.label()).collect();
+/// Bars per task, one per method, with optional error bars.
+struct Bars<'a> {
+    title: String,
+    y_desc: &'a str,
+    y_max: f64,
+    legend: SeriesLabelPosition,
+    /// (method, task index, value, error).
+    values: Vec<(usize, usize, f64, Option<f64>)>,
+}
+
+fn grouped_bars(path: &Path, tasks: &[String], methods: &[&str], bars: Bars<'_>) -> Result<(), PlotError> {
     let colours = [RGBColor(230, 97, 1), RGBColor(94, 60, 153), RGBColor(253, 184, 99), RGBColor(178, 171, 210)];
-    render_png(&dir.join("success.png"), 900, 520, |root| {
+    render_png(path, 900, 520, |root| {
         root.fill(&WHITE)?;
-        let n = methods.len() as f64;
         let mut chart = ChartBuilder::on(&root)
-            .caption(format!("{}: success per method (mean +- SEM)", r.experiment), ("sans-serif", 20))
+            .caption(&bars.title, ("sans-serif", 20))
             .margin(15)
             .x_label_area_size(35)
-            .y_label_area_size(50)
-            .build_cartesian_2d(-0.5..(tasks.len() as f64 - 0.5), 0.0..1.05)?;
+            .y_label_area_size(60)
+            .build_cartesian_2d(-0.5..(tasks.len() as f64 - 0.5), 0.0..bars.y_max)?;
         chart
             .configure_mesh()
             .disable_x_mesh()
@@ -269,88 +275,79 @@ pub fn charts(r: &Report, dir: &Path) -> Result<(), PlotError> {
             .x_label_formatter(&|x| {
                 tasks.get(x.round() as usize).filter(|_| (x - x.round()).abs() < 0.01).cloned().unwrap_or_default()
             })
-            .y_desc("success")
+            .y_desc(bars.y_desc)
             .draw()?;
-        let width = 0.8 / n;
+        let width = 0.8 / methods.len().max(1) as f64;
         for (mi, m) in methods.iter().enumerate() {
             let c = colours[mi % colours.len()];
-            let rows: Vec<(f64, f64, f64)> = tasks
-                .iter()
-                .enumerate()
-                .filter_map(|(ti, t)| {
-                    r.results
-                        .iter()
-                        .find(|x| &x.task == t && x.method == *m)
-                        .map(|x| (ti as f64 - 0.4 + width * (mi as f64 + 0.5), x.success_mean, x.success_sem))
-                })
-                .collect();
+            let at = |ti: usize| ti as f64 - 0.4 + width * (mi as f64 + 0.5);
+            let mine: Vec<(f64, f64, Option<f64>)> =
+                bars.values.iter().filter(|v| v.0 == mi).map(|&(_, ti, y, e)| (at(ti), y, e)).collect();
             chart
                 .draw_series(
-                    rows.iter()
+                    mine.iter()
                         .map(|(x, y, _)| Rectangle::new([(x - width * 0.45, 0.0), (x + width * 0.45, *y)], c.filled())),
                 )?
                 .label(*m)
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], c.filled()));
-            chart.draw_series(rows.iter().map(|(x, y, e)| {
-                ErrorBar::new_vertical(*x, (y - e).max(0.0), *y, (y + e).min(1.05), BLACK.stroke_width(2), 8)
+            chart.draw_series(mine.iter().filter_map(|(x, y, e)| {
+                e.map(|e| {
+                    ErrorBar::new_vertical(*x, (y - e).max(0.0), *y, (y + e).min(bars.y_max), BLACK.stroke_width(2), 8)
+                })
             }))?;
         }
         chart
             .configure_series_labels()
             .background_style(WHITE.mix(0.9))
             .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()?;
-        Ok(())
-    })?;
-    render_png(&dir.join("teaching_time.png"), 900, 520, |root| {
-        root.fill(&WHITE)?;
-        let max = r.results.iter().map(|x| x.teaching_time_s).fold(1.0f64, f64::max) * 1.15;
-        let n = methods.len() as f64;
-        let mut chart = ChartBuilder::on(&root)
-            .caption("Teaching time per method (time model, mean over training seeds)", ("sans-serif", 20))
-            .margin(15)
-            .x_label_area_size(35)
-            .y_label_area_size(60)
-            .build_cartesian_2d(-0.5..(tasks.len() as f64 - 0.5), 0.0..max / 60.0)?;
-        chart
-            .configure_mesh()
-            .disable_x_mesh()
-            .x_labels(tasks.len())
-            .x_label_formatter(&|x| {
-                tasks.get(x.round() as usize).filter(|_| (x - x.round()).abs() < 0.01).cloned().unwrap_or_default()
-            })
-            .y_desc("minutes")
-            .draw()?;
-        let width = 0.8 / n;
-        for (mi, m) in methods.iter().enumerate() {
-            let c = colours[mi % colours.len()];
-            let rows: Vec<(f64, f64)> = tasks
-                .iter()
-                .enumerate()
-                .filter_map(|(ti, t)| {
-                    r.results
-                        .iter()
-                        .find(|x| &x.task == t && x.method == *m)
-                        .map(|x| (ti as f64 - 0.4 + width * (mi as f64 + 0.5), x.teaching_time_s / 60.0))
-                })
-                .collect();
-            chart
-                .draw_series(
-                    rows.iter()
-                        .map(|(x, y)| Rectangle::new([(x - width * 0.45, 0.0), (x + width * 0.45, *y)], c.filled())),
-                )?
-                .label(*m)
-                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], c.filled()));
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperLeft)
+            .position(bars.legend)
             .draw()?;
         Ok(())
     })
+}
+
+/// Writes the charts: success per method and task (mean and SEM), and teaching time.
+pub fn charts(r: &Report, dir: &Path) -> Result<(), PlotError> {
+    let tasks: Vec<String> = r.config.tasks.clone();
+    let methods: Vec<&str> = r.config.methods.iter().map(|m| m.label()).collect();
+    let values = |f: &dyn Fn(&ResultRow) -> (f64, Option<f64>)| {
+        let mut v = Vec::new();
+        for (mi, m) in methods.iter().enumerate() {
+            for (ti, t) in tasks.iter().enumerate() {
+                if let Some(row) = r.results.iter().find(|x| &x.task == t && x.method == *m) {
+                    let (y, e) = f(row);
+                    v.push((mi, ti, y, e));
+                }
+            }
+        }
+        v
+    };
+    grouped_bars(
+        &dir.join("success.png"),
+        &tasks,
+        &methods,
+        Bars {
+            title: format!("{}: success per method (mean +- SEM)", r.experiment),
+            y_desc: "success",
+            y_max: 1.05,
+            legend: SeriesLabelPosition::UpperRight,
+            values: values(&|x| (x.success_mean, Some(x.success_sem))),
+        },
+    )?;
+    let minutes = values(&|x| (x.teaching_time_s / 60.0, None));
+    let top = minutes.iter().map(|v| v.2).fold(1.0f64, f64::max) * 1.15;
+    grouped_bars(
+        &dir.join("teaching_time.png"),
+        &tasks,
+        &methods,
+        Bars {
+            title: "Teaching time per method (time model, mean over training seeds)".into(),
+            y_desc: "minutes",
+            y_max: top,
+            legend: SeriesLabelPosition::UpperLeft,
+            values: minutes,
+        },
+    )
 }
 
 /// Writes `report.json`, `report.md`, `success.png` and `teaching_time.png` into `dir`.

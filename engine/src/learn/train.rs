@@ -120,7 +120,12 @@ pub fn train(
         let pred = model.forward(x);
         // Sum of per-member means: each member trains as if alone.
         let scale = k as f32;
-        let mut total = if m > 0 {
+        // Every tensor op costs about as much as the arithmetic of these small nets: skip the
+        // slices when every output is squared error.
+        let mut total = if m == no {
+            let d = pred.clone() - y.clone();
+            (d.clone() * d).mean() * scale
+        } else if m > 0 {
             let d = pred.clone().slice(s![.., .., 0..m]) - y.clone().slice(s![.., .., 0..m]);
             (d.clone() * d).mean() * (scale * m as f32 / no as f32)
         } else {

@@ -259,3 +259,23 @@ fn a_seeded_experiment_repeats_exactly() {
     let my: Vec<u64> = y.mapping.iter().map(|m| m.report.mean_error_mm.to_bits()).collect();
     assert_eq!(mx, my);
 }
+
+#[test]
+fn recorded_pairs_load_from_csv_with_clear_errors() {
+    let dir = std::env::temp_dir().join(format!("l2d2-pairs-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = dir.join("pairs.csv");
+    std::fs::write(&good, "u,v,x,y,z\n# tracked with a marker\n512.5,300,0.1,0.6,0.2\n600,310.25,0.15,0.62,0.21\n")
+        .unwrap();
+    let p = PixelPairs::load_csv(&good).unwrap();
+    assert_eq!(p.len(), 2);
+    assert_eq!(p.pixels[1], Pixel::new(600.0, 310.25));
+    assert_eq!(p.positions[0], Point3::new(0.1, 0.6, 0.2));
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "1,2,3\n").unwrap();
+    let e = PixelPairs::load_csv(&bad).unwrap_err();
+    assert!(e.contains("bad.csv:1") && e.contains("five"), "{e}");
+    std::fs::write(&bad, "1,2,3,4,x\n").unwrap();
+    assert!(PixelPairs::load_csv(&bad).unwrap_err().contains("bad.csv:1"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -319,3 +319,29 @@ fn objects_appear_where_the_camera_projects_them_and_occluded_ones_are_hidden() 
     let yellow = img2.color.iter().filter(|c| c[0] > 150 && c[1] > 120 && c[2] < 60).count();
     assert!(yellow < 20, "{yellow} yellow pixels visible");
 }
+
+#[test]
+fn link_contacts_are_found_with_parry() {
+    let s = scene();
+    let world = CollisionWorld::new(&s);
+    let spec = crate::world::ObjectSpec {
+        name: "box".into(),
+        prompt: "red box".into(),
+        shape: crate::world::Shape::Box { size: [0.3, 0.3, 0.3] },
+        color: [200, 30, 30],
+        movable: true,
+    };
+    // At home nothing touches.
+    let far = ObjectState::resting(Pose::translation(0.4, 1.0, s.table_top_z + 0.15));
+    assert!(world.contacts(&s.robot, &s.home, std::slice::from_ref(&spec), &[far]).is_empty());
+    // A box around the wrist touches the wrist links.
+    let wrist = s.robot.fk_tcp(&s.home).translation.vector;
+    let around = ObjectState::resting(Pose::translation(wrist.x, wrist.y, wrist.z + 0.15));
+    let c = world.contacts(&s.robot, &s.home, std::slice::from_ref(&spec), &[around]);
+    assert!(c.iter().any(|r| r.a.starts_with("wrist") && r.b == "box" && r.depth > 0.0), "{c:?}");
+    // The shoulder folded down drives the arm into the table.
+    let mut q = s.home.clone();
+    q[1] = 0.6;
+    let c = world.contacts(&s.robot, &q, &[], &[]);
+    assert!(c.iter().any(|r| r.b == "table"), "{c:?}");
+}

@@ -305,3 +305,64 @@ fn a_native_segmenter_loads_behind_the_same_trait() {
         assert!(e.message.contains("missing the symbol `l2d2_segmenter_abi_version`"), "{e}");
     }
 }
+
+#[test]
+fn a_baseline_plugin_fits_an_engine_model_through_host_imports() {
+    use l2d2::camera::Pixel;
+    use l2d2::plugin::{BaselineExample, TeacherInput, TeacherInputs};
+    use l2d2::sketch::{Drawing, ImageRef};
+    use l2d2::world::RobotState;
+    let dir = temp_dir("baseline");
+    install_fixture(&dir, "learned-baseline");
+    let plugins = Plugins::new(&options(&dir, SandboxConfig::default())).unwrap();
+    let scene = Scene::builtin_default();
+    let (_, cam) = scene.drawing_camera().unwrap();
+    let mut b = plugins.baseline("fixture-learned-baseline", Arc::new(scene.host_context())).unwrap();
+    assert_eq!(b.info().inputs, vec![TeacherInput::Drawing, TeacherInput::GripperMarks]);
+    // Reconstructing before fitting is refused by name.
+    let line = |a: (f64, f64), c: (f64, f64)| -> (Drawing, Vec<RobotState>) {
+        let pts: Vec<nalgebra::Point3<f64>> = (0..30)
+            .map(|i| {
+                let t = i as f64 / 29.0;
+                nalgebra::Point3::new(a.0 + (c.0 - a.0) * t, a.1 + (c.1 - a.1) * t, 0.15)
+            })
+            .collect();
+        let stroke: Vec<Pixel> = pts.iter().map(|p| cam.project(p).pixel().unwrap()).collect();
+        let traj = pts
+            .iter()
+            .map(|p| RobotState {
+                tcp: l2d2::Pose::translation(p.x, p.y, p.z),
+                gripper_opening: 0.085,
+                gripper_closed: false,
+            })
+            .collect();
+        (Drawing::new(ImageRef { id: "line".into(), width: 1080, height: 810 }, stroke, vec![], vec![]).unwrap(), traj)
+    };
+    let inputs =
+        |d: Drawing| TeacherInputs { drawing: d, second_drawing: None, heights: vec![], object_pixels: vec![] };
+    let (d, _) = line((0.0, 0.5), (0.1, 0.9));
+    assert!(b.reconstruct(&inputs(d.clone())).is_err());
+    let examples: Vec<BaselineExample> = [
+        ((-0.4, 0.4), (0.4, 0.95)),
+        ((0.4, 0.4), (-0.4, 0.95)),
+        ((-0.4, 0.6), (0.4, 0.6)),
+        ((0.0, 0.4), (0.0, 0.95)),
+        ((-0.3, 0.9), (0.3, 0.45)),
+        ((-0.4, 0.8), (0.4, 0.8)),
+    ]
+    .iter()
+    .map(|(a, c)| {
+        let (d, t) = line(*a, *c);
+        BaselineExample { inputs: inputs(d), trajectory: t }
+    })
+    .collect();
+    let loss = b.fit(4, &examples).unwrap();
+    assert!(loss.is_finite());
+    let (d, truth) = line((-0.2, 0.55), (0.25, 0.85));
+    let rec = b.reconstruct(&inputs(d)).unwrap();
+    assert_eq!(rec.len(), 30);
+    let err: f64 =
+        rec.iter().zip(&truth).map(|(r, t)| (r.tcp.translation.vector - t.tcp.translation.vector).norm()).sum::<f64>()
+            / 30.0;
+    assert!(err < 0.03, "mean reconstruction error {err} m");
+}
