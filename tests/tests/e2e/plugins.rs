@@ -366,3 +366,23 @@ fn a_baseline_plugin_fits_an_engine_model_through_host_imports() {
             / 30.0;
     assert!(err < 0.03, "mean reconstruction error {err} m");
 }
+
+#[test]
+fn plugin_folders_come_from_the_environment_too() {
+    let dir = temp_dir("envpath");
+    let wasm = install_fixture(&dir, "wrong-length");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_l2d2-under-test"))
+        .args(["plugins", "list", "--json"])
+        .env("L2D2_PLUGIN_PATH", &dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let rows: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let row = rows
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["name"] == "fixture-wrong-length")
+        .expect("found through L2D2_PLUGIN_PATH");
+    assert_eq!(row["source"], wasm.display().to_string());
+}
