@@ -49,6 +49,10 @@ pub struct ReproduceArgs {
     /// Only these tasks (comma-separated; default: the experiment's, lift and push).
     #[arg(long, value_name = "TASK,...", value_delimiter = ',')]
     tasks: Vec<String>,
+    /// Members of each policy's ensemble (averaged; default 5). One net steps in 4.5 µs
+    /// instead of 16 µs in a rollout, at the cost of the ensemble's smoothing.
+    #[arg(long, value_name = "K")]
+    ensemble: Option<usize>,
     /// Master seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -100,6 +104,12 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     }
     if !a.tasks.is_empty() {
         cfg.tasks = a.tasks.clone();
+    }
+    if let Some(k) = a.ensemble {
+        if k == 0 || k > 64 {
+            return Err(CliError::usage(format!("--ensemble must be within 1..=64, found {k}")));
+        }
+        cfg.policy.ensemble = k;
     }
     if a.threads == 0 || a.threads > 64 {
         return Err(CliError::usage(format!("--threads must be within 1..=64, found {}", a.threads)));

@@ -1,5 +1,6 @@
 //! Learning with burn: the batched MLP ensembles behind the 2D-to-3D mapping net f_phi, the
-//! behaviour-cloning policy and the models plugins ask the engine to train.
+//! behaviour-cloning policy and the models plugins ask the engine to train, and a small
+//! sequence transformer for plugins whose methods read trajectories as token sequences.
 
 pub mod device;
 pub mod mapping;
@@ -7,11 +8,13 @@ pub mod mlp;
 pub mod normalize;
 pub mod policy;
 pub mod train;
+pub mod transformer;
 
 pub use device::{inference_device, training_device};
 pub use mlp::{Activation, MlpConfig, MlpWeights, Scratch};
 pub use normalize::Standardizer;
 pub use train::{Dataset, LossSpec, TrainOptions, TrainReport, train};
+pub use transformer::{TransformerConfig, TransformerModel};
 
 #[cfg(test)]
 mod tests;

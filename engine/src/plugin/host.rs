@@ -256,7 +256,14 @@ impl wit_host::HostLearnedModel for HostState {
                 activation: super::models::activation(m.activation),
                 ensemble: m.ensemble.max(1) as usize,
             }),
-            wit::ModelSpec::Transformer(_) => ModelRequest::Transformer,
+            wit::ModelSpec::Transformer(t) => ModelRequest::Transformer(crate::learn::TransformerConfig {
+                inputs: t.inputs as usize,
+                outputs: t.outputs as usize,
+                model_dim: t.model_dim as usize,
+                heads: t.heads as usize,
+                layers: t.layers as usize,
+                max_length: t.max_length as usize,
+            }),
         };
         let handle = ModelHandle::create(request, seed)?;
         self.table.push(handle).map_err(|e| e.to_string())

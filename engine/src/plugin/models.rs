@@ -2,7 +2,10 @@
 //! `learned-model` host resource: the network lives and trains in the engine (burn), the
 //! plugin only passes numbers.
 
-use crate::learn::{Activation, Dataset, LossSpec, MlpConfig, MlpWeights, Scratch, Standardizer, TrainOptions, train};
+use crate::learn::{
+    Activation, Dataset, LossSpec, MlpConfig, MlpWeights, Scratch, Standardizer, TrainOptions, TransformerConfig,
+    TransformerModel, train,
+};
 
 /// The most rows one `fit` or `predict` call may pass.
 pub const MAX_ROWS: usize = 1_000_000;
@@ -10,11 +13,23 @@ pub const MAX_ROWS: usize = 1_000_000;
 /// A model held for a plugin.
 #[derive(Debug)]
 pub struct ModelHandle {
+    model: Model,
+    seed: u64,
+}
+
+#[derive(Debug)]
+enum Model {
+    Mlp(Box<MlpModel>),
+    Transformer(Box<TransformerModel>),
+}
+
+/// An MLP ensemble with the standardisation of its data.
+#[derive(Debug)]
+struct MlpModel {
     config: MlpConfig,
     weights: MlpWeights,
     x_norm: Standardizer,
     y_norm: Standardizer,
-    seed: u64,
 }
 
 /// What a plugin may ask for.
@@ -22,30 +37,33 @@ pub struct ModelHandle {
 pub enum ModelRequest {
     /// An MLP ensemble.
     Mlp(MlpConfig),
-    /// A transformer encoder; not provided by this engine version.
-    Transformer,
+    /// A sequence transformer encoder.
+    Transformer(TransformerConfig),
 }
 
 impl ModelHandle {
     /// Creates a model, or says why it cannot.
     pub fn create(request: ModelRequest, seed: u64) -> Result<Self, String> {
-        match request {
+        let model = match request {
             ModelRequest::Mlp(config) => {
                 config.validate()?;
-                let weights = MlpWeights::init(&config, seed);
-                Ok(Self {
+                Model::Mlp(Box::new(MlpModel {
+                    weights: MlpWeights::init(&config, seed),
                     x_norm: Standardizer::identity(config.inputs),
                     y_norm: Standardizer::identity(config.outputs),
                     config,
-                    weights,
-                    seed,
-                })
+                }))
             }
-            ModelRequest::Transformer => {
-                Err("transformer models are not available in this engine version (l2d2 0.1 provides MLP ensembles); \
-                 flatten the sequence and use an mlp spec"
-                    .into())
-            }
+            ModelRequest::Transformer(config) => Model::Transformer(Box::new(TransformerModel::new(config, seed)?)),
+        };
+        Ok(Self { model, seed })
+    }
+
+    /// Numbers per input row and per output row.
+    fn row_shape(&self) -> (usize, usize) {
+        match &self.model {
+            Model::Mlp(m) => (m.config.inputs, m.config.outputs),
+            Model::Transformer(t) => (t.config().row_len(), t.config().outputs),
         }
     }
 
@@ -57,64 +75,77 @@ impl ModelHandle {
         rows: usize,
         opts: TrainOptions,
     ) -> Result<(usize, f64), String> {
-        self.check_rows(inputs, rows, self.config.inputs, "inputs")?;
-        self.check_rows(targets, rows, self.config.outputs, "targets")?;
+        let (ni, no) = self.row_shape();
+        check_rows(inputs, rows, ni, "inputs")?;
+        check_rows(targets, rows, no, "targets")?;
         if opts.steps == 0 || opts.steps > 200_000 {
             return Err(format!("steps must be 1..=200000, found {}", opts.steps));
         }
         if !(opts.learning_rate.is_finite() && opts.learning_rate > 0.0 && opts.learning_rate < 1.0) {
             return Err(format!("learning-rate must be in (0, 1), found {}", opts.learning_rate));
         }
-        self.x_norm = Standardizer::fit(inputs, self.config.inputs, &[]);
-        self.y_norm = Standardizer::fit(targets, self.config.outputs, &[]);
-        let mut x = inputs.to_vec();
-        let mut y = targets.to_vec();
-        self.x_norm.apply(&mut x);
-        self.y_norm.apply(&mut y);
         let opts = TrainOptions { seed: opts.seed ^ self.seed, ..opts };
-        let (w, report) = train(
-            &self.weights,
-            &Dataset { inputs: &x, targets: &y, rows },
-            &LossSpec::mse(self.config.outputs),
-            &opts,
-            |_| {},
-        )?;
-        self.weights = w;
-        Ok((report.steps, report.final_loss))
+        match &mut self.model {
+            Model::Mlp(m) => {
+                let MlpModel { config, weights, x_norm, y_norm } = &mut **m;
+                *x_norm = Standardizer::fit(inputs, ni, &[]);
+                *y_norm = Standardizer::fit(targets, no, &[]);
+                let mut x = inputs.to_vec();
+                let mut y = targets.to_vec();
+                x_norm.apply(&mut x);
+                y_norm.apply(&mut y);
+                let (w, report) = train(
+                    weights,
+                    &Dataset { inputs: &x, targets: &y, rows },
+                    &LossSpec::mse(config.outputs),
+                    &opts,
+                    |_| {},
+                )?;
+                *weights = w;
+                Ok((report.steps, report.final_loss))
+            }
+            Model::Transformer(t) => {
+                let report = t.fit(inputs, targets, rows, &opts)?;
+                Ok((report.steps, report.final_loss))
+            }
+        }
     }
 
-    /// Predicts `rows` rows (ensemble mean, in target units).
+    /// Predicts `rows` rows (ensemble mean for MLPs, in target units).
     pub fn predict(&self, inputs: &[f32], rows: usize) -> Result<Vec<f32>, String> {
-        self.check_rows(inputs, rows, self.config.inputs, "inputs")?;
-        let (ni, no) = (self.config.inputs, self.config.outputs);
-        let mut out = vec![0f32; rows * no];
-        let mut scratch = Scratch::default();
-        let mut row = vec![0f32; ni];
-        for r in 0..rows {
-            row.copy_from_slice(&inputs[r * ni..(r + 1) * ni]);
-            self.x_norm.apply(&mut row);
-            self.weights.predict(&row, &mut out[r * no..(r + 1) * no], None, &mut scratch);
+        let (ni, no) = self.row_shape();
+        check_rows(inputs, rows, ni, "inputs")?;
+        match &self.model {
+            Model::Mlp(m) => {
+                let MlpModel { weights, x_norm, y_norm, .. } = &**m;
+                let mut out = vec![0f32; rows * no];
+                let mut scratch = Scratch::default();
+                let mut row = vec![0f32; ni];
+                for r in 0..rows {
+                    row.copy_from_slice(&inputs[r * ni..(r + 1) * ni]);
+                    x_norm.apply(&mut row);
+                    weights.predict(&row, &mut out[r * no..(r + 1) * no], None, &mut scratch);
+                }
+                y_norm.invert(&mut out);
+                Ok(out)
+            }
+            Model::Transformer(t) => t.predict(inputs, rows),
         }
-        self.y_norm.invert(&mut out);
-        Ok(out)
     }
+}
 
-    fn check_rows(&self, data: &[f32], rows: usize, cols: usize, what: &str) -> Result<(), String> {
-        if rows == 0 || rows > MAX_ROWS {
-            return Err(format!("rows must be 1..={MAX_ROWS}, found {rows}"));
-        }
-        if data.len() != rows * cols {
-            return Err(format!(
-                "{what}: {rows} rows of {cols} values need {} numbers, got {}",
-                rows * cols,
-                data.len()
-            ));
-        }
-        if data.iter().any(|v| !v.is_finite()) {
-            return Err(format!("{what} hold NaN or infinite values"));
-        }
-        Ok(())
+/// Checks a row-major block: a sane row count, the right length, finite numbers.
+fn check_rows(data: &[f32], rows: usize, cols: usize, what: &str) -> Result<(), String> {
+    if rows == 0 || rows > MAX_ROWS {
+        return Err(format!("rows must be 1..={MAX_ROWS}, found {rows}"));
     }
+    if data.len() != rows * cols {
+        return Err(format!("{what}: {rows} rows of {cols} values need {} numbers, got {}", rows * cols, data.len()));
+    }
+    if data.iter().any(|v| !v.is_finite()) {
+        return Err(format!("{what} hold NaN or infinite values"));
+    }
+    Ok(())
 }
 
 /// Maps the WIT activation to the engine's.
@@ -124,5 +155,60 @@ pub fn activation(a: super::bindings::wit::Activation) -> Activation {
         A::Relu => Activation::Relu,
         A::Tanh => Activation::Tanh,
         A::Gelu => Activation::Gelu,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn opts(steps: usize) -> TrainOptions {
+        TrainOptions { steps, batch_size: 64, learning_rate: 3e-3, seed: 1 }
+    }
+
+    #[test]
+    fn both_kinds_fit_and_predict_in_target_units() {
+        // y = 100 * (a - b): targets far from unit scale, so standardisation must be undone.
+        let rows = 256;
+        let x: Vec<f32> = (0..rows * 2).map(|i| ((i * 37 % 101) as f32 / 101.0) - 0.5).collect();
+        let y: Vec<f32> = x.chunks(2).map(|r| 100.0 * (r[0] - r[1])).collect();
+        let mlp = ModelRequest::Mlp(MlpConfig {
+            inputs: 2,
+            hidden: vec![32, 32],
+            outputs: 1,
+            activation: Activation::Relu,
+            ensemble: 2,
+        });
+        // The transformer reads each row as two one-feature tokens.
+        let tf = ModelRequest::Transformer(TransformerConfig {
+            inputs: 1,
+            outputs: 1,
+            model_dim: 16,
+            heads: 2,
+            layers: 1,
+            max_length: 2,
+        });
+        for request in [mlp, tf] {
+            let mut m = ModelHandle::create(request.clone(), 3).unwrap();
+            let (steps, _) = m.fit(&x, &y, rows, opts(400)).unwrap();
+            assert_eq!(steps, 400);
+            let p = m.predict(&x, rows).unwrap();
+            let rmse = (p.iter().zip(&y).map(|(a, b)| (a - b).powi(2)).sum::<f32>() / rows as f32).sqrt();
+            assert!(rmse < 5.0, "{request:?}: rmse {rmse} on targets of spread ~40");
+        }
+    }
+
+    #[test]
+    fn wrong_shapes_and_settings_are_named() {
+        let tf = TransformerConfig { inputs: 3, outputs: 2, model_dim: 8, heads: 2, layers: 1, max_length: 4 };
+        let mut m = ModelHandle::create(ModelRequest::Transformer(tf), 0).unwrap();
+        let err = m.predict(&[0.0; 11], 1).unwrap_err();
+        assert!(err.contains("inputs: 1 rows of 12 values need 12 numbers, got 11"), "{err}");
+        let err = m.fit(&[0.0; 12], &[0.0; 2], 1, opts(0)).unwrap_err();
+        assert!(err.contains("steps must be"), "{err}");
+        let err = m.fit(&[f32::NAN; 12], &[0.0; 2], 1, opts(5)).unwrap_err();
+        assert!(err.contains("NaN"), "{err}");
+        let bad = TransformerConfig { heads: 3, ..tf };
+        assert!(ModelHandle::create(ModelRequest::Transformer(bad), 0).unwrap_err().contains("multiple of heads"));
     }
 }
