@@ -132,10 +132,7 @@ impl Renderer {
         let links = scene
             .robot
             .model
-            .links
-            .iter()
-            .enumerate()
-            .filter(|(_, l)| !l.shapes.is_empty())
+            .shaped_links()
             .map(|(i, l)| {
                 let parts = l
                     .shapes

@@ -220,6 +220,12 @@ fn convert_shape(g: &urdf_rs::Geometry) -> Option<LinkShape> {
 }
 
 impl RobotModel {
+    /// The links that carry collision solids, with their index on the chain (the index
+    /// forward kinematics reports link frames by).
+    pub fn shaped_links(&self) -> impl Iterator<Item = (usize, &ChainLink)> {
+        self.links.iter().enumerate().filter(|(_, l)| !l.shapes.is_empty())
+    }
+
     /// Reads a URDF file and builds the chain from its root link to `tip`.
     pub fn from_urdf_file(path: &Path, tip: &str) -> Result<Self, ModelError> {
         let text = std::fs::read_to_string(path)

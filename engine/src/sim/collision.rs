@@ -140,10 +140,7 @@ impl CollisionWorld {
         let links = scene
             .robot
             .model
-            .links
-            .iter()
-            .enumerate()
-            .filter(|(_, l)| !l.shapes.is_empty())
+            .shaped_links()
             .map(|(i, l)| {
                 (
                     i,

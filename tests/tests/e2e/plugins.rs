@@ -237,17 +237,7 @@ fn cargo() -> String {
 fn the_template_builds_out_of_tree_and_runs_with_the_unchanged_binary() {
     let template = root().join("examples/plugin-template");
     let target = root().join("target/wasm-plugins");
-    let status = Command::new(cargo())
-        .args(["build", "--release", "--target", "wasm32-wasip2", "--manifest-path"])
-        .arg(template.join("Cargo.toml"))
-        .arg("--target-dir")
-        .arg(&target)
-        .env_remove("RUSTFLAGS")
-        .env_remove("CARGO_ENCODED_RUSTFLAGS")
-        .env_remove("RUSTC_WORKSPACE_WRAPPER")
-        .status()
-        .expect("cargo runs");
-    assert!(status.success(), "the template builds");
+    assert!(cargo_build(&template.join("Cargo.toml"), &target, &["--target", "wasm32-wasip2"]), "the template builds");
     let dir = temp_dir("template");
     std::fs::copy(target.join("wasm32-wasip2/release/my_task.wasm"), dir.join("my_task.wasm")).unwrap();
     std::fs::copy(template.join("plugin.toml"), dir.join("my_task.toml")).unwrap();
@@ -267,17 +257,7 @@ fn the_template_builds_out_of_tree_and_runs_with_the_unchanged_binary() {
 fn a_native_segmenter_loads_behind_the_same_trait() {
     let krate = root().join("tests/native-segmenter");
     let target = root().join("target/native-fixture");
-    let status = Command::new(cargo())
-        .args(["build", "--release", "--manifest-path"])
-        .arg(krate.join("Cargo.toml"))
-        .arg("--target-dir")
-        .arg(&target)
-        .env_remove("RUSTFLAGS")
-        .env_remove("CARGO_ENCODED_RUSTFLAGS")
-        .env_remove("RUSTC_WORKSPACE_WRAPPER")
-        .status()
-        .expect("cargo runs");
-    assert!(status.success());
+    assert!(cargo_build(&krate.join("Cargo.toml"), &target, &[]), "the native fixture builds");
     let lib = target.join("release/libl2d2_native_segmenter_fixture.so");
     let scene = Scene::builtin_default();
     let ctx = Arc::new(scene.host_context());
@@ -385,4 +365,21 @@ fn plugin_folders_come_from_the_environment_too() {
         .find(|r| r["name"] == "fixture-wrong-length")
         .expect("found through L2D2_PLUGIN_PATH");
     assert_eq!(row["source"], wasm.display().to_string());
+}
+
+/// Builds a crate outside the workspace in release mode, with a clean environment (the test
+/// runner's flags are for the host workspace, not for it); true on success.
+fn cargo_build(manifest: &std::path::Path, target_dir: &std::path::Path, extra: &[&str]) -> bool {
+    Command::new(cargo())
+        .args(["build", "--release", "--manifest-path"])
+        .arg(manifest)
+        .arg("--target-dir")
+        .arg(target_dir)
+        .args(extra)
+        .env_remove("RUSTFLAGS")
+        .env_remove("CARGO_ENCODED_RUSTFLAGS")
+        .env_remove("RUSTC_WORKSPACE_WRAPPER")
+        .status()
+        .expect("cargo runs")
+        .success()
 }
