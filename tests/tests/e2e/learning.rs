@@ -101,3 +101,22 @@ fn bad_drawings_are_rejected_with_the_field() {
         assert!(r.stderr.contains(name) && r.stderr.contains(needle), "{name}: {}", r.stderr);
     }
 }
+
+#[test]
+fn reproduce_refuses_bad_settings_before_any_work() {
+    let out = temp_dir("repro-bad");
+    let dir = out.to_str().unwrap();
+    for (args, needle) in [
+        (vec!["--ensemble", "0"], "--ensemble must be within 1..=64, found 0"),
+        (vec!["--train-seeds", "0"], "--train-seeds must be within 1..=100, found 0"),
+        (vec!["--threads", "0"], "--threads must be within 1..=64, found 0"),
+        (vec!["--camera", "nowhere"], "no candidate named 'nowhere' (candidates: "),
+    ] {
+        let mut all = vec!["reproduce", "--experiment", "short-horizon", "--quick", "--out", dir];
+        all.extend(args.iter().copied());
+        let r = l2d2(&all);
+        assert_eq!(r.code, 2, "{args:?}: {}", r.stderr);
+        assert!(r.stderr.contains(needle), "{args:?}: {}", r.stderr);
+    }
+    assert!(!out.join("report.json").exists(), "nothing written");
+}
