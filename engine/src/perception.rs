@@ -78,11 +78,7 @@ impl<'a> Perception<'a> {
     ) -> Self {
         let prompts = tracked.iter().map(|&i| specs[i].prompt.clone()).collect();
         let renderer = match (mode, renderer) {
-            (PerceptionMode::Image { width, .. }, Some(r)) => {
-                let k = camera.intrinsics;
-                let h = ((f64::from(width) * f64::from(k.height) / f64::from(k.width)).round() as u32).max(1);
-                Some(r.with_camera(camera.with_resolution(width, h)))
-            }
+            (PerceptionMode::Image { width, .. }, Some(r)) => Some(r.with_camera(camera.with_width(width))),
             _ => None,
         };
         Self {

@@ -156,6 +156,9 @@ fn default_select() -> String {
     "best".into()
 }
 
+/// The most samples of W the camera analysis may draw.
+pub const MAX_SAMPLES: usize = 10_000_000;
+
 fn default_samples() -> usize {
     20_000
 }
@@ -365,18 +368,31 @@ impl Scene {
 
         // Camera.
         let c = &spec.camera;
-        if c.width == 0 || c.height == 0 {
-            return Err(ck.err("camera.width/height", "a positive image size", format!("{} x {}", c.width, c.height)));
+        if !(1..=crate::camera::MAX_IMAGE_SIDE).contains(&c.width)
+            || !(1..=crate::camera::MAX_IMAGE_SIDE).contains(&c.height)
+        {
+            return Err(ck.err(
+                "camera.width/height",
+                &format!("an image size of 1 to {} pixels a side", crate::camera::MAX_IMAGE_SIDE),
+                format!("{} x {}", c.width, c.height),
+            ));
         }
         ck.positive("camera.fx", c.fx)?;
         ck.positive("camera.fy", c.fy)?;
         ck.finite("camera.cx", &[c.cx])?;
         ck.finite("camera.cy", &[c.cy])?;
-        if !(0.0..=f64::from(c.width)).contains(&c.cx) || !(0.0..=f64::from(c.height)).contains(&c.cy) {
-            return Err(ck.err("camera.cx/cy", "a principal point inside the image", format!("({}, {})", c.cx, c.cy)));
+        // Strictly inside: the PCA-optimal placement measures the field of view on both sides
+        // of the principal point.
+        let inside = |p: f64, side: u32| p > 0.0 && p < f64::from(side);
+        if !inside(c.cx, c.width) || !inside(c.cy, c.height) {
+            return Err(ck.err(
+                "camera.cx/cy",
+                "a principal point strictly inside the image",
+                format!("({}, {})", c.cx, c.cy),
+            ));
         }
-        if c.samples < 100 {
-            return Err(ck.err("camera.samples", "at least 100 samples of W", c.samples));
+        if !(100..=MAX_SAMPLES).contains(&c.samples) {
+            return Err(ck.err("camera.samples", &format!("100 to {MAX_SAMPLES} samples of W"), c.samples));
         }
         let intrinsics = Intrinsics { fx: c.fx, fy: c.fy, cx: c.cx, cy: c.cy, width: c.width, height: c.height };
         let mut candidates = Vec::new();

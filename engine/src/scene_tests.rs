@@ -35,6 +35,9 @@ fn bad_fields_are_named() {
         ("fy = 900.0", "fy = 900.0\nzoom = 2", "zoom"),
         ("min = [-0.45, 0.35, 0.02]", "min = [-0.45, 0.35, -0.5]", "workspace.min[2]"),
         ("width = 1080", "width = \"wide\"", "width"),
+        ("width = 1080", "width = 100000", "camera.width/height"),
+        ("cx = 540.0", "cx = 0.0", "camera.cx/cy"),
+        ("samples = 20000", "samples = 9000000000000000000", "camera.samples"),
     ];
     for (from, to, field) in cases {
         let text = example().replacen(from, to, 1);

@@ -5,7 +5,7 @@ pub mod heatmap;
 pub mod model;
 pub mod placement;
 
-pub use model::{Camera, Intrinsics, MIN_DEPTH_M, Pixel, Projection};
+pub use model::{Camera, Intrinsics, MAX_IMAGE_SIDE, MIN_DEPTH_M, Pixel, Projection};
 pub use placement::{CandidateScore, Pca, Placement, information_loss, optimal_camera, place, sample_box, sees_region};
 
 #[cfg(test)]

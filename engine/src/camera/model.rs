@@ -6,6 +6,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::spatial::Pose;
 
+/// The largest image side the engine renders or accepts in a scene (pixels): 16384 x 16384
+/// RGBA is 1 GiB.
+pub const MAX_IMAGE_SIDE: u32 = 16_384;
+
 /// A point on the image, in pixels: `u` to the right, `v` down, (0, 0) the top-left corner of
 /// the top-left pixel.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -227,5 +231,13 @@ impl Camera {
     /// The same camera rendering at another resolution.
     pub fn with_resolution(&self, width: u32, height: u32) -> Self {
         Self::new(self.intrinsics.scaled(width, height), self.t_cr)
+    }
+
+    /// The same camera at `width` pixels wide, the height following the aspect ratio (at most
+    /// [`MAX_IMAGE_SIDE`], so an extreme aspect cannot ask for an absurd image).
+    pub fn with_width(&self, width: u32) -> Self {
+        let k = &self.intrinsics;
+        let h = (f64::from(width) * f64::from(k.height) / f64::from(k.width.max(1))).round();
+        self.with_resolution(width, h.clamp(1.0, f64::from(MAX_IMAGE_SIDE)) as u32)
     }
 }

@@ -20,15 +20,25 @@ use crate::world::{GripperAction, ObjectSpec};
 pub fn parse_seeds(text: &str) -> Result<Vec<u64>, CliError> {
     let bad = || CliError::usage(format!("--seeds: expected N, A..B, A..=B or a,b,c; found '{text}'"));
     let num = |s: &str| s.trim().parse::<u64>().map_err(|_| bad());
+    const MAX: u64 = 100_000;
+    let too_many = |n: u64| CliError::usage(format!("--seeds: '{text}' gives {n} seeds; expected 1 to {MAX}"));
     let seeds: Vec<u64> = if let Some((a, b)) = text.split_once("..=") {
-        (num(a)?..=num(b)?).collect()
+        let (a, b) = (num(a)?, num(b)?);
+        if b < a || b - a >= MAX {
+            return Err(too_many(if b < a { 0 } else { b - a + 1 }));
+        }
+        (a..=b).collect()
     } else if let Some((a, b)) = text.split_once("..") {
-        (num(a)?..num(b)?).collect()
+        let (a, b) = (num(a)?, num(b)?);
+        if b.saturating_sub(a) > MAX {
+            return Err(too_many(b - a));
+        }
+        (a..b).collect()
     } else {
         text.split(',').map(num).collect::<Result<_, _>>()?
     };
-    if seeds.is_empty() || seeds.len() > 100_000 {
-        return Err(CliError::usage(format!("--seeds: '{text}' gives {} seeds; expected 1 to 100000", seeds.len())));
+    if seeds.is_empty() || seeds.len() as u64 > MAX {
+        return Err(too_many(seeds.len() as u64));
     }
     Ok(seeds)
 }
@@ -122,10 +132,7 @@ pub fn render(a: RenderArgs, pa: &PluginArgs) -> CliResult {
         if !(16..=8192).contains(&w) {
             return Err(CliError::usage(format!("--width must be within 16..=8192, found {w}")));
         }
-        let h = ((f64::from(w) * f64::from(camera.intrinsics.height) / f64::from(camera.intrinsics.width)).round()
-            as u32)
-            .max(1);
-        camera = camera.with_resolution(w, h);
+        camera = camera.with_width(w);
     }
     let mut env = Env::new(&scene, &plugins, &a.task).map_err(CliError::domain)?;
     let obs = env.reset(a.seed).map_err(CliError::domain)?;

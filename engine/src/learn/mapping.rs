@@ -283,7 +283,22 @@ impl MappingNet {
         let meta = path.with_extension("mapping.json");
         let text = std::fs::read_to_string(&meta).map_err(|e| format!("reading {}: {e}", meta.display()))?;
         let mut net: MappingNet = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", meta.display()))?;
-        net.weights = Some(MlpWeights::load(path)?);
+        let w = MlpWeights::load(path)?;
+        let bad = |e: String| format!("{}: {e}", meta.display());
+        if (w.config.inputs, w.config.outputs) != (2, 3) {
+            return Err(bad(format!(
+                "a mapping net takes 2 inputs to 3 outputs, the weights take {} to {}",
+                w.config.inputs, w.config.outputs
+            )));
+        }
+        net.x_norm.check(2, "x_norm").map_err(bad)?;
+        net.y_norm.check(3, "y_norm").map_err(bad)?;
+        if let Some([lo, hi]) = net.clamp
+            && (0..3).any(|k| !(lo[k].is_finite() && hi[k].is_finite() && lo[k] <= hi[k]))
+        {
+            return Err(bad(format!("clamp: expected [min, max] boxes with min <= max, found {lo:?} .. {hi:?}")));
+        }
+        net.weights = Some(w);
         Ok(net)
     }
 }

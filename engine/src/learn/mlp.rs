@@ -47,6 +47,12 @@ impl MlpConfig {
         w
     }
 
+    /// Weights and biases of all members.
+    pub fn parameters(&self) -> usize {
+        let w = self.widths();
+        self.ensemble * w.windows(2).map(|p| (p[0] + 1) * p[1]).sum::<usize>()
+    }
+
     /// Checks that every width and the ensemble size are positive and modest.
     pub fn validate(&self) -> Result<(), String> {
         if self.ensemble == 0 || self.ensemble > 64 {

@@ -51,6 +51,22 @@ impl Standardizer {
         Self { mean: vec![0.0; cols], std: vec![1.0; cols] }
     }
 
+    /// Checks a loaded standardizer: `cols` means and standard deviations, finite, the
+    /// deviations positive. `what` names it in the error.
+    pub fn check(&self, cols: usize, what: &str) -> Result<(), String> {
+        if self.mean.len() != cols || self.std.len() != cols {
+            return Err(format!(
+                "{what}: expected {cols} means and standard deviations, found {} and {}",
+                self.mean.len(),
+                self.std.len()
+            ));
+        }
+        if self.mean.iter().any(|m| !m.is_finite()) || self.std.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+            return Err(format!("{what}: means must be finite and standard deviations finite and positive"));
+        }
+        Ok(())
+    }
+
     /// Columns.
     pub fn cols(&self) -> usize {
         self.mean.len()

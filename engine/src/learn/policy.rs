@@ -136,6 +136,7 @@ impl Policy {
 
     /// The action for one state's features.
     pub fn act(&self, features: &[f32], scratch: &mut PolicyScratch) -> PolicyAction {
+        debug_assert_eq!(features.len(), self.x_norm.cols(), "features of the width the policy was trained on");
         let Some(w) = &self.weights else { return PolicyAction::default() };
         scratch.x.clear();
         scratch.x.extend_from_slice(features);
@@ -163,7 +164,14 @@ impl Policy {
         let meta = path.with_extension("policy.json");
         let text = std::fs::read_to_string(&meta).map_err(|e| format!("reading {}: {e}", meta.display()))?;
         let mut p: Policy = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", meta.display()))?;
-        p.weights = Some(MlpWeights::load(path)?);
+        let w = MlpWeights::load(path)?;
+        let bad = |e: String| format!("{}: {e}", meta.display());
+        if w.config.outputs != 7 {
+            return Err(bad(format!("a policy has 7 outputs, the weights have {}", w.config.outputs)));
+        }
+        p.x_norm.check(w.config.inputs, "x_norm").map_err(bad)?;
+        p.y_norm.check(7, "y_norm").map_err(bad)?;
+        p.weights = Some(w);
         Ok(p)
     }
 }

@@ -51,6 +51,20 @@ impl TransformerConfig {
         Ok(())
     }
 
+    /// Trainable numbers: embedding, positions, per layer attention (4 d x d + biases), the
+    /// feed-forward block (d x 4d twice) and two layer norms, and the head.
+    pub fn parameters(&self) -> usize {
+        let d = self.model_dim;
+        let layer = 4 * (d * d + d) + (d * 4 * d + 4 * d) + (4 * d * d + d) + 4 * d;
+        (self.inputs + 1) * d + self.max_length * d + self.layers * layer + (d + 1) * self.outputs
+    }
+
+    /// Floats of activations one training row keeps per layer (tokens x (feed-forward width +
+    /// attention weights)): what bounds the batch size.
+    pub fn activations_per_row(&self) -> usize {
+        self.layers * self.max_length * (4 * self.model_dim + self.heads * self.max_length)
+    }
+
     /// Numbers in one row of inputs.
     pub fn row_len(&self) -> usize {
         self.max_length * self.inputs

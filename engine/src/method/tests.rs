@@ -227,6 +227,19 @@ fn behaviour_cloning_fits_a_small_dataset_and_checkpoints_round_trip() {
     let mut a = MapScratch::default();
     let px = Pixel::new(500.0, 400.0);
     assert_eq!(back.map(&px, &mut a), net.map(&px, &mut a));
+    // Edited or mismatched files are refused with the file and the field, not a panic later.
+    let meta = dir.join("mapping.mapping.json");
+    let mut j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&meta).unwrap()).unwrap();
+    j["y_norm"]["std"] = serde_json::json!([1.0, 1.0]);
+    std::fs::write(&meta, j.to_string()).unwrap();
+    let err = MappingNet::load(&dir.join("mapping.bpk")).unwrap_err();
+    assert!(err.contains("mapping.mapping.json") && err.contains("y_norm: expected 3"), "{err}");
+    let meta = dir.join("policy.policy.json");
+    let mut j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&meta).unwrap()).unwrap();
+    j["x_norm"]["mean"] = serde_json::json!([]);
+    std::fs::write(&meta, j.to_string()).unwrap();
+    let err = Policy::load(&dir.join("policy.bpk")).unwrap_err();
+    assert!(err.contains("x_norm: expected"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

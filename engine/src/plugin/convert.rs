@@ -177,13 +177,29 @@ pub fn from_gripper_action(a: wit::GripperAction) -> GripperAction {
     }
 }
 
+/// The most keyframes an expert plan may have.
+pub const MAX_KEYFRAMES: usize = 1000;
+
+/// How far from the robot base a planned TCP may be (metres): far beyond any arm's reach, near
+/// enough that paths through it stay small.
+pub const MAX_REACH_M: f64 = 10.0;
+
 pub fn from_keyframes(k: &[wit::Keyframe]) -> Result<Vec<Keyframe>, Invalid> {
-    if k.is_empty() {
-        return Err("the plan has no keyframes".into());
+    if k.is_empty() || k.len() > MAX_KEYFRAMES {
+        return Err(format!("a plan needs 1 to {MAX_KEYFRAMES} keyframes, found {}", k.len()));
     }
     k.iter()
         .enumerate()
         .map(|(i, f)| {
+            let p = &f.tcp.position;
+            // Finite is not enough: a keyframe a kilometre away would have the drawer and the
+            // follower walk a path of millions of points.
+            if (p.x * p.x + p.y * p.y + p.z * p.z).sqrt() > MAX_REACH_M {
+                return Err(format!(
+                    "keyframe[{i}].tcp.position ({}, {}, {}) is more than {MAX_REACH_M} m from the robot base",
+                    p.x, p.y, p.z
+                ));
+            }
             if !(f.speed.is_finite() && f.speed > 0.0 && f.speed <= 3.0) {
                 return Err(format!("keyframe[{i}].speed must be within (0, 3] m/s, found {}", f.speed));
             }
@@ -228,4 +244,31 @@ pub fn from_pixel(p: &wit::Pixel) -> Pixel {
 
 pub fn pixel(p: &Pixel) -> wit::Pixel {
     wit::Pixel { u: p.u, v: p.v }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn keyframe(x: f64) -> wit::Keyframe {
+        wit::Keyframe {
+            tcp: wit::Pose {
+                position: wit::Vec3 { x, y: 0.7, z: 0.2 },
+                orientation: wit::Quat { x: 1.0, y: 0.0, z: 0.0, w: 0.0 },
+            },
+            gripper: wit::GripperAction::Open,
+            speed: 0.2,
+            dwell: 0.0,
+        }
+    }
+
+    #[test]
+    fn plans_far_away_or_too_long_are_bad_output() {
+        assert_eq!(from_keyframes(&[keyframe(0.1)]).unwrap().len(), 1);
+        let err = from_keyframes(&[keyframe(0.1), keyframe(1e12)]).unwrap_err();
+        assert!(err.contains("keyframe[1].tcp.position") && err.contains("more than 10 m"), "{err}");
+        let err = from_keyframes(&vec![keyframe(0.1); MAX_KEYFRAMES + 1]).unwrap_err();
+        assert!(err.contains("1 to 1000 keyframes, found 1001"), "{err}");
+        assert!(from_keyframes(&[]).unwrap_err().contains("found 0"));
+    }
 }

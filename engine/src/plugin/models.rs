@@ -10,6 +10,17 @@ use crate::learn::{
 /// The most rows one `fit` or `predict` call may pass.
 pub const MAX_ROWS: usize = 1_000_000;
 
+/// The most trainable numbers a plugin's model may have (64 MB of f32; training holds four
+/// times that with gradients and Adam's moments). The plugin's memory cap does not cover
+/// engine-side memory, so these limits do.
+pub const MAX_PARAMETERS: usize = 16_000_000;
+
+/// The most numbers one `predict` may return.
+pub const MAX_OUTPUT_NUMBERS: usize = 16_000_000;
+
+/// The most activation floats one training minibatch may hold (256 MB).
+pub const MAX_BATCH_ACTIVATIONS: usize = 64_000_000;
+
 /// A model held for a plugin.
 #[derive(Debug)]
 pub struct ModelHandle {
@@ -44,16 +55,20 @@ pub enum ModelRequest {
 impl ModelHandle {
     /// Creates a model, or says why it cannot.
     pub fn create(request: ModelRequest, seed: u64) -> Result<Self, String> {
+        let parameters = match &request {
+            ModelRequest::Mlp(c) => c.validate().map(|_| c.parameters())?,
+            ModelRequest::Transformer(c) => c.validate().map(|_| c.parameters())?,
+        };
+        if parameters > MAX_PARAMETERS {
+            return Err(format!("the model has {parameters} parameters; at most {MAX_PARAMETERS} are allowed"));
+        }
         let model = match request {
-            ModelRequest::Mlp(config) => {
-                config.validate()?;
-                Model::Mlp(Box::new(MlpModel {
-                    weights: MlpWeights::init(&config, seed),
-                    x_norm: Standardizer::identity(config.inputs),
-                    y_norm: Standardizer::identity(config.outputs),
-                    config,
-                }))
-            }
+            ModelRequest::Mlp(config) => Model::Mlp(Box::new(MlpModel {
+                weights: MlpWeights::init(&config, seed),
+                x_norm: Standardizer::identity(config.inputs),
+                y_norm: Standardizer::identity(config.outputs),
+                config,
+            })),
             ModelRequest::Transformer(config) => Model::Transformer(Box::new(TransformerModel::new(config, seed)?)),
         };
         Ok(Self { model, seed })
@@ -83,6 +98,14 @@ impl ModelHandle {
         }
         if !(opts.learning_rate.is_finite() && opts.learning_rate > 0.0 && opts.learning_rate < 1.0) {
             return Err(format!("learning-rate must be in (0, 1), found {}", opts.learning_rate));
+        }
+        let per_row = match &self.model {
+            Model::Mlp(m) => m.config.ensemble * m.config.widths().iter().sum::<usize>(),
+            Model::Transformer(t) => t.config().activations_per_row(),
+        };
+        let max_batch = (MAX_BATCH_ACTIVATIONS / per_row.max(1)).max(1);
+        if opts.batch_size.min(rows) > max_batch {
+            return Err(format!("batch-size {} is too large for this model: at most {max_batch}", opts.batch_size));
         }
         let opts = TrainOptions { seed: opts.seed ^ self.seed, ..opts };
         match &mut self.model {
@@ -115,6 +138,12 @@ impl ModelHandle {
     pub fn predict(&self, inputs: &[f32], rows: usize) -> Result<Vec<f32>, String> {
         let (ni, no) = self.row_shape();
         check_rows(inputs, rows, ni, "inputs")?;
+        if rows * no > MAX_OUTPUT_NUMBERS {
+            return Err(format!(
+                "{rows} rows of {no} outputs are {} numbers; at most {MAX_OUTPUT_NUMBERS} a call",
+                rows * no
+            ));
+        }
         match &self.model {
             Model::Mlp(m) => {
                 let MlpModel { weights, x_norm, y_norm, .. } = &**m;
@@ -210,5 +239,20 @@ mod tests {
         assert!(err.contains("NaN"), "{err}");
         let bad = TransformerConfig { heads: 3, ..tf };
         assert!(ModelHandle::create(ModelRequest::Transformer(bad), 0).unwrap_err().contains("multiple of heads"));
+        // Engine-side memory is bounded: the plugin's memory cap does not cover it.
+        let huge = MlpConfig {
+            inputs: 4096,
+            hidden: vec![4096; 16],
+            outputs: 4096,
+            activation: Activation::Relu,
+            ensemble: 64,
+        };
+        let err = ModelHandle::create(ModelRequest::Mlp(huge), 0).unwrap_err();
+        assert!(err.contains("at most 16000000 are allowed"), "{err}");
+        let long = TransformerConfig { inputs: 1, outputs: 1, model_dim: 64, heads: 8, layers: 4, max_length: 1024 };
+        let mut m = ModelHandle::create(ModelRequest::Transformer(long), 0).unwrap();
+        let rows = 64;
+        let err = m.fit(&vec![1.0; rows * 1024], &vec![0.0; rows], rows, TrainOptions { batch_size: 64, ..opts(1) });
+        assert!(err.unwrap_err().contains("batch-size 64 is too large for this model: at most 1"));
     }
 }

@@ -55,3 +55,17 @@ fn render_writes_an_image_of_the_camera_size() {
     assert_eq!(r.code, 1);
     assert!(r.stderr.contains("no task plugin named 'no-such-task'"), "{}", r.stderr);
 }
+
+#[test]
+fn seed_ranges_are_checked_before_they_are_built() {
+    for (seeds, needle) in [
+        ("0..18446744073709551615", "gives 18446744073709551615 seeds; expected 1 to 100000"),
+        ("5..=4", "gives 0 seeds"),
+        ("0..=100000", "gives 100001 seeds"),
+        ("a..b", "expected N, A..B, A..=B or a,b,c"),
+    ] {
+        let r = l2d2(&["expert", "--task", "lift", "--seeds", seeds]);
+        assert_eq!(r.code, 2, "{seeds}: {}", r.stderr);
+        assert!(r.stderr.contains(needle), "{seeds}: {}", r.stderr);
+    }
+}
