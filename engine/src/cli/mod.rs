@@ -6,6 +6,7 @@ mod args;
 mod camera_cmd;
 mod drawing_cmd;
 mod kinematics_cmd;
+mod mapping_cmd;
 mod plugin_args;
 mod plugins_cmd;
 mod reproduce_cmd;
@@ -90,6 +91,9 @@ enum Command {
     Render(sim_cmd::RenderArgs),
     /// Run a task's expert plan in the simulator for some seeds and score it.
     Expert(sim_cmd::ExpertArgs),
+    /// Train the 2D-to-3D mapping f_phi for a camera (from W or recorded pairs) and save it.
+    #[command(subcommand)]
+    Mapping(mapping_cmd::MappingCommand),
     /// Reproduce one of the paper's experiments in the simulator and write a report.
     Reproduce(reproduce_cmd::ReproduceArgs),
     /// Check drawing files.
@@ -115,6 +119,7 @@ pub fn main() -> ExitCode {
         Command::Tasks(a) => sim_cmd::tasks(a, &cli.plugin_args),
         Command::Render(a) => sim_cmd::render(a, &cli.plugin_args),
         Command::Expert(a) => sim_cmd::expert(a, &cli.plugin_args),
+        Command::Mapping(c) => mapping_cmd::run(c),
         Command::Reproduce(a) => reproduce_cmd::reproduce(a, &cli.plugin_args),
         Command::Drawing(c) => drawing_cmd::run(c),
     };

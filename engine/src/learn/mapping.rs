@@ -112,6 +112,17 @@ impl PixelPairs {
         Ok(out)
     }
 
+    /// Splits off every `k`-th pair (k >= 2) as a held-out set: (the rest, held out).
+    pub fn hold_out_every(&self, k: usize) -> (Self, Self) {
+        let (mut rest, mut held) = (Self::default(), Self::default());
+        for (i, (px, p)) in self.pixels.iter().zip(&self.positions).enumerate() {
+            let to = if k >= 2 && i % k == k - 1 { &mut held } else { &mut rest };
+            to.pixels.push(*px);
+            to.positions.push(*p);
+        }
+        (rest, held)
+    }
+
     /// Number of pairs.
     pub fn len(&self) -> usize {
         self.pixels.len()
@@ -142,6 +153,19 @@ pub struct MappingReport {
     /// The linear figure for the same camera, I_loss(C) (Eq. 4); for the PCA-optimal camera
     /// this is lambda_3 / sum(lambda).
     pub i_loss_linear: f64,
+}
+
+/// Position errors of f_phi on a set of pairs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ErrorStats {
+    /// Pairs measured.
+    pub pairs: usize,
+    /// Mean position error, mm.
+    pub mean_mm: f64,
+    /// 95th percentile, mm.
+    pub p95_mm: f64,
+    /// Mean squared error summed over the axes, m^2.
+    pub mean_squared_m2: f64,
 }
 
 /// A trained f_phi: the ensemble and its input/output standardisation.
@@ -241,31 +265,38 @@ impl MappingNet {
     /// camera's linear information loss.
     pub fn evaluate(&self, camera: &Camera, region: &Aabb, n: usize, seed: u64) -> MappingReport {
         let test = PixelPairs::synthetic(camera, region, n, seed ^ 0x7e57);
+        let errors = self.errors_on(&test);
+        let cov = crate::camera::placement::covariance(&test.positions);
+        MappingReport {
+            mean_error_mm: errors.mean_mm,
+            p95_error_mm: errors.p95_mm,
+            i_loss_nonlinear: errors.mean_squared_m2 / cov.trace(),
+            i_loss_linear: crate::camera::information_loss(camera, &test.positions),
+        }
+    }
+
+    /// Reconstruction errors on given pairs (e.g. recorded pairs held out of training).
+    pub fn errors_on(&self, pairs: &PixelPairs) -> ErrorStats {
         let mut scratch = MapScratch::default();
-        let mut errors: Vec<f64> = Vec::with_capacity(test.len());
-        let mut sq = [0.0f64; 3];
-        for (px, p) in test.pixels.iter().zip(&test.positions) {
+        let mut errors: Vec<f64> = Vec::with_capacity(pairs.len());
+        let mut squared = 0.0;
+        for (px, p) in pairs.pixels.iter().zip(&pairs.positions) {
             let (q, _) = self.map(px, &mut scratch);
             let d = q - p;
+            squared += d.norm_squared();
             errors.push(d.norm() * 1000.0);
-            for k in 0..3 {
-                sq[k] += d[k] * d[k];
-            }
         }
         let n = errors.len().max(1) as f64;
-        let cov = crate::camera::placement::covariance(&test.positions);
-        let total_var = cov.trace();
-        let residual: f64 = sq.iter().sum::<f64>() / n;
         errors.sort_by(f64::total_cmp);
         let p95 = errors
             .get(((errors.len() as f64 * 0.95) as usize).min(errors.len().saturating_sub(1)))
             .copied()
             .unwrap_or(f64::NAN);
-        MappingReport {
-            mean_error_mm: errors.iter().sum::<f64>() / n,
-            p95_error_mm: p95,
-            i_loss_nonlinear: residual / total_var,
-            i_loss_linear: crate::camera::information_loss(camera, &test.positions),
+        ErrorStats {
+            pairs: errors.len(),
+            mean_mm: errors.iter().sum::<f64>() / n,
+            p95_mm: p95,
+            mean_squared_m2: squared / n,
         }
     }
 

@@ -120,3 +120,60 @@ fn reproduce_refuses_bad_settings_before_any_work() {
     }
     assert!(!out.join("report.json").exists(), "nothing written");
 }
+
+#[test]
+fn mapping_trains_from_w_or_from_recorded_pairs_and_saves_a_checkpoint() {
+    use l2d2::camera::Projection;
+    let dir = temp_dir("mapping");
+    let out = dir.join("f-phi");
+    let r = l2d2(&["mapping", "train", "--steps", "400", "--ensemble", "2", "--out", out.to_str().unwrap(), "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let j = r.json();
+    assert_eq!(j["data"], "sampled from W");
+    let model = &j["camera_model"];
+    let mean = model["mean_error_mm"].as_f64().unwrap();
+    // The drawing camera cannot see depth: about 10 cm is what the full training reaches.
+    assert!(mean > 20.0 && mean < 160.0, "mean error {mean} mm");
+    assert!(model["i_loss_nonlinear"].as_f64().unwrap() <= model["i_loss_linear"].as_f64().unwrap() + 0.02);
+    let net = l2d2::learn::mapping::MappingNet::load(&out.join("f-phi.bpk")).unwrap();
+    assert_eq!(net.config.ensemble, 2);
+
+    // Recorded pairs of a marker moved over a plane 10 cm above the table: a net trained on
+    // them (and not on W) reconstructs the held-out ones to millimetres.
+    let s = l2d2::scene::Scene::builtin_default();
+    let (_, cam) = s.drawing_camera().unwrap();
+    let (w, z) = (&s.workspace, s.table_top_z + 0.1);
+    let mut csv = String::from("u,v,x,y,z\n# a plane above the table\n");
+    for i in 0..40 {
+        for k in 0..40 {
+            let x = w.min.x + (w.max.x - w.min.x) * (f64::from(i) + 0.5) / 40.0;
+            let y = w.min.y + (w.max.y - w.min.y) * (f64::from(k) + 0.5) / 40.0;
+            if let Projection::InFront { pixel, .. } = cam.project(&nalgebra::Point3::new(x, y, z))
+                && cam.in_image(&pixel)
+            {
+                csv.push_str(&format!("{},{},{x},{y},{z}\n", pixel.u, pixel.v));
+            }
+        }
+    }
+    let pairs = dir.join("plane.csv");
+    std::fs::write(&pairs, &csv).unwrap();
+    let r =
+        l2d2(&["mapping", "train", "--pairs", pairs.to_str().unwrap(), "--steps", "1500", "--ensemble", "2", "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let j = r.json();
+    let held = &j["recorded_held_out"];
+    assert!(held["pairs"].as_u64().unwrap() >= 100);
+    let err = held["mean_mm"].as_f64().unwrap();
+    assert!(err < 15.0, "held-out recorded error {err} mm");
+    assert!(j["checkpoint"].is_null());
+
+    // Bad files are named with the line or pair at fault.
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "u,v,x,y,z\n5000,10,0,0.7,0.1\n").unwrap();
+    let r = l2d2(&["mapping", "train", "--pairs", bad.to_str().unwrap()]);
+    assert_eq!(r.code, 1);
+    assert!(r.stderr.contains("bad.csv") && r.stderr.contains("pair 1 has pixel (5000, 10) outside"), "{}", r.stderr);
+    std::fs::write(&bad, "1,2,3\n").unwrap();
+    let r = l2d2(&["mapping", "train", "--pairs", bad.to_str().unwrap()]);
+    assert!(r.code == 1 && r.stderr.contains("bad.csv:1: expected five"), "{}", r.stderr);
+}
