@@ -57,11 +57,6 @@ pub struct Demonstration {
 /// (the paper's code appended 10).
 pub const ZERO_ACTION_ROWS: usize = 10;
 
-/// Widths of the policy's input and output for `objects` tracked objects.
-pub fn feature_widths(objects: usize) -> (usize, usize) {
-    (7 + 5 * objects, 7)
-}
-
 /// Image size used to scale pixel features to about -1..1.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ImageSize {

@@ -560,9 +560,4 @@ impl Scene {
             found: key.into(),
         })
     }
-
-    /// Where a robot-base-frame height sits relative to the table top.
-    pub fn height_above_table(&self, z: f64) -> f64 {
-        z - self.table_top_z
-    }
 }

@@ -151,6 +151,13 @@ pub enum GripperAction {
     Close,
 }
 
+impl GripperAction {
+    /// The command that keeps a gripper as it is.
+    pub fn holding(closed: bool) -> Self {
+        if closed { Self::Close } else { Self::Open }
+    }
+}
+
 /// A keyframe of an expert plan.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Keyframe {

@@ -22,7 +22,6 @@ pub struct RobotArgs {
 impl RobotArgs {
     fn robot(&self) -> Result<Robot, CliError> {
         let model = match &self.urdf {
-            None if self.tip == "tool0" => RobotModel::ur10(),
             None => RobotModel::from_urdf_str(crate::robot::model::UR10_URDF, &self.tip, "builtin ur10.urdf")
                 .map_err(CliError::domain)?,
             Some(p) => RobotModel::from_urdf_file(p, &self.tip).map_err(CliError::domain)?,

@@ -150,7 +150,7 @@ pub fn render(a: RenderArgs, pa: &PluginArgs) -> CliResult {
     if a.overlay_expert {
         let cell = *env.sim.workcell();
         let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects).map_err(CliError::domain)?;
-        let start = if obs.robot.gripper_closed { GripperAction::Close } else { GripperAction::Open };
+        let start = GripperAction::holding(obs.robot.gripper_closed);
         let mut follower = KeyframeFollower::new(plan.clone(), start, FollowerGains::default());
         let mut path: Vec<Point3<f64>> = vec![Point3::from(obs.robot.tcp.translation.vector)];
         let mut events: Vec<(Point3<f64>, GripperAction)> = Vec::new();

@@ -226,7 +226,7 @@ pub fn teach(
             .collect();
         let cell = *env.sim.workcell();
         let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects)?;
-        let start = if obs.robot.gripper_closed { GripperAction::Close } else { GripperAction::Open };
+        let start = GripperAction::holding(obs.robot.gripper_closed);
         let image =
             ImageRef { id: format!("{task}-{seed}"), width: camera.intrinsics.width, height: camera.intrinsics.height };
         let drawing = draw(&cfg.drawer, camera, image, &obs.robot.tcp, start, &plan, &mut rng)

@@ -178,7 +178,6 @@ impl MlpWeights {
     /// Evaluates every member on one input row; `out` gets `[K][outputs]`. `scratch` is
     /// reused between calls so the loop does not allocate.
     pub fn forward_members(&self, input: &[f32], out: &mut Vec<f32>, scratch: &mut (Vec<f32>, Vec<f32>)) {
-        let widths = self.config.widths();
         let k = self.config.ensemble;
         let n_layers = self.layers.len();
         out.clear();
@@ -187,7 +186,9 @@ impl MlpWeights {
             a.clear();
             a.extend_from_slice(input);
             for (l, (w, bias)) in self.layers.iter().enumerate() {
-                let (ni, no) = (widths[l], widths[l + 1]);
+                // Sizes from the layer itself: no allocation on this per-step path.
+                let no = bias.len() / k;
+                let ni = w.len() / (k * no);
                 b.clear();
                 b.extend_from_slice(&bias[m * no..(m + 1) * no]);
                 dense(a, &w[m * ni * no..(m + 1) * ni * no], b);

@@ -247,11 +247,6 @@ impl Registry {
             )
         })
     }
-
-    /// Names of the plugins of a kind.
-    pub fn names(&self, kind: PluginKind) -> Vec<String> {
-        self.entries.iter().filter(|e| e.manifest.kind == kind).map(|e| e.manifest.name.clone()).collect()
-    }
 }
 
 /// Where the engine's build script put the built plugin components (fixtures included); for

@@ -51,7 +51,7 @@ struct Screen {
 impl Canvas {
     /// A canvas filled with a vertical gradient from `top` to `bottom`.
     pub fn new(width: u32, height: u32, top: [u8; 3], bottom: [u8; 3]) -> Self {
-        let n = (width * height) as usize;
+        let n = width as usize * height as usize;
         let mut color = vec![[0u8; 3]; n];
         for y in 0..height as usize {
             let t = y as f32 / height.max(1) as f32;

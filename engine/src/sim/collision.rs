@@ -117,7 +117,6 @@ pub fn gripper_parts(g: &GripperGeometry, opening: f64) -> [(PPose, Cuboid); 3] 
 pub struct CollisionWorld {
     table_pose: PPose,
     table: Cuboid,
-    table_top_z: f64,
     gripper: GripperGeometry,
     links: Vec<(usize, Vec<(PPose, SharedShape)>)>,
 }
@@ -157,14 +156,13 @@ impl CollisionWorld {
         Self {
             table_pose: to_parry(&scene.table_pose),
             table: Cuboid::new(Vec3::new(h.x as f32, h.y as f32, h.z as f32)),
-            table_top_z: scene.table_top_z,
             gripper: scene.gripper,
             links,
         }
     }
 
     /// How far the gripper (and anything it holds) reaches into the table, m (0 when clear).
-    pub fn gripper_table_depth(&self, tcp: &Pose, opening: f64, held: &[(&ObjectSpec, &ObjectState)]) -> f64 {
+    pub fn gripper_table_depth(&self, tcp: &Pose, opening: f64, specs: &[ObjectSpec], states: &[ObjectState]) -> f64 {
         let tcp_p = to_parry(tcp);
         let mut depth = 0.0f64;
         for (off, cub) in gripper_parts(&self.gripper, opening) {
@@ -172,7 +170,7 @@ impl CollisionWorld {
                 depth = depth.max(-f64::from(c.dist));
             }
         }
-        for (spec, state) in held {
+        for (spec, state) in specs.iter().zip(states).filter(|(_, o)| o.held) {
             let op = to_parry(&state.pose);
             for (off, shape) in object_parts(&spec.shape) {
                 if let Ok(Some(c)) = query::contact(&(op * off), shape.as_ref(), &self.table_pose, &self.table, 0.0) {
@@ -225,10 +223,5 @@ impl CollisionWorld {
             }
         }
         out
-    }
-
-    /// Height of the table top.
-    pub fn table_top_z(&self) -> f64 {
-        self.table_top_z
     }
 }

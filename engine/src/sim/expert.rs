@@ -62,11 +62,6 @@ impl KeyframeFollower {
         self.index >= self.keyframes.len()
     }
 
-    /// The keyframe being approached.
-    pub fn current(&self) -> Option<&Keyframe> {
-        self.keyframes.get(self.index)
-    }
-
     /// The command for this control period, given the TCP pose.
     pub fn action(&mut self, tcp: &Pose) -> Action {
         let Some(k) = self.keyframes.get(self.index).copied() else { return Action::hold(self.gripper) };
@@ -130,7 +125,7 @@ pub fn run_expert_env(env: &mut Env, seed: u64) -> Result<ExpertOutcome, PluginE
     let cell = *env.sim.workcell();
     let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects)?;
     let keyframes = plan.len();
-    let start = if obs.robot.gripper_closed { GripperAction::Close } else { GripperAction::Open };
+    let start = GripperAction::holding(obs.robot.gripper_closed);
     let mut follower = KeyframeFollower::new(plan, start, FollowerGains::default());
     let horizon = env.horizon_steps();
     let mut steps = 0;

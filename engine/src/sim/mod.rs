@@ -265,17 +265,18 @@ impl Sim {
         }
         self.control.step(&self.robot, &mut self.state.q, &twist, dt, &mut self.scratch);
         // Rotation about a point can still dip a corner: lift out along z if it did.
-        let tcp = self.robot.fk_tcp(&self.state.q);
-        let held: Vec<(&ObjectSpec, &ObjectState)> =
-            self.specs.iter().zip(&self.state.objects).filter(|(_, o)| o.held).collect();
-        let depth = self.collision.gripper_table_depth(&tcp, self.state.gripper_opening, &held);
+        let mut tcp = self.robot.fk_tcp(&self.state.q);
+        let depth =
+            self.collision.gripper_table_depth(&tcp, self.state.gripper_opening, &self.specs, &self.state.objects);
         if depth > 1e-4 {
             let up = Twist::new(Vector3::new(0.0, 0.0, (depth + TABLE_CLEARANCE_M) / dt), Vector3::zeros());
             self.control.step(&self.robot, &mut self.state.q, &up, dt, &mut self.scratch);
             self.table_contact = true;
+            tcp = self.robot.fk_tcp(&self.state.q);
         }
         self.state.time += dt;
-        let robot = self.robot_state();
+        let robot =
+            RobotState { tcp, gripper_opening: self.state.gripper_opening, gripper_closed: self.state.gripper_closed };
         carry(&mut self.state.objects, &robot.tcp);
         // Rules, in order; each sees what the previous ones did.
         for r in 0..self.rules.len() {

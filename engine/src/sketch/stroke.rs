@@ -56,8 +56,12 @@ fn fraction_of_index(s: &[f64], i: usize) -> f64 {
     s.get(i).copied().unwrap_or(1.0)
 }
 
-/// Resamples a drawing to `n` points evenly spaced along the stroke and smooths them.
+/// Resamples a drawing to `n` points evenly spaced along the stroke and smooths them. An empty
+/// stroke (only possible for a drawing built without [`Drawing::new`]) gives no points.
 pub fn resample(d: &Drawing, n: usize, smoothing: &Smoothing) -> Resampled {
+    let Some(&last) = d.stroke.last() else {
+        return Resampled { points: Vec::new(), rotations: Vec::new(), closed: Vec::new() };
+    };
     let n = n.max(2);
     let s = arc_fraction(&d.stroke);
     let mut points = Vec::with_capacity(n);
@@ -69,7 +73,7 @@ pub fn resample(d: &Drawing, n: usize, smoothing: &Smoothing) -> Resampled {
             j += 1;
         }
         if j + 1 >= d.stroke.len() {
-            points.push(*d.stroke.last().expect("validated drawings have points"));
+            points.push(last);
             source_index.push((d.stroke.len() - 1) as f64);
             continue;
         }

@@ -108,7 +108,7 @@ pub fn teleoperate(
         let cell = *env.sim.workcell();
         let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects)?;
         let plan = perturb(&plan, profile, rng);
-        let start = if obs.robot.gripper_closed { GripperAction::Close } else { GripperAction::Open };
+        let start = GripperAction::holding(obs.robot.gripper_closed);
         let mut follower =
             KeyframeFollower::new(plan, start, FollowerGains { keyframe_timeout_s: 6.0, ..FollowerGains::default() });
         let mut frames = vec![record(env)];
