@@ -5,7 +5,7 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use l2d2::demo::{DemoState, ImageSize, features};
+use l2d2::demo::{DemoState, EpisodeMemory, ImageSize, features};
 use l2d2::eval::rollout::{RolloutConfig, command};
 use l2d2::learn::mapping::{MappingConfig, MappingNet, PixelPairs};
 use l2d2::learn::policy::{Policy, PolicyConfig, PolicyScratch};
@@ -33,7 +33,14 @@ fn benches(c: &mut Criterion) {
     g.bench_function("mapping_ensemble_5x_2-32-32-3_batch600", |b| {
         b.iter(|| {
             black_box(
-                train(&w, &Dataset { inputs: &x, targets: &y, rows: 6000 }, &LossSpec::mse(3), &opts, |_| {}).unwrap(),
+                train(
+                    &w,
+                    &Dataset { inputs: &x, targets: &y, rows: 6000, bce_weights: None },
+                    &LossSpec::mse(3),
+                    &opts,
+                    |_| {},
+                )
+                .unwrap(),
             )
         })
     });
@@ -42,7 +49,12 @@ fn benches(c: &mut Criterion) {
     let w = MlpWeights::init(&policy, 0);
     let loss = LossSpec { mse_columns: 6, bce_weight: 2.0 };
     g.bench_function("policy_16-128x4-7_batch600", |b| {
-        b.iter(|| black_box(train(&w, &Dataset { inputs: &x, targets: &y, rows: 6000 }, &loss, &opts, |_| {}).unwrap()))
+        b.iter(|| {
+            black_box(
+                train(&w, &Dataset { inputs: &x, targets: &y, rows: 6000, bce_weights: None }, &loss, &opts, |_| {})
+                    .unwrap(),
+            )
+        })
     });
     g.finish();
     let mut scratch = Scratch::default();
@@ -104,7 +116,7 @@ fn benches(c: &mut Criterion) {
                     objects: feats,
                     rule_objects: vec![],
                 };
-                features(&s, image, &mut x);
+                features(&s, &EpisodeMemory::default(), image, &mut x);
                 let a = pol.act(&x, &mut ps);
                 black_box(command(&a, &tcp.rotation, &rot, &cfg))
             })

@@ -7,6 +7,7 @@ use clap::{Args, ValueEnum};
 use super::plugin_args::PluginArgs;
 use super::{CliError, CliResult, print_json};
 use crate::eval::experiment::{ExperimentConfig, run, ticks};
+use crate::method::Method;
 use crate::perception::PerceptionMode;
 use crate::scene::Scene;
 
@@ -28,7 +29,8 @@ pub enum PerceptionArg {
 #[derive(Debug, Args)]
 #[command(after_help = "Examples:\n  \
 l2d2 reproduce --experiment short-horizon --quick --out out/short-horizon\n  \
-l2d2 reproduce --experiment short-horizon --train-seeds 5 --out out/five-seeds")]
+l2d2 reproduce --experiment short-horizon --train-seeds 5 --out out/five-seeds\n  \
+l2d2 reproduce --master-seeds 5 --methods teleop --tasks lift,push,pick-place,scoop,set-table --out out/learner")]
 pub struct ReproduceArgs {
     /// Which experiment.
     #[arg(long, value_enum, default_value = "short-horizon")]
@@ -49,13 +51,22 @@ pub struct ReproduceArgs {
     /// Only these tasks (comma-separated; default: the experiment's, lift and push).
     #[arg(long, value_name = "TASK,...", value_delimiter = ',')]
     tasks: Vec<String>,
+    /// Only these methods, by the paper's names (comma-separated, any case; default: all four,
+    /// L2D2, Teleop, L2D2-D, Teleop-min).
+    #[arg(long, value_name = "METHOD,...", value_delimiter = ',')]
+    methods: Vec<String>,
     /// Members of each policy's ensemble (averaged; default 5). One net steps in 4.5 µs
     /// instead of 16 µs in a rollout, at the cost of the ensemble's smoothing.
     #[arg(long, value_name = "K")]
     ensemble: Option<usize>,
-    /// Master seed.
+    /// Master seed (the first, with --master-seeds).
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Independent repetitions of the whole experiment (new teaching data, training and
+    /// held-out configurations) with master seeds SEED, SEED+1, ...; the report judges claims
+    /// on the spread across them.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    master_seeds: usize,
     /// Worker threads.
     #[arg(long, default_value_t = 2)]
     threads: usize,
@@ -105,6 +116,19 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     if !a.tasks.is_empty() {
         cfg.tasks = a.tasks.clone();
     }
+    if !a.methods.is_empty() {
+        let mut methods = Vec::new();
+        for name in &a.methods {
+            let m = Method::from_name(name).ok_or_else(|| {
+                let known: Vec<&str> = Method::ALL.iter().map(|m| m.label()).collect();
+                CliError::usage(format!("--methods: no method named '{name}' (methods: {})", known.join(", ")))
+            })?;
+            if !methods.contains(&m) {
+                methods.push(m);
+            }
+        }
+        cfg.methods = methods;
+    }
     if let Some(k) = a.ensemble {
         if k == 0 || k > 64 {
             return Err(CliError::usage(format!("--ensemble must be within 1..=64, found {k}")));
@@ -119,6 +143,10 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
         cfg.checkpoints = Some(a.out.join("checkpoints"));
     }
     cfg.seed = a.seed;
+    if a.master_seeds == 0 || a.master_seeds > 100 {
+        return Err(CliError::usage(format!("--master-seeds must be within 1..=100, found {}", a.master_seeds)));
+    }
+    cfg.master_seeds = a.master_seeds;
     let cfg = cfg.labelled();
     std::fs::create_dir_all(&a.out).map_err(|e| CliError::domain(format!("cannot create {}: {e}", a.out.display())))?;
     let opts = pa.options()?;
@@ -129,12 +157,22 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     if a.json {
         return print_json(&report);
     }
-    println!("{} experiment, {} training seed(s), {:.0} s", report.experiment, cfg.train_seeds, report.wall_s);
-    println!("{:<6} {:<11} {:>8} {:>6} {:>5} {:>14}", "task", "method", "success", "sem", "n", "teaching time");
+    println!(
+        "{} experiment, {} master seed(s) x {} training seed(s), {:.0} s",
+        report.experiment, cfg.master_seeds, cfg.train_seeds, report.wall_s
+    );
+    println!(
+        "{:<10} {:<11} {:>8} {:>6} {:>5} {:>20} {:>14}",
+        "task", "method", "success", "sem", "n", "across seeds (95%)", "teaching time"
+    );
     for r in &report.results {
+        let across = match r.across_seeds.ci95 {
+            Some((lo, hi)) => format!("{:.2} [{lo:.2}, {hi:.2}]", r.across_seeds.mean),
+            None => "-".into(),
+        };
         println!(
-            "{:<6} {:<11} {:>8.2} {:>6.2} {:>5} {:>12.0} s",
-            r.task, r.method, r.success_mean, r.success_sem, r.n_rollouts, r.teaching_time_s
+            "{:<10} {:<11} {:>8.2} {:>6.2} {:>5} {:>20} {:>12.0} s",
+            r.task, r.method, r.success_mean, r.success_sem, r.n_rollouts, across, r.teaching_time_s
         );
     }
     println!("report: {}", a.out.join("report.md").display());

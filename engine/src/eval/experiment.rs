@@ -66,8 +66,12 @@ pub struct ExperimentConfig {
     pub points: usize,
     /// Worker threads.
     pub threads: usize,
-    /// Master seed.
+    /// Master seed: the first of `master_seeds` consecutive ones.
     pub seed: u64,
+    /// Independent repetitions of the whole experiment (new teaching data, new training, new
+    /// held-out configurations), master seeds `seed..seed + master_seeds`. Claims are judged
+    /// on the spread across them: the rollouts of one policy are not independent samples.
+    pub master_seeds: usize,
     /// Segmenter plugin for image perception and for the drawings' object centroids.
     pub segmenter: String,
     /// Also evaluate one L2D2 policy with both perception modes.
@@ -102,6 +106,7 @@ impl ExperimentConfig {
             points: 100,
             threads: 2,
             seed: 0,
+            master_seeds: 1,
             segmenter: "color".into(),
             perception_check: true,
             checkpoints: None,
@@ -128,6 +133,17 @@ impl ExperimentConfig {
     }
 }
 
+/// One master seed's figures for one method on one task.
+#[derive(Debug, Clone, Serialize)]
+pub struct SeedResult {
+    /// The master seed.
+    pub seed: u64,
+    /// Mean success over its training seeds and held-out configurations.
+    pub success_mean: f64,
+    /// Mean modelled teaching time over its training seeds, s.
+    pub teaching_time_s: f64,
+}
+
 /// The outcome of one method on one task (all training seeds).
 #[derive(Debug, Clone, Serialize)]
 pub struct MethodResult {
@@ -135,8 +151,10 @@ pub struct MethodResult {
     pub task: String,
     /// Method.
     pub method: Method,
-    /// Every rollout (training seeds x held-out configurations).
+    /// Every rollout (master seeds x training seeds x held-out configurations).
     pub rollouts: Vec<RolloutOutcome>,
+    /// Per master seed, in seed order.
+    pub seeds: Vec<SeedResult>,
     /// Teaching time per training seed, s.
     pub teaching_time_s: Vec<f64>,
     /// Demonstrations used (drawings, physical).
@@ -173,9 +191,10 @@ pub struct ExperimentOutcome {
     pub wall_s: f64,
 }
 
-/// Seeds of the held-out configurations (the same for every method and training seed).
-pub fn eval_seed(i: usize) -> u64 {
-    9_000_000 + i as u64
+/// Seeds of the held-out configurations of master seed `master` (the same for every method
+/// and training seed; master seed 0 keeps the single-seed protocol's configurations).
+pub fn eval_seed(master: u64, i: usize) -> u64 {
+    9_000_000u64.wrapping_add(master.wrapping_mul(10_007)).wrapping_add(i as u64)
 }
 
 fn scene_seed(train_seed: u64, kind: u64, i: usize) -> u64 {
@@ -197,9 +216,12 @@ pub fn teach(
     let specs = env.info().objects.clone();
     let renderer = Renderer::new(scene, *camera);
     let mut segmenter = plugins.segmenter(&cfg.segmenter, ctx)?;
+    // Drawer and operator draw from streams of their own, so a run without the drawing
+    // methods gets the same physical demonstrations as one with them.
     let mut rng = Rng::derive(cfg.seed ^ train_seed, &format!("teach-{task}"));
-    let mut drawings = Vec::with_capacity(cfg.drawings);
-    for i in 0..cfg.drawings {
+    let draws = if cfg.methods.iter().any(Method::uses_drawings) { cfg.drawings } else { 0 };
+    let mut drawings = Vec::with_capacity(draws);
+    for i in 0..draws {
         let seed = scene_seed(train_seed, 1, i);
         let obs = env.reset(seed)?;
         let tracked = tracked_objects(&obs.objects);
@@ -253,8 +275,12 @@ pub fn teach(
             intent: Intent { gripper_points, object_travel_m },
         });
     }
+    let mut rng = Rng::derive(cfg.seed ^ train_seed, &format!("teleoperate-{task}"));
     let mut physical = Vec::with_capacity(cfg.physical_all);
-    for i in 0..cfg.physical_all.max(cfg.physical_few) {
+    // The first `few` are the same whatever else runs.
+    let count =
+        if cfg.methods.contains(&Method::Teleop) { cfg.physical_all.max(cfg.physical_few) } else { cfg.physical_few };
+    for i in 0..count {
         physical.push(teleoperate(&mut env, scene_seed(train_seed, 2, i), &cfg.operator, &mut rng)?);
     }
     Ok(TeachingData { drawings, physical, few: cfg.physical_few })
@@ -300,7 +326,7 @@ fn run_job(
     let data = teach(scene, plugins, task, camera, cfg, train_seed)?;
     tick();
     let mut env = Env::new(scene, plugins, task)?;
-    let obs = env.reset(eval_seed(0))?;
+    let obs = env.reset(eval_seed(cfg.seed, 0))?;
     let specs = env.info().objects.clone();
     let rules = env.info().dynamics.clone();
     let tracked = tracked_objects(&obs.objects);
@@ -349,7 +375,7 @@ fn run_job(
                     );
                     rollout(
                         &mut env,
-                        eval_seed(i),
+                        eval_seed(cfg.seed, i),
                         &trained.policy,
                         &trained.mapping,
                         &mut perception,
@@ -386,7 +412,7 @@ fn run_job(
 
 /// Work units [`run`] reports through its `tick` callback.
 pub fn ticks(cfg: &ExperimentConfig) -> u64 {
-    (cfg.tasks.len() * cfg.train_seeds * (1 + cfg.methods.len())) as u64
+    (cfg.master_seeds.max(1) * cfg.tasks.len() * cfg.train_seeds * (1 + cfg.methods.len())) as u64
 }
 
 /// Runs the experiment; `tick` is called as work completes (see [`ticks`]).
@@ -399,8 +425,14 @@ pub fn run(
     let started = std::time::Instant::now();
     let (camera_name, camera) =
         scene.drawing_camera().map_err(|e| PluginError::invalid("scene", "camera", e.to_string()))?;
-    let jobs: Vec<(String, u64)> =
-        cfg.tasks.iter().flat_map(|t| (0..cfg.train_seeds as u64).map(move |s| (t.clone(), s))).collect();
+    let masters: Vec<u64> = (0..cfg.master_seeds.max(1) as u64).map(|k| cfg.seed.wrapping_add(k)).collect();
+    let jobs: Vec<(u64, String, u64)> = masters
+        .iter()
+        .flat_map(|&m| cfg.tasks.iter().flat_map(move |t| (0..cfg.train_seeds as u64).map(move |s| (m, t.clone(), s))))
+        .collect();
+    // Each master seed is the whole experiment again under its own seed.
+    let per_master: Vec<ExperimentConfig> =
+        masters.iter().map(|&m| ExperimentConfig { seed: m, master_seeds: 1, ..cfg.clone() }).collect();
     let queue = Mutex::new(jobs.clone().into_iter().enumerate().collect::<Vec<_>>());
     let results: Mutex<Vec<(usize, Result<Vec<_>, PluginError>)>> = Mutex::new(Vec::new());
     std::thread::scope(|s| {
@@ -417,9 +449,10 @@ pub fn run(
                 };
                 loop {
                     let next = queue.lock().ok().and_then(|mut q| q.pop());
-                    let Some((k, (task, seed))) = next else { break };
+                    let Some((k, (master, task, seed))) = next else { break };
                     let check = cfg.perception_check && k == 0;
-                    let shared = Shared { scene, plugins: &plugins, camera: &camera, cfg };
+                    let Some(job_cfg) = per_master.iter().find(|c| c.seed == master) else { break };
+                    let shared = Shared { scene, plugins: &plugins, camera: &camera, cfg: job_cfg };
                     let r = run_job(&shared, &task, seed, check, tick);
                     if let Ok(mut all) = results.lock() {
                         all.push((k, r));
@@ -431,10 +464,12 @@ pub fn run(
     let mut done = results.into_inner().map_err(|_| PluginError::invalid("experiment", "run", "a worker panicked"))?;
     done.sort_by_key(|(k, _)| *k);
     let mut per: Vec<MethodResult> = Vec::new();
+    // Per result: (master seed, its rollouts' success, teaching time) of every job.
+    let mut by_seed: Vec<Vec<(u64, Vec<f64>, f64)>> = Vec::new();
     let mut perception_check = None;
     for (k, r) in done {
         let r = r?;
-        let (task, _) = &jobs[k];
+        let (master, task, _) = &jobs[k];
         for j in r {
             let mean_success = super::stats::mean(&j.rollouts.iter().map(|o| o.success).collect::<Vec<_>>());
             if let Some(other) = j.other_perception {
@@ -444,22 +479,31 @@ pub fn run(
                 };
                 perception_check = Some((task.clone(), j.method.label().to_string(), image, projected));
             }
-            match per.iter_mut().find(|m| &m.task == task && m.method == j.method) {
-                Some(m) => {
-                    m.rollouts.extend(j.rollouts);
-                    m.teaching_time_s.push(j.teaching_time_s);
-                    m.diagnostics.extend(j.diagnostics);
+            let slot = match per.iter().position(|m| &m.task == task && m.method == j.method) {
+                Some(i) => i,
+                None => {
+                    per.push(MethodResult {
+                        task: task.clone(),
+                        method: j.method,
+                        rollouts: Vec::new(),
+                        seeds: Vec::new(),
+                        teaching_time_s: Vec::new(),
+                        demonstrations: j.demonstrations,
+                        diagnostics: Vec::new(),
+                    });
+                    by_seed.push(Vec::new());
+                    per.len() - 1
                 }
-                None => per.push(MethodResult {
-                    task: task.clone(),
-                    method: j.method,
-                    rollouts: j.rollouts,
-                    teaching_time_s: vec![j.teaching_time_s],
-                    demonstrations: j.demonstrations,
-                    diagnostics: j.diagnostics.into_iter().collect(),
-                }),
-            }
+            };
+            by_seed[slot].push((*master, j.rollouts.iter().map(|o| o.success).collect(), j.teaching_time_s));
+            let m = &mut per[slot];
+            m.rollouts.extend(j.rollouts);
+            m.teaching_time_s.push(j.teaching_time_s);
+            m.diagnostics.extend(j.diagnostics);
         }
+    }
+    for (m, jobs) in per.iter_mut().zip(&by_seed) {
+        m.seeds = seed_results(&masters, jobs);
     }
     per.sort_by(|a, b| {
         (cfg.tasks.iter().position(|t| t == &a.task), a.method)
@@ -474,6 +518,27 @@ pub fn run(
         perception_check,
         wall_s: started.elapsed().as_secs_f64(),
     })
+}
+
+/// Per master seed (in `masters` order), the mean success over all its jobs' rollouts and
+/// the mean teaching time over its jobs.
+fn seed_results(masters: &[u64], jobs: &[(u64, Vec<f64>, f64)]) -> Vec<SeedResult> {
+    masters
+        .iter()
+        .filter_map(|&seed| {
+            let mine: Vec<&(u64, Vec<f64>, f64)> = jobs.iter().filter(|j| j.0 == seed).collect();
+            if mine.is_empty() {
+                return None;
+            }
+            let success: Vec<f64> = mine.iter().flat_map(|j| j.1.iter().copied()).collect();
+            let times: Vec<f64> = mine.iter().map(|j| j.2).collect();
+            Some(SeedResult {
+                seed,
+                success_mean: super::stats::mean(&success),
+                teaching_time_s: super::stats::mean(&times),
+            })
+        })
+        .collect()
 }
 
 /// f_phi on the drawing camera, the PCA-optimal camera and the worst candidate that still sees
@@ -503,4 +568,29 @@ pub fn mapping_reports(
             Ok(CameraMapping { camera: n, report: net.evaluate(&c, &scene.workspace, 5000, seed) })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn master_seeds_draw_their_own_held_out_configurations() {
+        assert_eq!(eval_seed(0, 3), 9_000_003, "master seed 0 keeps the single-seed protocol");
+        let mut all = std::collections::HashSet::new();
+        for m in 0..50 {
+            for i in 0..100 {
+                assert!(all.insert(eval_seed(m, i)), "master {m} configuration {i} repeats another's");
+            }
+        }
+    }
+
+    #[test]
+    fn seed_results_average_each_master_seed_over_its_jobs() {
+        let jobs = vec![(4, vec![1.0, 0.0], 100.0), (3, vec![1.0], 50.0), (4, vec![1.0, 1.0], 300.0)];
+        let r = seed_results(&[3, 4, 9], &jobs);
+        assert_eq!(r.len(), 2, "seed 9 ran nothing");
+        assert_eq!((r[0].seed, r[0].success_mean, r[0].teaching_time_s), (3, 1.0, 50.0));
+        assert_eq!((r[1].seed, r[1].success_mean, r[1].teaching_time_s), (4, 0.75, 200.0));
+    }
 }

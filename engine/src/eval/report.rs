@@ -7,8 +7,8 @@ use std::path::Path;
 use plotters::prelude::*;
 use serde::Serialize;
 
-use super::experiment::ExperimentOutcome;
-use super::stats::{mean, sem, welch_p};
+use super::experiment::{ExperimentOutcome, SeedResult};
+use super::stats::{Anova, Pairwise, RmAnova, mean, mean_ci, one_way_anova, pairwise_holm, rm_anova, sem, welch_p};
 use crate::method::{Method, ReconstructionDiagnostics};
 use crate::plot::{PlotError, render_png};
 
@@ -29,11 +29,45 @@ pub struct ResultRow {
     pub teaching_time_s: f64,
     /// Mean score of each success segment.
     pub segments: Vec<(String, f64)>,
-    /// Welch's t-test p-value against L2D2 on the same task (absent for L2D2).
+    /// Welch's t-test p-value against L2D2 on the same task over rollouts (absent for L2D2).
+    /// Rollouts of one policy are not independent samples: with several master seeds, judge
+    /// by `p_vs_l2d2_seeds`.
     pub p_vs_l2d2: Option<f64>,
+    /// Per master seed: its mean success and teaching time.
+    pub seeds: Vec<SeedResult>,
+    /// Success across master seeds, each seed's mean one sample.
+    pub across_seeds: AcrossSeeds,
+    /// Holm-adjusted p-value of the post-hoc comparison with L2D2 over master seeds (needs
+    /// two or more seeds; absent for L2D2).
+    pub p_vs_l2d2_seeds: Option<f64>,
     /// For the drawing methods, averaged over training seeds: how much of the drawers'
     /// intent survived reconstruction (with f_phi for L2D2-D, the grounded f_phi' for L2D2).
     pub reconstruction: Option<ReconstructionDiagnostics>,
+}
+
+/// Success across master seeds.
+#[derive(Debug, Clone, Serialize)]
+pub struct AcrossSeeds {
+    /// Master seeds.
+    pub n: usize,
+    /// Mean of the seeds' mean success.
+    pub mean: f64,
+    /// 95% confidence interval of that mean (Student's t over seeds; needs two or more).
+    pub ci95: Option<(f64, f64)>,
+}
+
+/// The paper's tests on one task, over master seeds.
+#[derive(Debug, Clone, Serialize)]
+pub struct TaskTests {
+    /// Task.
+    pub task: String,
+    /// One-way ANOVA of success across methods (each master seed's mean one sample).
+    pub success_anova: Option<Anova>,
+    /// Post-hoc pairwise Welch t-tests of success between methods, Holm-corrected.
+    pub success_pairwise: Vec<Pairwise>,
+    /// Repeated-measures ANOVA of teaching time across methods (a master seed's teachers
+    /// teach with every method), with the Greenhouse-Geisser correction.
+    pub teaching_time_rm_anova: Option<RmAnova>,
 }
 
 /// `report.json`.
@@ -43,6 +77,8 @@ pub struct Report {
     pub experiment: String,
     /// Per task and method.
     pub results: Vec<ResultRow>,
+    /// Per task: the tests across methods over master seeds.
+    pub tests: Vec<TaskTests>,
     /// The drawing camera.
     pub camera: String,
     /// f_phi per camera.
@@ -71,6 +107,7 @@ pub fn report(o: &ExperimentOutcome) -> Report {
         let p = base
             .filter(|_| r.method != Method::L2d2)
             .map(|b| welch_p(&b.rollouts.iter().map(|x| x.success).collect::<Vec<_>>(), &s));
+        let per_seed: Vec<f64> = r.seeds.iter().map(|x| x.success_mean).collect();
         results.push(ResultRow {
             task: r.task.clone(),
             method: r.method.label().into(),
@@ -80,12 +117,53 @@ pub fn report(o: &ExperimentOutcome) -> Report {
             teaching_time_s: mean(&r.teaching_time_s),
             segments,
             p_vs_l2d2: p,
+            seeds: r.seeds.clone(),
+            across_seeds: AcrossSeeds {
+                n: per_seed.len(),
+                mean: mean(&per_seed),
+                ci95: mean_ci(&per_seed, 0.95).map(|(_, lo, hi)| (lo, hi)),
+            },
+            p_vs_l2d2_seeds: None,
             reconstruction: average(&r.diagnostics),
+        });
+    }
+    let mut tests = Vec::new();
+    for task in &o.config.tasks {
+        let rows: Vec<&ResultRow> = results.iter().filter(|r| &r.task == task).collect();
+        let samples: Vec<(String, Vec<f64>)> =
+            rows.iter().map(|r| (r.method.clone(), r.seeds.iter().map(|x| x.success_mean).collect())).collect();
+        let groups: Vec<&[f64]> = samples.iter().map(|(_, v)| v.as_slice()).collect();
+        let named: Vec<(&str, &[f64])> = samples.iter().map(|(n, v)| (n.as_str(), v.as_slice())).collect();
+        // Subjects are master seeds, conditions the methods: only seeds every method ran.
+        let seeds: Vec<u64> = rows.first().map(|r| r.seeds.iter().map(|x| x.seed).collect()).unwrap_or_default();
+        let times: Vec<Vec<f64>> = seeds
+            .iter()
+            .filter_map(|&sd| {
+                rows.iter()
+                    .map(|r| r.seeds.iter().find(|x| x.seed == sd).map(|x| x.teaching_time_s))
+                    .collect::<Option<Vec<f64>>>()
+            })
+            .collect();
+        tests.push(TaskTests {
+            task: task.clone(),
+            success_anova: one_way_anova(&groups),
+            success_pairwise: pairwise_holm(&named),
+            teaching_time_rm_anova: rm_anova(&times),
+        });
+    }
+    for r in results.iter_mut().filter(|r| r.method != Method::L2d2.label()) {
+        let t = tests.iter().find(|t| t.task == r.task);
+        r.p_vs_l2d2_seeds = t.and_then(|t| {
+            t.success_pairwise
+                .iter()
+                .find(|p| (p.a == "L2D2" && p.b == r.method) || (p.b == "L2D2" && p.a == r.method))
+                .map(|p| p.p_holm)
         });
     }
     Report {
         experiment: o.config.experiment.clone(),
         results,
+        tests,
         camera: o.camera.clone(),
         mapping: o.mapping.clone(),
         perception_check: o.perception_check.clone(),
@@ -107,13 +185,96 @@ fn average(d: &[ReconstructionDiagnostics]) -> Option<ReconstructionDiagnostics>
     })
 }
 
+/// The comparison with L2D2: over master seeds (Holm-corrected) when there are two or more,
+/// else over rollouts, which the report flags as not independent.
 fn verdict(r: &ResultRow, base: &ResultRow) -> String {
-    match r.p_vs_l2d2 {
-        Some(p) if p < 0.05 && base.success_mean > r.success_mean => format!("L2D2 better (p = {p:.3})"),
-        Some(p) if p < 0.05 => format!("L2D2 worse (p = {p:.3})"),
-        Some(p) if p.is_finite() => format!("no significant difference (p = {p:.2})"),
+    let (p, over) = if r.across_seeds.n >= 2 { (r.p_vs_l2d2_seeds, "seeds, Holm") } else { (r.p_vs_l2d2, "rollouts") };
+    let base_mean = if r.across_seeds.n >= 2 { base.across_seeds.mean } else { base.success_mean };
+    let mine = if r.across_seeds.n >= 2 { r.across_seeds.mean } else { r.success_mean };
+    match p {
+        Some(p) if p < 0.05 && base_mean > mine => format!("L2D2 better (p = {p:.3}, {over})"),
+        Some(p) if p < 0.05 => format!("L2D2 worse (p = {p:.3}, {over})"),
+        Some(p) if p.is_finite() => format!("no significant difference (p = {p:.2}, {over})"),
         _ => "-".into(),
     }
+}
+
+fn interval(a: &AcrossSeeds) -> String {
+    match a.ci95 {
+        Some((lo, hi)) => format!("{:.2} [{:.2}, {:.2}]", a.mean, lo, hi),
+        None => format!("{:.2} (1 seed)", a.mean),
+    }
+}
+
+fn p_text(p: f64) -> String {
+    if p < 0.001 { "< 0.001".into() } else { format!("{p:.3}") }
+}
+
+/// The across-seed tests of every task, as Markdown.
+fn tests_markdown(r: &Report, s: &mut String) {
+    let seeds = r.results.first().map_or(0, |x| x.across_seeds.n);
+    let _ = writeln!(
+        s,
+        "## Tests across master seeds
+"
+    );
+    if seeds < 2 {
+        let _ = writeln!(
+            s,
+            "One master seed: the tests below need two or more (`--master-seeds N`). The rollouts of one policy share              its teaching data and training, so they are not independent samples and their SEM understates the spread.
+"
+        );
+        return;
+    }
+    let _ = writeln!(
+        s,
+        "Each of the {seeds} master seeds repeats the whole experiment (new teaching data, training and held-out          configurations); its mean success is one sample. One-way ANOVA across methods, then Welch's t-test for each          pair with Holm's correction; teaching time by repeated-measures ANOVA (the seed's teachers teach with every          method) with the Greenhouse-Geisser correction.
+"
+    );
+    for t in &r.tests {
+        match &t.success_anova {
+            Some(a) => {
+                let _ = writeln!(
+                    s,
+                    "- **{}**: success F({:.0}, {:.0}) = {:.2}, p {}, eta^2 = {:.2}.",
+                    t.task,
+                    a.df_between,
+                    a.df_within,
+                    a.f,
+                    p_text(a.p),
+                    a.eta_squared
+                );
+            }
+            None => {
+                let _ = writeln!(s, "- **{}**: success ANOVA not defined (fewer than two methods).", t.task);
+            }
+        }
+        if let Some(a) = &t.teaching_time_rm_anova {
+            let _ = writeln!(
+                s,
+                "  Teaching time F({:.2}, {:.2}) = {:.2}, p(GG) {} (epsilon {:.2}).",
+                a.df1_gg,
+                a.df2_gg,
+                a.f,
+                p_text(a.p_gg),
+                a.epsilon_gg
+            );
+        }
+        for p in &t.success_pairwise {
+            let _ = writeln!(
+                s,
+                "  - {} vs {}: difference {:+.2}, t({:.1}) = {:.2}, p {} (Holm {}).",
+                p.a,
+                p.b,
+                p.mean_diff,
+                p.df,
+                p.t,
+                p_text(p.p),
+                p_text(p.p_holm)
+            );
+        }
+    }
+    let _ = writeln!(s);
 }
 
 /// `report.md`.
@@ -125,7 +286,8 @@ pub fn markdown(r: &Report) -> String {
         s,
         "Simulated UR10 workcell; drawings by a simulated expert drawer on the `{}` camera; physical demonstrations by a \
          simulated tele-operator. {} drawings + {} physical demonstrations for L2D2, {} physical for Teleop; each policy \
-         evaluated on the same {} held-out configurations per task, over {} training seeds. Perception: {}. \
+         evaluated on the same {} held-out configurations per task, over {} training seeds, for each of {} master seeds \
+         (from {}). Perception: {}. \
          Wall-clock time {:.0} s.\n",
         r.camera,
         c.drawings,
@@ -133,34 +295,46 @@ pub fn markdown(r: &Report) -> String {
         c.physical_all,
         c.eval_configs,
         c.train_seeds,
+        c.master_seeds.max(1),
+        c.seed,
         c.perception_label,
         r.wall_s
     );
-    let _ = writeln!(s, "## Success (mean +- SEM over rollouts)\n");
-    let _ = writeln!(s, "| task | method | success | n | segments | teaching time (model) | vs L2D2 |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "## Success\n");
+    let _ = writeln!(
+        s,
+        "Over rollouts: mean +- SEM. Across master seeds: the mean of the seeds' means and its 95% confidence interval.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| task | method | success (rollouts) | n | across seeds | segments | teaching time (model) | vs L2D2 |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
     for row in &r.results {
         let base = r.results.iter().find(|b| b.task == row.task && b.method == "L2D2");
         let segs = row.segments.iter().map(|(n, v)| format!("{n} {v:.2}")).collect::<Vec<_>>().join(", ");
         let _ = writeln!(
             s,
-            "| {} | {} | {:.2} +- {:.2} | {} | {} | {:.0} s | {} |",
+            "| {} | {} | {:.2} +- {:.2} | {} | {} | {} | {:.0} s | {} |",
             row.task,
             row.method,
             row.success_mean,
             row.success_sem,
             row.n_rollouts,
+            interval(&row.across_seeds),
             segs,
             row.teaching_time_s,
             base.map(|b| if row.method == "L2D2" { "-".to_string() } else { verdict(row, b) }).unwrap_or_default()
         );
     }
     let _ = writeln!(s, "\n![success](success.png)\n\n![teaching time](teaching_time.png)\n");
+    tests_markdown(r, &mut s);
     let _ = writeln!(s, "## What the paper found, and what this run shows\n");
     let _ = writeln!(
         s,
         "The paper found L2D2 as good as Teleop on both tasks, better than L2D2-D on both, and better than Teleop-min on \
-         Lift. Here (Welch's t-test over rollouts, p < 0.05 counts as a difference):\n"
+         Lift. Here (p < 0.05 counts as a difference; over master seeds with Holm's correction when there are two or \
+         more, else Welch's t-test over rollouts):\n"
     );
     for task in &c.tasks {
         let get = |m: &str| r.results.iter().find(|x| &x.task == task && x.method == m);

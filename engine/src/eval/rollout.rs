@@ -4,7 +4,7 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::demo::{DemoState, ImageSize, features};
+use crate::demo::{DemoState, EpisodeMemory, ImageSize, features};
 use crate::learn::mapping::MappingNet;
 use crate::learn::policy::{Policy, PolicyScratch};
 use crate::perception::Perception;
@@ -77,6 +77,7 @@ pub fn rollout(
     let mut scratch = PolicyScratch::default();
     let mut x = Vec::new();
     let mut robot = obs.robot;
+    let mut memory = EpisodeMemory::default();
     for _ in 0..horizon {
         let st = env.sim.state();
         perception.observe(&st.q, st.gripper_opening, &specs, &st.objects)?;
@@ -89,7 +90,8 @@ pub fn rollout(
             objects,
             rule_objects: Vec::new(),
         };
-        features(&state, image, &mut x);
+        memory.observe(&state);
+        features(&state, &memory, image, &mut x);
         let out = policy.act(&x, &mut scratch);
         let a = command(&out, &robot.tcp.rotation, &rotation, cfg);
         env.advance(&a)?;

@@ -210,8 +210,13 @@ impl MappingNet {
             learning_rate: config.learning_rate,
             seed,
         };
-        let (w, _) =
-            train(&init, &Dataset { inputs: &x, targets: &y, rows: pairs.len() }, &LossSpec::mse(3), &opts, |_| {})?;
+        let (w, _) = train(
+            &init,
+            &Dataset { inputs: &x, targets: &y, rows: pairs.len(), bce_weights: None },
+            &LossSpec::mse(3),
+            &opts,
+            |_| {},
+        )?;
         Ok(Self {
             config: config.clone(),
             x_norm,
@@ -237,8 +242,13 @@ impl MappingNet {
             learning_rate: self.config.fine_tune_learning_rate,
             seed: seed ^ 0xf1e7,
         };
-        let (w2, _) =
-            train(w, &Dataset { inputs: &x, targets: &y, rows: pairs.len() }, &LossSpec::mse(3), &opts, |_| {})?;
+        let (w2, _) = train(
+            w,
+            &Dataset { inputs: &x, targets: &y, rows: pairs.len(), bce_weights: None },
+            &LossSpec::mse(3),
+            &opts,
+            |_| {},
+        )?;
         Ok(Self { weights: Some(w2), ..self.clone() })
     }
 

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use super::{
     Activation, Dataset, LossSpec, MlpConfig, MlpWeights, Scratch, Standardizer, TrainOptions, TrainReport, train,
 };
-use crate::demo::Rows;
+use crate::demo::{RowOptions, Rows};
 
 /// Shape and training of the policy.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -28,6 +28,21 @@ pub struct PolicyConfig {
     pub learning_rate: f64,
     /// Weight of the gripper's cross-entropy against the squared error (the paper's code: 2).
     pub gripper_weight: f32,
+    /// Demonstration steps the action looks ahead (see [`Rows::push`]); the policy's motion
+    /// is divided by this, one step's worth. 1 is the paper's next-state difference.
+    #[serde(default = "one")]
+    pub lookahead: usize,
+    /// Standard deviation of the TCP perturbation of extra training rows, m (see
+    /// [`Rows::push`]).
+    #[serde(default)]
+    pub perturbation_m: f64,
+    /// Perturbed copies of each training row.
+    #[serde(default)]
+    pub perturbed_copies: usize,
+}
+
+fn one() -> usize {
+    1
 }
 
 impl Default for PolicyConfig {
@@ -39,6 +54,9 @@ impl Default for PolicyConfig {
             batch_size: 256,
             learning_rate: 1e-3,
             gripper_weight: 2.0,
+            lookahead: 5,
+            perturbation_m: 0.008,
+            perturbed_copies: 2,
         }
     }
 }
@@ -76,6 +94,32 @@ pub struct PolicyScratch {
     mlp: Scratch,
 }
 
+impl PolicyConfig {
+    /// How demonstrations become this policy's rows; `seed` seeds the perturbations.
+    pub fn rows(&self, seed: u64) -> RowOptions {
+        RowOptions {
+            lookahead: self.lookahead.max(1),
+            perturbation_m: self.perturbation_m,
+            perturbed_copies: self.perturbed_copies,
+            seed,
+        }
+    }
+
+    /// Checks the settings a user can change.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.lookahead == 0 || self.lookahead > 100 {
+            return Err(format!("policy lookahead must be within 1..=100 steps, found {}", self.lookahead));
+        }
+        if !(0.0..=0.1).contains(&self.perturbation_m) {
+            return Err(format!("policy perturbation must be within 0..=0.1 m, found {}", self.perturbation_m));
+        }
+        if self.perturbed_copies > 16 {
+            return Err(format!("policy perturbed copies must be at most 16, found {}", self.perturbed_copies));
+        }
+        Ok(())
+    }
+}
+
 impl Policy {
     /// Trains a policy on `rows` from scratch (fitting the standardisation to them).
     pub fn train(
@@ -87,6 +131,7 @@ impl Policy {
         if rows.rows == 0 {
             return Err("no demonstration rows to train the policy on".into());
         }
+        config.validate()?;
         let inputs = rows.inputs.len() / rows.rows;
         let x_norm = Standardizer::fit(&rows.inputs, inputs, &[]);
         let y_norm = Standardizer::fit(&rows.targets, 7, &[6]);
@@ -130,7 +175,18 @@ impl Policy {
             seed: seed ^ 0xb0c1,
         };
         let loss = LossSpec { mse_columns: 6, bce_weight: self.config.gripper_weight };
-        let (w2, report) = train(w, &Dataset { inputs: &x, targets: &y, rows: rows.rows }, &loss, &opts, progress)?;
+        let (w2, report) = train(
+            w,
+            &Dataset {
+                inputs: &x,
+                targets: &y,
+                rows: rows.rows,
+                bce_weights: (rows.gripper_weights.len() == rows.rows).then_some(&rows.gripper_weights[..]),
+            },
+            &loss,
+            &opts,
+            progress,
+        )?;
         Ok((Self { weights: Some(w2), ..self.clone() }, report))
     }
 
@@ -144,9 +200,10 @@ impl Policy {
         w.predict(&scratch.x, &mut scratch.y, None, &mut scratch.mlp);
         self.y_norm.invert(&mut scratch.y);
         let y = scratch.y;
+        let per_step = 1.0 / self.config.lookahead.max(1) as f64;
         PolicyAction {
-            displacement: [f64::from(y[0]), f64::from(y[1]), f64::from(y[2])],
-            rotation: [f64::from(y[3]), f64::from(y[4]), f64::from(y[5])],
+            displacement: [0, 1, 2].map(|k| f64::from(y[k]) * per_step),
+            rotation: [3, 4, 5].map(|k| f64::from(y[k]) * per_step),
             close_probability: 1.0 / (1.0 + (-f64::from(y[6])).exp()),
         }
     }

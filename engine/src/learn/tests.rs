@@ -32,8 +32,14 @@ fn ensemble_fits_a_known_function_and_plain_inference_matches_burn() {
     let (xs, ys) = data(2000, 1);
     let w0 = MlpWeights::init(&cfg(3), 7);
     let opts = TrainOptions { steps: 1500, batch_size: 200, learning_rate: 3e-3, seed: 1 };
-    let (w, report) =
-        train(&w0, &Dataset { inputs: &xs, targets: &ys, rows: 2000 }, &LossSpec::mse(3), &opts, |_| {}).unwrap();
+    let (w, report) = train(
+        &w0,
+        &Dataset { inputs: &xs, targets: &ys, rows: 2000, bce_weights: None },
+        &LossSpec::mse(3),
+        &opts,
+        |_| {},
+    )
+    .unwrap();
     assert!(report.final_loss < 0.01, "loss {}", report.final_loss);
     // Held-out error.
     let (tx, ty) = data(500, 2);
@@ -71,7 +77,7 @@ fn training_is_deterministic_and_checkpoints_round_trip() {
     let (xs, ys) = data(300, 3);
     let w0 = MlpWeights::init(&cfg(2), 5);
     let opts = TrainOptions { steps: 60, batch_size: 50, learning_rate: 1e-3, seed: 9 };
-    let d = Dataset { inputs: &xs, targets: &ys, rows: 300 };
+    let d = Dataset { inputs: &xs, targets: &ys, rows: 300, bce_weights: None };
     let (a, _) = train(&w0, &d, &LossSpec::mse(3), &opts, |_| {}).unwrap();
     let (b, _) = train(&w0, &d, &LossSpec::mse(3), &opts, |_| {}).unwrap();
     assert_eq!(a, b, "same seed, same weights");
@@ -100,7 +106,7 @@ fn bce_columns_learn_a_binary_target() {
     let opts = TrainOptions { steps: 800, batch_size: 100, learning_rate: 1e-2, seed: 2 };
     let (w, _) = train(
         &MlpWeights::init(&c, 1),
-        &Dataset { inputs: &xs, targets: &ys, rows: 1000 },
+        &Dataset { inputs: &xs, targets: &ys, rows: 1000, bce_weights: None },
         &LossSpec { mse_columns: 1, bce_weight: 2.0 },
         &opts,
         |_| {},

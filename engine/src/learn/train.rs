@@ -56,6 +56,9 @@ pub struct Dataset<'a> {
     pub targets: &'a [f32],
     /// Rows.
     pub rows: usize,
+    /// Per-row weights of the cross-entropy columns (`rows` long), e.g. 0 for rows that
+    /// should teach the other outputs only; `None` weighs every row 1.
+    pub bce_weights: Option<&'a [f32]>,
 }
 
 /// Trains `weights` on `data` and returns the new weights. `progress` is called with the
@@ -82,7 +85,10 @@ pub fn train(
             data.targets.len()
         ));
     }
-    if data.inputs.iter().chain(data.targets).any(|v| !v.is_finite()) {
+    if data.bce_weights.is_some_and(|w| w.len() != data.rows) {
+        return Err(format!("{} rows need {} cross-entropy weights", data.rows, data.rows));
+    }
+    if data.inputs.iter().chain(data.targets).chain(data.bce_weights.unwrap_or(&[])).any(|v| !v.is_finite()) {
         return Err("training data holds NaN or infinite values".into());
     }
     if loss.mse_columns > no {
@@ -97,6 +103,12 @@ pub fn train(
     let mut cursor = vec![0usize; k];
     let mut xs = vec![0f32; k * b * ni];
     let mut ys = vec![0f32; k * b * no];
+    let mut ws = vec![1f32; k * b];
+    // Weighted rows keep the cross-entropy's overall weight: divide by the mean weight.
+    let w_scale = data.bce_weights.map_or(1.0, |w| {
+        let m = w.iter().map(|&v| f64::from(v)).sum::<f64>() / w.len().max(1) as f64;
+        if m > 0.0 { (1.0 / m) as f32 } else { 0.0 }
+    });
     let tail = (opts.steps / 20).max(1);
     let mut tail_loss = 0.0;
     let mut tail_n = 0usize;
@@ -113,6 +125,9 @@ pub fn train(
                 let dst = member * b + r;
                 xs[dst * ni..(dst + 1) * ni].copy_from_slice(&data.inputs[row * ni..(row + 1) * ni]);
                 ys[dst * no..(dst + 1) * no].copy_from_slice(&data.targets[row * no..(row + 1) * no]);
+                if let Some(w) = data.bce_weights {
+                    ws[dst] = w[row] * w_scale;
+                }
             }
         }
         let x = Tensor::<3>::from_data(TensorData::new(xs.clone(), [k, b, ni]), &device);
@@ -134,7 +149,13 @@ pub fn train(
         if m < no {
             let z = pred.slice(s![.., .., m..no]);
             let t = y.slice(s![.., .., m..no]);
-            let bce = (z.clone() - z.clone() * t - log_sigmoid(z)).mean();
+            let per = z.clone() - z.clone() * t - log_sigmoid(z);
+            let bce = if data.bce_weights.is_some() {
+                let w = Tensor::<3>::from_data(TensorData::new(ws.clone(), [k, b, 1]), &device);
+                (per * w).mean()
+            } else {
+                per.mean()
+            };
             total = total + bce * (scale * loss.bce_weight * (no - m) as f32 / no as f32);
         }
         if step + tail >= opts.steps {

@@ -50,6 +50,16 @@ impl Method {
             Method::TeleopMin => "Teleop-min",
         }
     }
+
+    /// Looks a method up by its paper name, ignoring case (`l2d2`, `L2D2-D`, `teleop-min`).
+    pub fn from_name(name: &str) -> Option<Method> {
+        Self::ALL.into_iter().find(|m| m.label().eq_ignore_ascii_case(name.trim()))
+    }
+
+    /// Whether the method learns from drawings.
+    pub fn uses_drawings(&self) -> bool {
+        matches!(self, Method::L2d2 | Method::L2d2Drawings)
+    }
 }
 
 /// One drawing with what perception found in its image.
@@ -271,7 +281,8 @@ impl Context<'_> {
         match method {
             Method::L2d2Drawings => {
                 let demos = self.aggregate(&data.drawings, self.mapping)?;
-                let (policy, _) = Policy::train(&Rows::of(&demos, image), cfg, seed, |_| {}).map_err(err)?;
+                let (policy, _) =
+                    Policy::train(&Rows::of(&demos, image, &cfg.rows(seed)), cfg, seed, |_| {}).map_err(err)?;
                 Ok(Trained {
                     policy,
                     mapping: self.mapping.clone(),
@@ -283,7 +294,8 @@ impl Context<'_> {
             Method::Teleop | Method::TeleopMin => {
                 let demos_src = if method == Method::Teleop { &data.physical[..] } else { few };
                 let demos = self.physical(demos_src, self.mapping)?;
-                let (policy, _) = Policy::train(&Rows::of(&demos, image), cfg, seed, |_| {}).map_err(err)?;
+                let (policy, _) =
+                    Policy::train(&Rows::of(&demos, image, &cfg.rows(seed)), cfg, seed, |_| {}).map_err(err)?;
                 Ok(Trained {
                     policy,
                     mapping: self.mapping.clone(),
@@ -301,9 +313,16 @@ impl Context<'_> {
                 // The paper's code spent about 40% of its updates fine-tuning on the physical
                 // data (500 epochs at minibatch 128 after 1000 epochs at N/10), same rate.
                 let stage1 = PolicyConfig { steps: cfg.steps * 3 / 5, ..cfg.clone() };
-                let (theta1, _) = Policy::train(&Rows::of(&drawn, image), &stage1, seed, |_| {}).map_err(err)?;
+                let (theta1, _) =
+                    Policy::train(&Rows::of(&drawn, image, &cfg.rows(seed)), &stage1, seed, |_| {}).map_err(err)?;
                 let (theta2, _) = theta1
-                    .fine_tune(&Rows::of(&physical, image), cfg.steps - stage1.steps, cfg.learning_rate, seed, |_| {})
+                    .fine_tune(
+                        &Rows::of(&physical, image, &cfg.rows(seed ^ 1)),
+                        cfg.steps - stage1.steps,
+                        cfg.learning_rate,
+                        seed,
+                        |_| {},
+                    )
                     .map_err(err)?;
                 Ok(Trained {
                     policy: theta2,

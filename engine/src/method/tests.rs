@@ -8,7 +8,7 @@ use std::sync::Arc;
 use nalgebra::{Point3, Vector3};
 
 use crate::camera::Pixel;
-use crate::demo::{DemoState, Demonstration, ImageSize, ObjectFeature, Rows, Source, ZERO_ACTION_ROWS};
+use crate::demo::{DemoState, Demonstration, ImageSize, ObjectFeature, RowOptions, Rows, Source, ZERO_ACTION_ROWS};
 use crate::learn::mapping::{MapScratch, MappingConfig, MappingNet, PixelPairs};
 use crate::learn::policy::{Policy, PolicyConfig, PolicyScratch};
 use crate::plugin::{Plugins, PluginsOptions};
@@ -142,7 +142,8 @@ fn aggregation_of_a_hand_made_drawing() {
     assert!((cube_end - c).norm() < 0.03, "cube ends with the gripper near C: {cube_end}");
     assert!((demo.states[5].objects[0].position - cube_start).norm() < 1e-9, "before the grasp the cube stays put");
     // Rows: actions are state differences, then ten zero actions.
-    let rows = Rows::of(std::slice::from_ref(&demo), ImageSize { width: 1080.0, height: 810.0 });
+    let rows =
+        Rows::of(std::slice::from_ref(&demo), ImageSize { width: 1080.0, height: 810.0 }, &RowOptions::next_state());
     assert_eq!(rows.rows, 20 + ZERO_ACTION_ROWS);
     let t = &rows.targets;
     for k in 0..20 {
@@ -190,9 +191,16 @@ fn toy_demos() -> Vec<Demonstration> {
 #[test]
 fn behaviour_cloning_fits_a_small_dataset_and_checkpoints_round_trip() {
     let image = ImageSize { width: 1080.0, height: 810.0 };
-    let rows = Rows::of(&toy_demos(), image);
-    let cfg =
-        PolicyConfig { hidden: vec![64, 64], ensemble: 2, steps: 1500, batch_size: 64, ..PolicyConfig::default() };
+    let cfg = PolicyConfig {
+        hidden: vec![64, 64],
+        ensemble: 2,
+        steps: 1500,
+        batch_size: 64,
+        lookahead: 1,
+        perturbed_copies: 0,
+        ..PolicyConfig::default()
+    };
+    let rows = Rows::of(&toy_demos(), image, &cfg.rows(0));
     let (policy, report) = Policy::train(&rows, &cfg, 3, |_| {}).unwrap();
     assert!(report.final_loss < 0.05, "loss {}", report.final_loss);
     let mut sc = PolicyScratch::default();

@@ -119,7 +119,7 @@ impl ModelHandle {
                 y_norm.apply(&mut y);
                 let (w, report) = train(
                     weights,
-                    &Dataset { inputs: &x, targets: &y, rows },
+                    &Dataset { inputs: &x, targets: &y, rows, bce_weights: None },
                     &LossSpec::mse(config.outputs),
                     &opts,
                     |_| {},

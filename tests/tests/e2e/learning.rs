@@ -103,6 +103,84 @@ fn bad_drawings_are_rejected_with_the_field() {
 }
 
 #[test]
+fn behaviour_cloning_masters_a_three_stage_task_from_sixty_physical_demonstrations() {
+    // Pick-and-place needs a precise grasp, a carry and a release in the bin: the learner
+    // before the lookahead, the perturbed copies and the memory of gripper changes reached
+    // 0.84 here (0.32 on set-table).
+    let out = temp_dir("repro-pick");
+    let r = l2d2(&[
+        "reproduce",
+        "--methods",
+        "teleop",
+        "--tasks",
+        "pick-place",
+        "--train-seeds",
+        "1",
+        "--perception",
+        "projected",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let j: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    let row = &j["results"][0];
+    assert_eq!(row["method"], "Teleop");
+    let s = row["success_mean"].as_f64().unwrap();
+    assert!(s >= 0.9, "Teleop on pick-place: {s} over 10 held-out configurations");
+}
+
+#[test]
+fn master_seeds_are_independent_samples_and_the_report_tests_across_them() {
+    let out = temp_dir("repro-seeds");
+    let r = l2d2(&[
+        "reproduce",
+        "--quick",
+        "--methods",
+        "teleop,TELEOP-MIN",
+        "--tasks",
+        "lift",
+        "--train-seeds",
+        "1",
+        "--master-seeds",
+        "3",
+        "--seed",
+        "5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let results = j["results"].as_array().unwrap();
+    let methods: Vec<&str> = results.iter().map(|r| r["method"].as_str().unwrap()).collect();
+    assert_eq!(methods, ["Teleop", "Teleop-min"], "only the methods asked for, in report order");
+    for r in results {
+        assert_eq!(r["n_rollouts"], 30, "3 master seeds x 1 training seed x 10 configurations");
+        let seeds: Vec<u64> = r["seeds"].as_array().unwrap().iter().map(|s| s["seed"].as_u64().unwrap()).collect();
+        assert_eq!(seeds, [5, 6, 7]);
+        let per: Vec<f64> =
+            r["seeds"].as_array().unwrap().iter().map(|s| s["success_mean"].as_f64().unwrap()).collect();
+        let mean = per.iter().sum::<f64>() / 3.0;
+        assert!((r["across_seeds"]["mean"].as_f64().unwrap() - mean).abs() < 1e-12);
+        assert!((r["success_mean"].as_f64().unwrap() - mean).abs() < 1e-9, "equal seeds: the means agree");
+        let ci = r["across_seeds"]["ci95"].as_array().unwrap();
+        let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+        assert!(lo <= mean && mean <= hi, "{lo} <= {mean} <= {hi}");
+    }
+    assert!(results[1]["p_vs_l2d2_seeds"].is_null(), "no L2D2 in this run");
+    let t = &j["tests"][0];
+    assert_eq!(t["task"], "lift");
+    assert_eq!(t["success_anova"]["df_between"], 1.0);
+    assert_eq!(t["success_anova"]["df_within"], 4.0);
+    assert_eq!(t["success_pairwise"].as_array().unwrap().len(), 1);
+    assert_eq!(t["teaching_time_rm_anova"]["df1"], 1.0);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("## Tests across master seeds"), "{md}");
+    assert!(md.contains("Teleop vs Teleop-min"), "{md}");
+}
+
+#[test]
 fn reproduce_refuses_bad_settings_before_any_work() {
     let out = temp_dir("repro-bad");
     let dir = out.to_str().unwrap();
@@ -111,6 +189,11 @@ fn reproduce_refuses_bad_settings_before_any_work() {
         (vec!["--train-seeds", "0"], "--train-seeds must be within 1..=100, found 0"),
         (vec!["--threads", "0"], "--threads must be within 1..=64, found 0"),
         (vec!["--camera", "nowhere"], "no candidate named 'nowhere' (candidates: "),
+        (
+            vec!["--methods", "teleop,nope"],
+            "--methods: no method named 'nope' (methods: L2D2, Teleop, L2D2-D, Teleop-min)",
+        ),
+        (vec!["--master-seeds", "0"], "--master-seeds must be within 1..=100, found 0"),
     ] {
         let mut all = vec!["reproduce", "--experiment", "short-horizon", "--quick", "--out", dir];
         all.extend(args.iter().copied());
