@@ -91,7 +91,8 @@ fn benches(c: &mut Criterion) {
     let tcp = scene.robot.fk_tcp(&scene.home);
     let image = ImageSize { width: 1080.0, height: 810.0 };
     for k in [1usize, 5] {
-        let mlp = MlpConfig { inputs: 12, ensemble: k, ..policy.clone() };
+        // The features of one object: 8 + 8.
+        let mlp = MlpConfig { inputs: 16, ensemble: k, ..policy.clone() };
         let pc = PolicyConfig { hidden: mlp.hidden.clone(), ensemble: k, ..PolicyConfig::default() };
         let pol = Policy {
             config: pc,

@@ -14,7 +14,8 @@ use crate::rng::Rng;
 use crate::world::{ObjectSpec, ObjectState};
 
 /// How object features are obtained.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum PerceptionMode {
     /// Render the image (at `width` pixels across) every `every_steps` control steps and run
     /// the segmenter on it.

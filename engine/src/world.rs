@@ -183,7 +183,7 @@ pub struct Frame {
 }
 
 /// The score of one success segment.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct SegmentScore {
     /// Segment name.
     pub name: String,

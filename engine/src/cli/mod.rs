@@ -9,6 +9,7 @@ mod kinematics_cmd;
 mod mapping_cmd;
 mod plugin_args;
 mod plugins_cmd;
+mod report_cmd;
 mod reproduce_cmd;
 mod sim_cmd;
 
@@ -96,6 +97,9 @@ enum Command {
     Mapping(mapping_cmd::MappingCommand),
     /// Reproduce one of the paper's experiments in the simulator and write a report.
     Reproduce(reproduce_cmd::ReproduceArgs),
+    /// Combine the partial reports of a sharded reproduction into one report.
+    #[command(subcommand)]
+    Report(report_cmd::ReportCommand),
     /// Check drawing files.
     #[command(subcommand)]
     Drawing(drawing_cmd::DrawingCommand),
@@ -121,6 +125,7 @@ pub fn main() -> ExitCode {
         Command::Expert(a) => sim_cmd::expert(a, &cli.plugin_args),
         Command::Mapping(c) => mapping_cmd::run(c),
         Command::Reproduce(a) => reproduce_cmd::reproduce(a, &cli.plugin_args),
+        Command::Report(c) => report_cmd::run(c),
         Command::Drawing(c) => drawing_cmd::run(c),
     };
     match result {

@@ -6,7 +6,9 @@ use clap::{Args, ValueEnum};
 
 use super::plugin_args::PluginArgs;
 use super::{CliError, CliResult, print_json};
-use crate::eval::experiment::{ExperimentConfig, run, ticks};
+use crate::eval::experiment::{
+    ExperimentConfig, PARTIAL_VERSION, PartialReport, Shard, jobs, mapping_reports, run, run_jobs, ticks,
+};
 use crate::method::Method;
 use crate::perception::PerceptionMode;
 use crate::scene::Scene;
@@ -51,14 +53,25 @@ pub struct ReproduceArgs {
     /// Only these tasks (comma-separated; default: the experiment's, lift and push).
     #[arg(long, value_name = "TASK,...", value_delimiter = ',')]
     tasks: Vec<String>,
-    /// Only these methods, by the paper's names (comma-separated, any case; default: all four,
-    /// L2D2, Teleop, L2D2-D, Teleop-min).
+    /// Only these methods, by name (comma-separated, any case; default: the paper's four,
+    /// L2D2, Teleop, L2D2-D, Teleop-min). L2D2-S adds stage-aware grounding (beyond the paper).
     #[arg(long, value_name = "METHOD,...", value_delimiter = ',')]
     methods: Vec<String>,
     /// Members of each policy's ensemble (averaged; default 5). One net steps in 4.5 µs
     /// instead of 16 µs in a rollout, at the cost of the ensemble's smoothing.
     #[arg(long, value_name = "K")]
     ensemble: Option<usize>,
+    /// Demonstration steps (60 ms each) the policy's action looks ahead (default 5; 1 is the
+    /// paper's next-state difference).
+    #[arg(long, value_name = "K")]
+    lookahead: Option<usize>,
+    /// TCP-perturbed copies of each training row that aim back at its target (default 2; 0
+    /// turns them off).
+    #[arg(long, value_name = "N")]
+    perturbed_copies: Option<usize>,
+    /// Standard deviation of those perturbations, m (default 0.008).
+    #[arg(long, value_name = "M")]
+    perturbation: Option<f64>,
     /// Master seed (the first, with --master-seeds).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -80,9 +93,20 @@ pub struct ReproduceArgs {
     /// Also save every trained policy and mapping under DIR/checkpoints.
     #[arg(long)]
     checkpoints: bool,
+    /// Run only shard I of N of the jobs (master seed x task x training seed; 0 <= I < N) and
+    /// write DIR/partial.json for `l2d2 report merge`: one array task of a Slurm, Kubernetes
+    /// or Ray job each.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
     /// Print report.json to stdout too.
     #[arg(long)]
     json: bool,
+}
+
+/// Progress units of one shard: its jobs' share of [`ticks`].
+fn shard_ticks(cfg: &ExperimentConfig, shard: Shard) -> u64 {
+    let mine = (0..jobs(cfg).len()).filter(|k| shard.has(*k)).count();
+    (mine * (1 + cfg.methods.len())) as u64
 }
 
 pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
@@ -135,6 +159,18 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
         }
         cfg.policy.ensemble = k;
     }
+    if let Some(k) = a.lookahead {
+        cfg.policy.lookahead = k;
+    }
+    if let Some(n) = a.perturbed_copies {
+        cfg.policy.perturbed_copies = n;
+    }
+    if let Some(m) = a.perturbation {
+        cfg.policy.perturbation_m = m;
+    }
+    cfg.policy
+        .validate()
+        .map_err(|e| CliError::usage(format!("--lookahead/--perturbed-copies/--perturbation: {e}")))?;
     if a.threads == 0 || a.threads > 64 {
         return Err(CliError::usage(format!("--threads must be within 1..=64, found {}", a.threads)));
     }
@@ -147,9 +183,54 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
         return Err(CliError::usage(format!("--master-seeds must be within 1..=100, found {}", a.master_seeds)));
     }
     cfg.master_seeds = a.master_seeds;
+    let shard = a.shard.as_deref().map(Shard::parse).transpose().map_err(CliError::usage)?;
     let cfg = cfg.labelled();
-    std::fs::create_dir_all(&a.out).map_err(|e| CliError::domain(format!("cannot create {}: {e}", a.out.display())))?;
     let opts = pa.options()?;
+    // Every task name resolves before any work: a typo must not cost a whole experiment.
+    let registry = crate::plugin::Registry::discover(&opts.discovery).map_err(CliError::domain)?;
+    for t in &cfg.tasks {
+        registry.find(crate::plugin::PluginKind::Task, t).map_err(|e| CliError::usage(format!("--tasks: {e}")))?;
+    }
+    std::fs::create_dir_all(&a.out).map_err(|e| CliError::domain(format!("cannot create {}: {e}", a.out.display())))?;
+    let started = std::time::Instant::now();
+    if let Some(shard) = shard {
+        let label = format!("{} (shard {}/{})", cfg.experiment, shard.index, shard.count);
+        let bar = super::progress(shard_ticks(&cfg, shard), &label, a.json);
+        let (camera, done) = run_jobs(&scene, &opts, &cfg, Some(shard), &|| bar.inc(1)).map_err(CliError::domain)?;
+        // The mapping reports do not depend on the jobs: shard 0 carries them.
+        let mapping = if shard.index == 0 {
+            let (_, cam) = scene.drawing_camera().map_err(CliError::domain)?;
+            Some(mapping_reports(&scene, &camera, &cam, &cfg.mapping, cfg.seed).map_err(CliError::domain)?)
+        } else {
+            None
+        };
+        bar.finish_and_clear();
+        let partial = PartialReport {
+            format: "l2d2-partial-report".into(),
+            version: PARTIAL_VERSION,
+            config: cfg.clone(),
+            camera,
+            shard,
+            jobs: done,
+            mapping,
+        };
+        let path = a.out.join("partial.json");
+        let bytes = serde_json::to_vec(&partial).map_err(|e| CliError::domain(e.to_string()))?;
+        crate::files::write_atomic(&path, &bytes)
+            .map_err(|e| CliError::domain(format!("writing {}: {e}", path.display())))?;
+        if a.json {
+            return print_json(&serde_json::json!({"partial": path, "shard": shard, "jobs": partial.jobs.len()}));
+        }
+        println!(
+            "shard {}/{}: {} job(s) in {:.0} s; partial report: {}",
+            shard.index,
+            shard.count,
+            partial.jobs.len(),
+            started.elapsed().as_secs_f64(),
+            path.display()
+        );
+        return Ok(());
+    }
     let bar = super::progress(ticks(&cfg), &format!("{} ({} seeds)", cfg.experiment, cfg.train_seeds), a.json);
     let outcome = run(&scene, &opts, &cfg, &|| bar.inc(1)).map_err(CliError::domain)?;
     bar.finish_and_clear();
@@ -159,7 +240,7 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     }
     println!(
         "{} experiment, {} master seed(s) x {} training seed(s), {:.0} s",
-        report.experiment, cfg.master_seeds, cfg.train_seeds, report.wall_s
+        report.experiment, cfg.master_seeds, cfg.train_seeds, outcome.wall_s
     );
     println!(
         "{:<10} {:<11} {:>8} {:>6} {:>5} {:>20} {:>14}",

@@ -250,7 +250,9 @@ pub fn expert(a: ExpertArgs, pa: &PluginArgs) -> CliResult {
         report.runs.iter().filter(|r| r.success > 0.999).count()
     );
     for r in report.runs.iter().filter(|r| r.success < 0.999) {
-        println!("  seed {}: {:.2} {:?}", r.seed, r.success, r.segments);
+        let segs: Vec<String> =
+            r.segments.iter().map(|(n, v)| format!("{n} {:.2}", v.as_f64().unwrap_or(f64::NAN))).collect();
+        println!("  seed {}: {:.2} ({})", r.seed, r.success, segs.join(", "));
     }
     Ok(())
 }

@@ -4,7 +4,7 @@
 
 use std::sync::{Arc, Mutex};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::rollout::{RolloutConfig, RolloutOutcome, rollout};
 use crate::camera::Camera;
@@ -24,8 +24,9 @@ use crate::teacher::{DrawerProfile, OperatorProfile, TimeModel, draw, teleoperat
 use crate::world::GripperAction;
 use nalgebra::Point3;
 
-/// Everything that defines a run of the experiment.
-#[derive(Debug, Clone, Serialize)]
+/// Everything that defines a run of the experiment (and nothing that does not change its
+/// numbers: worker threads, shards and the checkpoint folder stay out of reports).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ExperimentConfig {
     /// Experiment name.
     pub experiment: String,
@@ -48,7 +49,6 @@ pub struct ExperimentConfig {
     /// The policy.
     pub policy: PolicyConfig,
     /// Perception in rollouts and for physical demonstrations.
-    #[serde(skip)]
     pub perception: PerceptionMode,
     /// Perception, described.
     pub perception_label: String,
@@ -65,6 +65,7 @@ pub struct ExperimentConfig {
     /// Points per demonstration.
     pub points: usize,
     /// Worker threads.
+    #[serde(skip, default = "one_thread")]
     pub threads: usize,
     /// Master seed: the first of `master_seeds` consecutive ones.
     pub seed: u64,
@@ -88,7 +89,7 @@ impl ExperimentConfig {
         Self {
             experiment: "short-horizon".into(),
             tasks: vec!["lift".into(), "push".into()],
-            methods: Method::ALL.to_vec(),
+            methods: Method::PAPER.to_vec(),
             drawings: 50,
             physical_few: 10,
             physical_all: 60,
@@ -133,8 +134,12 @@ impl ExperimentConfig {
     }
 }
 
+fn one_thread() -> usize {
+    1
+}
+
 /// One master seed's figures for one method on one task.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SeedResult {
     /// The master seed.
     pub seed: u64,
@@ -165,7 +170,7 @@ pub struct MethodResult {
 }
 
 /// f_phi's quality for one camera.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CameraMapping {
     /// Which camera.
     pub camera: String,
@@ -293,14 +298,72 @@ pub fn train_mapping(scene: &Scene, camera: &Camera, cfg: &MappingConfig, seed: 
 }
 
 /// What one job produced for one method.
-struct JobMethod {
-    method: Method,
-    rollouts: Vec<RolloutOutcome>,
-    teaching_time_s: f64,
-    demonstrations: (usize, usize),
-    diagnostics: Option<ReconstructionDiagnostics>,
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JobMethod {
+    /// The method.
+    pub method: Method,
+    /// Its rollouts on the held-out configurations.
+    pub rollouts: Vec<RolloutOutcome>,
+    /// Modelled teaching time, s.
+    pub teaching_time_s: f64,
+    /// Demonstrations it learned from (drawings, physical).
+    pub demonstrations: (usize, usize),
+    /// For the drawing methods: what survived reconstruction.
+    pub diagnostics: Option<ReconstructionDiagnostics>,
     /// Mean success of the same policy under the other perception mode (first job only).
-    other_perception: Option<f64>,
+    pub other_perception: Option<f64>,
+}
+
+/// What one (master seed, task, training seed) job produced.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JobOutcome {
+    /// The job's place in [`jobs`].
+    pub index: usize,
+    /// Master seed.
+    pub master: u64,
+    /// Task.
+    pub task: String,
+    /// Training seed.
+    pub train_seed: u64,
+    /// Every method's outcome, in the configuration's method order.
+    pub methods: Vec<JobMethod>,
+}
+
+/// One of `count` equal parts of a run's jobs (0-based `index`): job `k` belongs to shard
+/// `k % count`, so every shard gets a share of every task.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// Which part, 0-based.
+    pub index: usize,
+    /// How many parts.
+    pub count: usize,
+}
+
+impl Shard {
+    /// Parses `I/N` (0 <= I < N <= 10000), as a scheduler's array index gives it.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let bad = || format!("--shard expects I/N with 0 <= I < N (e.g. 0/8), found '{text}'");
+        let (i, n) = text.split_once('/').ok_or_else(bad)?;
+        let index: usize = i.trim().parse().map_err(|_| bad())?;
+        let count: usize = n.trim().parse().map_err(|_| bad())?;
+        if count == 0 || count > 10_000 || index >= count {
+            return Err(bad());
+        }
+        Ok(Self { index, count })
+    }
+
+    /// Whether job `k` is this shard's.
+    pub fn has(&self, k: usize) -> bool {
+        k % self.count == self.index
+    }
+}
+
+/// Every job of a run, in a fixed order: (master seed, task, training seed).
+pub fn jobs(cfg: &ExperimentConfig) -> Vec<(u64, String, u64)> {
+    let masters = (0..cfg.master_seeds.max(1) as u64).map(|k| cfg.seed.wrapping_add(k));
+    masters
+        .flat_map(|m| cfg.tasks.iter().flat_map(move |t| (0..cfg.train_seeds as u64).map(move |s| (m, t.clone(), s))))
+        .collect()
 }
 
 /// What every job of a run shares.
@@ -423,18 +486,34 @@ pub fn run(
     tick: &(dyn Fn() + Sync),
 ) -> Result<ExperimentOutcome, PluginError> {
     let started = std::time::Instant::now();
+    let (camera, done) = run_jobs(scene, opts, cfg, None, tick)?;
+    let (_, cam) = scene.drawing_camera().map_err(|e| PluginError::invalid("scene", "camera", e.to_string()))?;
+    let mapping = mapping_reports(scene, &camera, &cam, &cfg.mapping, cfg.seed)?;
+    let mut outcome = assemble(cfg, camera, done, mapping);
+    outcome.wall_s = started.elapsed().as_secs_f64();
+    Ok(outcome)
+}
+
+/// Runs the jobs of `shard` (all of them with `None`) on `cfg.threads` workers; returns the
+/// drawing camera's name and the jobs' outcomes in job order.
+pub fn run_jobs(
+    scene: &Scene,
+    opts: &PluginsOptions,
+    cfg: &ExperimentConfig,
+    shard: Option<Shard>,
+    tick: &(dyn Fn() + Sync),
+) -> Result<(String, Vec<JobOutcome>), PluginError> {
     let (camera_name, camera) =
         scene.drawing_camera().map_err(|e| PluginError::invalid("scene", "camera", e.to_string()))?;
-    let masters: Vec<u64> = (0..cfg.master_seeds.max(1) as u64).map(|k| cfg.seed.wrapping_add(k)).collect();
-    let jobs: Vec<(u64, String, u64)> = masters
-        .iter()
-        .flat_map(|&m| cfg.tasks.iter().flat_map(move |t| (0..cfg.train_seeds as u64).map(move |s| (m, t.clone(), s))))
-        .collect();
+    let all = jobs(cfg);
     // Each master seed is the whole experiment again under its own seed.
-    let per_master: Vec<ExperimentConfig> =
-        masters.iter().map(|&m| ExperimentConfig { seed: m, master_seeds: 1, ..cfg.clone() }).collect();
-    let queue = Mutex::new(jobs.clone().into_iter().enumerate().collect::<Vec<_>>());
-    let results: Mutex<Vec<(usize, Result<Vec<_>, PluginError>)>> = Mutex::new(Vec::new());
+    let per_master: Vec<ExperimentConfig> = (0..cfg.master_seeds.max(1) as u64)
+        .map(|k| ExperimentConfig { seed: cfg.seed.wrapping_add(k), master_seeds: 1, ..cfg.clone() })
+        .collect();
+    let mine: Vec<(usize, (u64, String, u64))> =
+        all.into_iter().enumerate().filter(|(k, _)| shard.is_none_or(|s| s.has(*k))).collect();
+    let queue = Mutex::new(mine.into_iter().rev().collect::<Vec<_>>());
+    let results: Mutex<Vec<(usize, Result<JobOutcome, PluginError>)>> = Mutex::new(Vec::new());
     std::thread::scope(|s| {
         for _ in 0..cfg.threads.max(1) {
             s.spawn(|| {
@@ -449,11 +528,17 @@ pub fn run(
                 };
                 loop {
                     let next = queue.lock().ok().and_then(|mut q| q.pop());
-                    let Some((k, (master, task, seed))) = next else { break };
+                    let Some((k, (master, task, train_seed))) = next else { break };
                     let check = cfg.perception_check && k == 0;
                     let Some(job_cfg) = per_master.iter().find(|c| c.seed == master) else { break };
                     let shared = Shared { scene, plugins: &plugins, camera: &camera, cfg: job_cfg };
-                    let r = run_job(&shared, &task, seed, check, tick);
+                    let r = run_job(&shared, &task, train_seed, check, tick).map(|methods| JobOutcome {
+                        index: k,
+                        master,
+                        task: task.clone(),
+                        train_seed,
+                        methods,
+                    });
                     if let Ok(mut all) = results.lock() {
                         all.push((k, r));
                     }
@@ -463,14 +548,26 @@ pub fn run(
     });
     let mut done = results.into_inner().map_err(|_| PluginError::invalid("experiment", "run", "a worker panicked"))?;
     done.sort_by_key(|(k, _)| *k);
+    let outcomes = done.into_iter().map(|(_, r)| r).collect::<Result<Vec<_>, _>>()?;
+    Ok((camera_name, outcomes))
+}
+
+/// Builds the experiment's outcome from its jobs' outcomes (all of them, in job order: from
+/// one run, or merged from shards) and the mapping reports.
+pub fn assemble(
+    cfg: &ExperimentConfig,
+    camera: String,
+    done: Vec<JobOutcome>,
+    mapping: Vec<CameraMapping>,
+) -> ExperimentOutcome {
+    let masters: Vec<u64> = (0..cfg.master_seeds.max(1) as u64).map(|k| cfg.seed.wrapping_add(k)).collect();
     let mut per: Vec<MethodResult> = Vec::new();
     // Per result: (master seed, its rollouts' success, teaching time) of every job.
     let mut by_seed: Vec<Vec<(u64, Vec<f64>, f64)>> = Vec::new();
     let mut perception_check = None;
-    for (k, r) in done {
-        let r = r?;
-        let (master, task, _) = &jobs[k];
-        for j in r {
+    for job in done {
+        let JobOutcome { master, task, methods, .. } = job;
+        for j in methods {
             let mean_success = super::stats::mean(&j.rollouts.iter().map(|o| o.success).collect::<Vec<_>>());
             if let Some(other) = j.other_perception {
                 let (image, projected) = match cfg.perception {
@@ -479,7 +576,7 @@ pub fn run(
                 };
                 perception_check = Some((task.clone(), j.method.label().to_string(), image, projected));
             }
-            let slot = match per.iter().position(|m| &m.task == task && m.method == j.method) {
+            let slot = match per.iter().position(|m| m.task == task && m.method == j.method) {
                 Some(i) => i,
                 None => {
                     per.push(MethodResult {
@@ -495,7 +592,7 @@ pub fn run(
                     per.len() - 1
                 }
             };
-            by_seed[slot].push((*master, j.rollouts.iter().map(|o| o.success).collect(), j.teaching_time_s));
+            by_seed[slot].push((master, j.rollouts.iter().map(|o| o.success).collect(), j.teaching_time_s));
             let m = &mut per[slot];
             m.rollouts.extend(j.rollouts);
             m.teaching_time_s.push(j.teaching_time_s);
@@ -509,15 +606,138 @@ pub fn run(
         (cfg.tasks.iter().position(|t| t == &a.task), a.method)
             .cmp(&(cfg.tasks.iter().position(|t| t == &b.task), b.method))
     });
-    let mapping = mapping_reports(scene, &camera_name, &camera, &cfg.mapping, cfg.seed)?;
-    Ok(ExperimentOutcome {
-        config: cfg.clone(),
-        camera: camera_name,
-        results: per,
-        mapping,
-        perception_check,
-        wall_s: started.elapsed().as_secs_f64(),
-    })
+    ExperimentOutcome { config: cfg.clone(), camera, results: per, mapping, perception_check, wall_s: 0.0 }
+}
+
+/// The partial report of one shard: its jobs' raw outcomes, merged by [`merge`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PartialReport {
+    /// Always `l2d2-partial-report`.
+    pub format: String,
+    /// Format version, [`PARTIAL_VERSION`].
+    pub version: u32,
+    /// The run's configuration (identical in every shard).
+    pub config: ExperimentConfig,
+    /// The drawing camera's name.
+    pub camera: String,
+    /// Which shard.
+    pub shard: Shard,
+    /// Its jobs' outcomes.
+    pub jobs: Vec<JobOutcome>,
+    /// The mapping reports (shard 0 only: they do not depend on the jobs).
+    pub mapping: Option<Vec<CameraMapping>>,
+}
+
+/// The partial-report format version this build writes and reads.
+pub const PARTIAL_VERSION: u32 = 1;
+
+/// Why partial reports do not merge.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum MergeError {
+    /// No partial reports.
+    #[error("no partial reports to merge")]
+    Empty,
+    /// Not a partial report of this version.
+    #[error(
+        "{source_name}: not an l2d2 partial report of version {PARTIAL_VERSION} (format '{format}', version {version})"
+    )]
+    Format {
+        /// Which input.
+        source_name: String,
+        /// Its format field.
+        format: String,
+        /// Its version field.
+        version: u32,
+    },
+    /// Shards of different runs.
+    #[error("{source_name}: {what} differs from the first partial report's: these are shards of different runs")]
+    Mismatch {
+        /// Which input.
+        source_name: String,
+        /// What differs.
+        what: &'static str,
+    },
+    /// A shard given twice.
+    #[error("shard {index}/{count} is given twice ({first} and {second})")]
+    Duplicate {
+        /// The shard.
+        index: usize,
+        /// Of how many.
+        count: usize,
+        /// One input.
+        first: String,
+        /// The other.
+        second: String,
+    },
+    /// Shards missing.
+    #[error("shards missing: {missing} of {count} (have {have})")]
+    Missing {
+        /// Which, e.g. `1/4, 3/4`.
+        missing: String,
+        /// Of how many.
+        count: usize,
+        /// How many were given.
+        have: usize,
+    },
+    /// A shard whose jobs are not the ones its index names.
+    #[error("{source_name}: holds job {job}, which is not shard {index}/{count}'s (or is missing jobs)")]
+    Jobs {
+        /// Which input.
+        source_name: String,
+        /// The offending job.
+        job: usize,
+        /// Its shard index.
+        index: usize,
+        /// Of how many.
+        count: usize,
+    },
+}
+
+/// Merges the partial reports of every shard of one run (`(name, report)` pairs, any order)
+/// into the outcome the unsharded run gives.
+pub fn merge(partials: Vec<(String, PartialReport)>) -> Result<ExperimentOutcome, MergeError> {
+    let Some(first) = partials.first().map(|(_, p)| p.clone()) else { return Err(MergeError::Empty) };
+    let count = first.shard.count;
+    let mut seen: Vec<Option<String>> = vec![None; count];
+    let all = jobs(&first.config);
+    let mut done = Vec::with_capacity(all.len());
+    let mut mapping = None;
+    for (name, p) in partials {
+        if p.format != "l2d2-partial-report" || p.version != PARTIAL_VERSION {
+            return Err(MergeError::Format { source_name: name, format: p.format, version: p.version });
+        }
+        if p.config != first.config {
+            return Err(MergeError::Mismatch { source_name: name, what: "the configuration" });
+        }
+        if p.camera != first.camera {
+            return Err(MergeError::Mismatch { source_name: name, what: "the drawing camera" });
+        }
+        if p.shard.count != count || p.shard.index >= count {
+            return Err(MergeError::Mismatch { source_name: name, what: "the shard count" });
+        }
+        if let Some(prev) = &seen[p.shard.index] {
+            return Err(MergeError::Duplicate { index: p.shard.index, count, first: prev.clone(), second: name });
+        }
+        let expected: Vec<usize> = (0..all.len()).filter(|k| p.shard.has(*k)).collect();
+        let got: Vec<usize> = p.jobs.iter().map(|j| j.index).collect();
+        if got != expected {
+            let job = got.iter().zip(&expected).find(|(g, e)| g != e).map_or(usize::MAX, |(g, _)| *g);
+            return Err(MergeError::Jobs { source_name: name, job, index: p.shard.index, count });
+        }
+        if p.shard.index == 0 {
+            mapping = p.mapping.clone();
+        }
+        seen[p.shard.index] = Some(name);
+        done.extend(p.jobs);
+    }
+    let missing: Vec<String> =
+        seen.iter().enumerate().filter(|(_, s)| s.is_none()).map(|(i, _)| format!("{i}/{count}")).collect();
+    if !missing.is_empty() {
+        let have = count - missing.len();
+        return Err(MergeError::Missing { missing: missing.join(", "), count, have });
+    }
+    done.sort_by_key(|j| j.index);
+    Ok(assemble(&first.config, first.camera, done, mapping.unwrap_or_default()))
 }
 
 /// Per master seed (in `masters` order), the mean success over all its jobs' rollouts and

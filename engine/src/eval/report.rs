@@ -87,8 +87,6 @@ pub struct Report {
     pub perception_check: Option<(String, String, f64, f64)>,
     /// The configuration.
     pub config: super::experiment::ExperimentConfig,
-    /// Wall-clock seconds.
-    pub wall_s: f64,
 }
 
 /// Builds the report rows.
@@ -168,7 +166,6 @@ pub fn report(o: &ExperimentOutcome) -> Report {
         mapping: o.mapping.clone(),
         perception_check: o.perception_check.clone(),
         config: o.config.clone(),
-        wall_s: o.wall_s,
     }
 }
 
@@ -213,23 +210,22 @@ fn p_text(p: f64) -> String {
 /// The across-seed tests of every task, as Markdown.
 fn tests_markdown(r: &Report, s: &mut String) {
     let seeds = r.results.first().map_or(0, |x| x.across_seeds.n);
-    let _ = writeln!(
-        s,
-        "## Tests across master seeds
-"
-    );
+    let _ = writeln!(s, "## Tests across master seeds\n");
     if seeds < 2 {
         let _ = writeln!(
             s,
-            "One master seed: the tests below need two or more (`--master-seeds N`). The rollouts of one policy share              its teaching data and training, so they are not independent samples and their SEM understates the spread.
-"
+            "One master seed: the tests below need two or more (`--master-seeds N`). The rollouts of one policy \
+             share its teaching data and training, so they are not independent samples and their SEM understates \
+             the spread.\n"
         );
         return;
     }
     let _ = writeln!(
         s,
-        "Each of the {seeds} master seeds repeats the whole experiment (new teaching data, training and held-out          configurations); its mean success is one sample. One-way ANOVA across methods, then Welch's t-test for each          pair with Holm's correction; teaching time by repeated-measures ANOVA (the seed's teachers teach with every          method) with the Greenhouse-Geisser correction.
-"
+        "Each of the {seeds} master seeds repeats the whole experiment (new teaching data, training and held-out \
+         configurations); its mean success is one sample. One-way ANOVA across methods, then Welch's t-test for each \
+         pair with Holm's correction; teaching time by repeated-measures ANOVA (the seed's teachers teach with every \
+         method) with the Greenhouse-Geisser correction.\n"
     );
     for t in &r.tests {
         match &t.success_anova {
@@ -287,8 +283,7 @@ pub fn markdown(r: &Report) -> String {
         "Simulated UR10 workcell; drawings by a simulated expert drawer on the `{}` camera; physical demonstrations by a \
          simulated tele-operator. {} drawings + {} physical demonstrations for L2D2, {} physical for Teleop; each policy \
          evaluated on the same {} held-out configurations per task, over {} training seeds, for each of {} master seeds \
-         (from {}). Perception: {}. \
-         Wall-clock time {:.0} s.\n",
+         (from {}). Perception: {}.\n",
         r.camera,
         c.drawings,
         c.physical_few,
@@ -298,7 +293,6 @@ pub fn markdown(r: &Report) -> String {
         c.master_seeds.max(1),
         c.seed,
         c.perception_label,
-        r.wall_s
     );
     let _ = writeln!(s, "## Success\n");
     let _ = writeln!(

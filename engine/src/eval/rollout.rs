@@ -31,7 +31,7 @@ impl Default for RolloutConfig {
 }
 
 /// How a rollout went.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RolloutOutcome {
     /// Scene seed.
     pub seed: u64,

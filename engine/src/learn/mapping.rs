@@ -141,7 +141,7 @@ impl PixelPairs {
 }
 
 /// Held-out reconstruction quality of f_phi.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MappingReport {
     /// Mean position error, mm.
     pub mean_error_mm: f64,

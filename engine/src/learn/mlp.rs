@@ -253,9 +253,15 @@ impl MlpWeights {
 }
 
 /// `out += x W` for row-major `W` (`x.len()` rows of `out.len()`): the inner loop of plain
-/// inference. Uses AVX2 where the processor has it; both paths add in the same order without
-/// fused multiply-add, so the results are bit-identical.
+/// inference. Uses AVX-512 or AVX2 where the processor has them; every path adds in the same
+/// order without fused multiply-add, so the results are bit-identical.
 fn dense(x: &[f32], w: &[f32], out: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the processor supports AVX-512F (checked just above).
+        unsafe { dense_avx512(x, w, out) };
+        return;
+    }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the processor supports AVX2 (checked just above).
@@ -281,6 +287,12 @@ fn dense_portable(x: &[f32], w: &[f32], out: &mut [f32]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn dense_avx2(x: &[f32], w: &[f32], out: &mut [f32]) {
+    dense_portable(x, w, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn dense_avx512(x: &[f32], w: &[f32], out: &mut [f32]) {
     dense_portable(x, w, out);
 }
 

@@ -7,6 +7,7 @@ pub mod mapping;
 pub mod mlp;
 pub mod normalize;
 pub mod policy;
+pub mod stage;
 pub mod train;
 pub mod transformer;
 

@@ -6,12 +6,13 @@
 use std::sync::Arc;
 
 use nalgebra::Point3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::camera::{Camera, Pixel};
 use crate::demo::{Demonstration, ImageSize, Rows};
 use crate::learn::mapping::{MappingNet, PixelPairs};
 use crate::learn::policy::{Policy, PolicyConfig};
+use crate::learn::stage::{StageCorrection, StageCorrectionConfig};
 use crate::perception::{Perception, PerceptionMode};
 use crate::plugin::{PluginError, Plugins};
 use crate::render::Renderer;
@@ -21,7 +22,7 @@ use crate::teacher::{PhysicalDemo, TimeModel, demonstration_from_recording};
 use crate::world::{ObjectSpec, ObjectState, Workcell};
 
 /// A teaching method.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, PartialOrd, Ord)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
 pub enum Method {
     /// Drawings + a few physical demonstrations, grounded (the paper's method).
     #[serde(rename = "L2D2")]
@@ -35,11 +36,19 @@ pub enum Method {
     /// Only L2D2's few physical demonstrations.
     #[serde(rename = "Teleop-min")]
     TeleopMin,
+    /// Beyond the paper: L2D2 with stage-aware grounding (see [`crate::learn::stage`]): the
+    /// drawings' points corrected by what the few physical demonstrations show of each stage.
+    #[serde(rename = "L2D2-S")]
+    L2d2Staged,
 }
 
 impl Method {
-    /// All four, in report order.
-    pub const ALL: [Method; 4] = [Method::L2d2, Method::Teleop, Method::L2d2Drawings, Method::TeleopMin];
+    /// The paper's four, in report order.
+    pub const PAPER: [Method; 4] = [Method::L2d2, Method::Teleop, Method::L2d2Drawings, Method::TeleopMin];
+
+    /// Every built-in method.
+    pub const ALL: [Method; 5] =
+        [Method::L2d2, Method::Teleop, Method::L2d2Drawings, Method::TeleopMin, Method::L2d2Staged];
 
     /// The paper's name.
     pub fn label(&self) -> &'static str {
@@ -48,6 +57,7 @@ impl Method {
             Method::L2d2Drawings => "L2D2-D",
             Method::Teleop => "Teleop",
             Method::TeleopMin => "Teleop-min",
+            Method::L2d2Staged => "L2D2-S",
         }
     }
 
@@ -58,7 +68,7 @@ impl Method {
 
     /// Whether the method learns from drawings.
     pub fn uses_drawings(&self) -> bool {
-        matches!(self, Method::L2d2 | Method::L2d2Drawings)
+        matches!(self, Method::L2d2 | Method::L2d2Drawings | Method::L2d2Staged)
     }
 }
 
@@ -86,7 +96,7 @@ pub struct Intent {
 }
 
 /// How much of the drawers' intent survives reconstruction with one mapping.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ReconstructionDiagnostics {
     /// Mean distance between the reconstructed TCP at the gripper buttons and where the plan
     /// opens or closes, mm.
@@ -197,6 +207,16 @@ impl Context<'_> {
 
     /// Algorithm 2's aggregation of every drawing with mapping `m`.
     pub fn aggregate(&self, drawings: &[DrawnScene], m: &MappingNet) -> Result<Vec<Demonstration>, PluginError> {
+        self.aggregate_with(drawings, m, None)
+    }
+
+    /// Aggregation with mapping `m` and, for L2D2-S, a stage-aware correction.
+    pub fn aggregate_with(
+        &self,
+        drawings: &[DrawnScene],
+        m: &MappingNet,
+        correction: Option<&StageCorrection>,
+    ) -> Result<Vec<Demonstration>, PluginError> {
         let ctx = Arc::new(self.scene.host_context());
         let mut rules =
             self.rules.iter().map(|r| self.plugins.dynamics(r, ctx.clone())).collect::<Result<Vec<_>, _>>()?;
@@ -210,6 +230,7 @@ impl Context<'_> {
             rules: &mut rules,
             points: self.points,
             smoothing: self.smoothing,
+            correction,
         };
         drawings
             .iter()
@@ -304,11 +325,21 @@ impl Context<'_> {
                     diagnostics: None,
                 })
             }
-            Method::L2d2 => {
+            Method::L2d2 | Method::L2d2Staged => {
                 // Ground f_phi in the physical data, re-aggregate the drawings with it, then
                 // train theta' on the drawings and fine-tune theta'' on the physical data.
                 let grounded = self.grounded_mapping(few).map_err(err)?;
-                let drawn = self.aggregate(&data.drawings, &grounded)?;
+                let correction = if method == Method::L2d2Staged {
+                    let recordings: Vec<Vec<(Point3<f64>, bool)>> = few
+                        .iter()
+                        .map(|d| d.frames.iter().map(|f| (f.tcp.translation.vector.into(), f.closed)).collect())
+                        .collect();
+                    let cfg = StageCorrectionConfig::default();
+                    Some(StageCorrection::fit(&recordings, &self.camera, &grounded, &cfg, seed).map_err(err)?)
+                } else {
+                    None
+                };
+                let drawn = self.aggregate_with(&data.drawings, &grounded, correction.as_ref())?;
                 let physical = self.physical(few, &grounded)?;
                 // The paper's code spent about 40% of its updates fine-tuning on the physical
                 // data (500 epochs at minibatch 128 after 1000 epochs at N/10), same rate.

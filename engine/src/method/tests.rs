@@ -123,6 +123,7 @@ fn aggregation_of_a_hand_made_drawing() {
         rules: &mut rules,
         points: 21,
         smoothing: Smoothing { window: 1, order: 0 },
+        correction: None,
     };
     let demo = agg.aggregate(&d, &[pb], &[]).unwrap();
     assert_eq!(demo.states.len(), 21);

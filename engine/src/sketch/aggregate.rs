@@ -10,6 +10,7 @@ use super::stroke::{Resampled, Smoothing, resample, savitzky_golay};
 use crate::camera::{Camera, Pixel};
 use crate::demo::{DemoState, Demonstration, ObjectFeature, Source};
 use crate::learn::mapping::{MapScratch, MappingNet};
+use crate::learn::stage::{StageCorrection, StrokeContext};
 use crate::plugin::{DynamicsRule, PluginError};
 use crate::spatial::{Pose, rotation_from_sliders};
 use crate::world::{ObjectSpec, ObjectState, RobotState, Workcell};
@@ -62,6 +63,8 @@ pub struct Aggregator<'a> {
     pub points: usize,
     /// Stroke smoothing.
     pub smoothing: Smoothing,
+    /// Stage-aware correction of f_phi's stroke points (the L2D2-S variant), if any.
+    pub correction: Option<&'a StageCorrection>,
 }
 
 impl Aggregator<'_> {
@@ -90,7 +93,24 @@ impl Aggregator<'_> {
         let stroke: Resampled = resample(drawing, self.points, &self.smoothing);
         let mut scratch = MapScratch::default();
         // Positions through f_phi, then smoothed again in 3D (as the paper's code did).
-        let raw: Vec<Point3<f64>> = stroke.points.iter().map(|p| self.mapping.map(p, &mut scratch).0).collect();
+        let mut raw: Vec<Point3<f64>> = stroke.points.iter().map(|p| self.mapping.map(p, &mut scratch).0).collect();
+        if let Some(c) = self.correction {
+            let n = raw.len().max(2) - 1;
+            let mut changes = 0u32;
+            let mut mlp = crate::learn::Scratch::default();
+            for (i, p) in raw.iter_mut().enumerate() {
+                if i > 0 && stroke.closed[i] != stroke.closed[i - 1] {
+                    changes += 1;
+                }
+                let ctx = StrokeContext {
+                    pixel: stroke.points[i],
+                    progress: i as f64 / n as f64,
+                    closed: stroke.closed[i],
+                    gripper_changes: changes,
+                };
+                *p += c.residual(&ctx, &mut mlp);
+            }
+        }
         let axis = |k: usize| savitzky_golay(&raw.iter().map(|p| p[k]).collect::<Vec<_>>(), &self.smoothing);
         let (xs, ys, zs) = (axis(0), axis(1), axis(2));
         let tcp: Vec<Point3<f64>> = (0..raw.len()).map(|i| Point3::new(xs[i], ys[i], zs[i])).collect();

@@ -191,7 +191,7 @@ fn reproduce_refuses_bad_settings_before_any_work() {
         (vec!["--camera", "nowhere"], "no candidate named 'nowhere' (candidates: "),
         (
             vec!["--methods", "teleop,nope"],
-            "--methods: no method named 'nope' (methods: L2D2, Teleop, L2D2-D, Teleop-min)",
+            "--methods: no method named 'nope' (methods: L2D2, Teleop, L2D2-D, Teleop-min, L2D2-S)",
         ),
         (vec!["--master-seeds", "0"], "--master-seeds must be within 1..=100, found 0"),
     ] {
@@ -259,4 +259,60 @@ fn mapping_trains_from_w_or_from_recorded_pairs_and_saves_a_checkpoint() {
     std::fs::write(&bad, "1,2,3\n").unwrap();
     let r = l2d2(&["mapping", "train", "--pairs", bad.to_str().unwrap()]);
     assert!(r.code == 1 && r.stderr.contains("bad.csv:1: expected five"), "{}", r.stderr);
+}
+
+#[test]
+fn shards_merge_into_exactly_the_unsharded_report() {
+    let whole = temp_dir("shard-whole");
+    let common = ["reproduce", "--quick", "--methods", "teleop-min,teleop", "--tasks", "lift", "--train-seeds", "1"];
+    let run = |extra: &[&str], out: &std::path::Path| {
+        let mut args: Vec<&str> = common.to_vec();
+        args.extend_from_slice(&["--master-seeds", "2", "--threads", "1", "--out", out.to_str().unwrap()]);
+        args.extend_from_slice(extra);
+        let r = l2d2(&args);
+        assert_eq!(r.code, 0, "{extra:?}: {}", r.stderr);
+        r
+    };
+    run(&[], &whole);
+    // Three shards of two jobs: the last one is empty, and still merges.
+    let parts: Vec<std::path::PathBuf> = (0..3).map(|i| temp_dir(&format!("shard-{i}"))).collect();
+    for (i, p) in parts.iter().enumerate() {
+        let r = run(&["--shard", &format!("{i}/3")], p);
+        assert!(r.stdout.contains(&format!("shard {i}/3")), "{}", r.stdout);
+        assert!(p.join("partial.json").is_file());
+        assert!(!p.join("report.json").exists(), "a shard writes only its partial report");
+    }
+    let merged = temp_dir("shard-merged");
+    let dirs: Vec<&str> = parts.iter().rev().map(|p| p.to_str().unwrap()).collect();
+    let mut args = vec!["report", "merge", "--out", merged.to_str().unwrap()];
+    args.extend(dirs.iter().copied());
+    let r = l2d2(&args);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    for f in ["report.json", "report.md", "success.png", "teaching_time.png"] {
+        let (a, b) = (std::fs::read(whole.join(f)).unwrap(), std::fs::read(merged.join(f)).unwrap());
+        assert!(a == b, "{f} differs between the unsharded run and the merged shards");
+    }
+    // What does not merge, and says why.
+    let p = |i: usize| parts[i].to_str().unwrap();
+    let out = merged.to_str().unwrap();
+    for (inputs, needle) in [
+        (vec![p(0), p(1)], "shards missing: 2/3 of 3 (have 2)"),
+        (vec![p(0), p(1), p(1), p(2)], "shard 1/3 is given twice"),
+    ] {
+        let mut args = vec!["report", "merge", "--out", out];
+        args.extend(inputs.iter().copied());
+        let r = l2d2(&args);
+        assert_eq!(r.code, 1, "{inputs:?}: {}", r.stderr);
+        assert!(r.stderr.contains(needle), "{inputs:?}: {}", r.stderr);
+    }
+    let other = temp_dir("shard-other");
+    let mut args: Vec<&str> = common.to_vec();
+    args.extend_from_slice(&["--master-seeds", "2", "--seed", "9", "--shard", "2/3", "--out", other.to_str().unwrap()]);
+    assert_eq!(l2d2(&args).code, 0);
+    let r = l2d2(&["report", "merge", "--out", out, p(0), p(1), other.to_str().unwrap()]);
+    assert_eq!(r.code, 1);
+    assert!(r.stderr.contains("the configuration differs from the first partial report's"), "{}", r.stderr);
+    let r = l2d2(&["reproduce", "--quick", "--shard", "3/3", "--out", out]);
+    assert_eq!(r.code, 2);
+    assert!(r.stderr.contains("--shard expects I/N with 0 <= I < N (e.g. 0/8), found '3/3'"), "{}", r.stderr);
 }
