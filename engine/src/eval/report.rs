@@ -478,6 +478,7 @@ fn grouped_bars(path: &Path, tasks: &[String], methods: &[&str], bars: Bars<'_>)
 pub fn charts(r: &Report, dir: &Path) -> Result<(), PlotError> {
     let tasks: Vec<String> = r.config.tasks.clone();
     let methods: Vec<&str> = r.config.methods.iter().map(|m| m.label()).collect();
+    let seeds = r.results.first().map_or(0, |x| x.across_seeds.n);
     let values = |f: &dyn Fn(&ResultRow) -> (f64, Option<f64>)| {
         let mut v = Vec::new();
         for (mi, m) in methods.iter().enumerate() {
@@ -495,11 +496,19 @@ pub fn charts(r: &Report, dir: &Path) -> Result<(), PlotError> {
         &tasks,
         &methods,
         Bars {
-            title: format!("{}: success per method (mean +- SEM)", r.experiment),
+            title: if seeds >= 2 {
+                format!("{}: success per method (mean, 95% CI over {seeds} master seeds)", r.experiment)
+            } else {
+                format!("{}: success per method (mean +- SEM over rollouts)", r.experiment)
+            },
             y_desc: "success",
             y_max: 1.05,
             legend: SeriesLabelPosition::UpperRight,
-            values: values(&|x| (x.success_mean, Some(x.success_sem))),
+            // With several master seeds the spread that counts is across them.
+            values: values(&|x| match x.across_seeds.ci95 {
+                Some((lo, hi)) if seeds >= 2 => (x.across_seeds.mean, Some((hi - lo) / 2.0)),
+                _ => (x.success_mean, Some(x.success_sem)),
+            }),
         },
     )?;
     let minutes = values(&|x| (x.teaching_time_s / 60.0, None));
