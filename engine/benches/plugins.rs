@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use l2d2::plugin::host::probe;
-use l2d2::plugin::{DynamicsRule, PluginError, PluginKind, Plugins, PluginsOptions};
+use l2d2::plugin::{DynamicsRule, PluginError, PluginKind, Plugins, PluginsOptions, StepOutcome};
 use l2d2::scene::Scene;
 use l2d2::spatial::Pose;
 use l2d2::world::{ObjectSpec, ObjectState, RobotState, Shape, Workcell};
@@ -38,7 +38,7 @@ impl DynamicsRule for NativeGraspAttach {
         self.states.copy_from_slice(states);
         Ok(())
     }
-    fn step(&mut self, robot: &RobotState, _dt: f64) -> Result<u64, PluginError> {
+    fn step(&mut self, robot: &RobotState, _dt: f64) -> Result<StepOutcome, PluginError> {
         let mut changed = 0u64;
         let holding = self.states.iter().any(|s| s.held);
         let x = robot.tcp.rotation * Vector3::x();
@@ -68,7 +68,7 @@ impl DynamicsRule for NativeGraspAttach {
                 changed |= 1 << i;
             }
         }
-        Ok(changed)
+        Ok(StepOutcome { changed, claimed: 0 })
     }
     fn states(&mut self, out: &mut Vec<ObjectState>) -> Result<(), PluginError> {
         out.clear();
@@ -125,8 +125,8 @@ fn bench_rule(c: &mut Criterion, label: &str, rule: &mut dyn DynamicsRule, cell:
         b.iter(|| {
             k += 1;
             let r = robot(-0.3, top + 0.025 + (k % 100) as f64 * 0.002, true);
-            let mask = rule.step(black_box(&r), 0.01).unwrap();
-            if mask != 0 {
+            let outcome = rule.step(black_box(&r), 0.01).unwrap();
+            if outcome.changed != 0 {
                 rule.states(&mut out).unwrap();
             }
             black_box(&out);

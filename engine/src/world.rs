@@ -198,15 +198,6 @@ pub fn success(scores: &[SegmentScore]) -> f64 {
     scores.iter().map(|s| s.weight * s.score).sum()
 }
 
-/// Demonstration counts of the paper's protocol for a task.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub struct Budget {
-    /// Drawings.
-    pub drawings: u32,
-    /// Physical demonstrations.
-    pub physical: u32,
-}
-
 /// A task's description.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TaskInfo {
@@ -220,8 +211,6 @@ pub struct TaskInfo {
     pub dynamics: Vec<String>,
     /// Rollout time limit, s.
     pub horizon_s: f64,
-    /// The paper's demonstration budget.
-    pub budget: Budget,
     /// Success segments and weights.
     pub segments: Vec<(String, f64)>,
     /// Points a drawing is resampled to.

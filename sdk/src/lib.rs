@@ -1,40 +1,54 @@
 //! # l2d2-sdk: write l2d2 plugins as WebAssembly components
 //!
-//! l2d2 loads four kinds of plugin, each a WebAssembly component built for
-//! `wasm32-wasip2` against the WIT package `l2d2:plugin@0.1.0` (in this crate's `wit/`):
+//! l2d2 loads four kinds of plugin, each a WebAssembly component built for `wasm32-wasip2`
+//! against the WIT package `l2d2:plugin@0.2.0` (this crate's `wit/since_v0.2.0/`). You write
+//! plain Rust against the traits below; the generated bindings stay inside this crate.
 //!
-//! | kind | world | implement | export with |
-//! |---|---|---|---|
-//! | task | `task` | [`Task`] | [`export_task!`] |
-//! | dynamics rule | `dynamics` | [`DynamicsRule`] + [`RuleState`] | [`export_dynamics!`] |
-//! | segmenter | `segmenter` | [`Segmenter`] | [`export_segmenter!`] |
-//! | baseline method | `baseline` | [`Baseline`] + [`MethodState`] | [`export_baseline!`] |
+//! | kind | implement | export with |
+//! |---|---|---|
+//! | task | [`Task`] | [`export_task!`] |
+//! | dynamics rule | [`DynamicsRule`] | [`export_dynamics!`] |
+//! | segmenter | [`Segmenter`] | [`export_segmenter!`] |
+//! | baseline method | [`Baseline`] | [`export_baseline!`] |
 //!
-//! Every plugin may call the engine through [`host`]: logging, the scene's cameras,
-//! forward and inverse kinematics, and [`host::LearnedModel`], a neural network the engine
-//! trains and runs for the plugin.
+//! Every call returns [`Result`]: return an [`Error`] (with [`bail!`], [`ensure!`],
+//! [`Context::context`] or `?` on a `String` error) and the engine stops the command with
+//! `plugin 'NAME' failed in CALL: reported: MESSAGE`, instead of a panic. Every plugin may
+//! call the engine through [`host`] (the scene's cameras, forward and inverse kinematics,
+//! [`host::LearnedModel`], a network the engine trains and runs for the plugin) and log
+//! with [`info!`], [`warn!`], [`debug!`] and [`error!`].
 //!
 //! A plugin crate is a `cdylib` with a `plugin.toml` manifest next to its `Cargo.toml`:
 //!
 //! ```toml
-//! name = "my-task"
+//! name = "my-task"       # must equal the name the plugin reports in info()
 //! kind = "task"          # task | dynamics | segmenter | baseline
-//! version = "0.1.0"
-//! interface = "0.1.0"    # the l2d2:plugin version it was built against
+//! version = "0.1.0"      # the plugin's own version
+//! interface = "0.2.0"    # the l2d2:plugin version it was built against (this SDK's)
 //! description = "What it does, in one line."
 //! capabilities = []      # e.g. ["clock"]; the user must grant each one
 //! ```
+//!
+//! Start from `l2d2 plugins new --kind task my-task`, which writes a buildable crate; its
+//! README walks through build, check, run and debug.
+//!
+//! ## Versions
+//!
+//! For 0.x the minor number is the major one: the engine loads components built against
+//! every `0.MINOR.*` it supports (today 0.1 and 0.2), whatever the patch. Plugins built
+//! against SDK 0.1 keep loading unchanged.
 //!
 //! ## A task
 //!
 //! ```no_run
 //! use l2d2_sdk::prelude::*;
 //!
+//! #[derive(Default)]
 //! struct Reach;
 //!
 //! impl Task for Reach {
-//!     fn info() -> TaskInfo {
-//!         TaskInfo {
+//!     fn info(&self) -> Result<TaskInfo> {
+//!         Ok(TaskInfo {
 //!             name: "reach".into(),
 //!             description: "Touch the red cube.".into(),
 //!             objects: vec![ObjectSpec {
@@ -46,23 +60,23 @@
 //!             }],
 //!             dynamics: vec![],
 //!             horizon_s: 10.0,
-//!             budget: Budget { drawings: 10, physical: 2 },
 //!             segments: vec![SegmentInfo { name: "reach".into(), weight: 1.0 }],
 //!             stroke_points: 100,
-//!         }
+//!         })
 //!     }
-//!     fn sample_scene(seed: u64, cell: Workcell) -> Vec<ObjectState> {
+//!     fn sample_scene(&mut self, seed: u64, cell: &Workcell) -> Result<Vec<ObjectState>> {
 //!         let mut rng = SplitMix::new(seed);
 //!         let (x, y) = (rng.range(-0.3, 0.3), rng.range(0.5, 0.9));
-//!         vec![ObjectState::resting(Vec3::new(x, y, cell.table_top_z + 0.025))]
+//!         Ok(vec![ObjectState::resting(Vec3::new(x, y, cell.table_top_z + 0.025))])
 //!     }
-//!     fn expert_plan(_cell: Workcell, _robot: RobotState, objects: Vec<ObjectState>) -> Vec<Keyframe> {
-//!         let above = objects[0].pose.position + Vec3::new(0.0, 0.0, 0.05);
-//!         vec![Keyframe { tcp: Pose::new(above, Quat::DOWN), gripper: GripperAction::Open, speed: 0.3, dwell: 0.0 }]
+//!     fn expert_plan(&mut self, _cell: &Workcell, _robot: &RobotState, objects: &[ObjectState]) -> Result<Vec<Keyframe>> {
+//!         let cube = objects.first().context("the scene has no cube")?;
+//!         let above = cube.pose.position + Vec3::new(0.0, 0.0, 0.05);
+//!         Ok(vec![keyframe(above, Quat::DOWN, GripperAction::Open, 0.3, 0.0)])
 //!     }
-//!     fn score(_cell: Workcell, rollout: Vec<Frame>) -> Vec<SegmentScore> {
-//!         let reached = rollout.iter().any(|f| f.robot.tcp.position.distance(f.objects[0].pose.position) < 0.06);
-//!         vec![SegmentScore { name: "reach".into(), weight: 1.0, score: if reached { 1.0 } else { 0.0 } }]
+//!     fn score(&mut self, _cell: &Workcell, rollout: &[Frame]) -> Result<Vec<SegmentScore>> {
+//!         let reached = ever(rollout, |f| f.robot.tcp.position.distance(f.objects[0].pose.position) < 0.06);
+//!         Ok(vec![segment("reach", 1.0, reached)])
 //!     }
 //! }
 //!
@@ -71,40 +85,38 @@
 //!
 //! ## A dynamics rule
 //!
-//! A rule keeps the object states of one scene between steps, so each step carries only
-//! the robot's state. `step` returns a bit mask of the objects it changed; the engine then
-//! reads [`RuleState::states`].
+//! The SDK keeps each scene's object states: [`DynamicsRule::step`] gets them as a mutable
+//! slice (held objects already moved with the gripper) and the SDK tells the engine which
+//! ones changed. Return [`Claims`] for objects your rule controls, so gravity leaves them
+//! where you put them. The order of everything the engine does in a step, and which shapes
+//! support which, is in [`rule`].
 //!
 //! ```no_run
-//! use std::cell::RefCell;
 //! use l2d2_sdk::prelude::*;
 //!
-//! struct Sticky;
-//! struct StickyState { states: RefCell<Vec<ObjectState>> }
+//! /// Objects inside a region on the table ride a conveyor along +x.
+//! struct Conveyor { speed: f64 }
 //!
-//! impl DynamicsRule for Sticky {
-//!     type Rule = StickyState;
-//!     fn info() -> RuleInfo { RuleInfo { name: "sticky".into(), description: "Objects follow a closed gripper.".into() } }
-//! }
-//! impl RuleState for StickyState {
-//!     fn new(_cell: Workcell, _specs: Vec<ObjectSpec>, states: Vec<ObjectState>, _robot: RobotState) -> Self {
-//!         StickyState { states: RefCell::new(states) }
+//! impl DynamicsRule for Conveyor {
+//!     fn info() -> RuleInfo {
+//!         RuleInfo { name: "conveyor".into(), description: "Carries objects along +x at 5 cm/s.".into() }
 //!     }
-//!     fn set_states(&self, states: Vec<ObjectState>) { *self.states.borrow_mut() = states; }
-//!     fn step(&self, robot: RobotState, _dt: f64) -> u64 {
-//!         let mut changed = 0;
-//!         for (i, s) in self.states.borrow_mut().iter_mut().enumerate() {
-//!             if robot.gripper_closed && s.pose.position.distance(robot.tcp.position) < 0.03 {
-//!                 s.pose.position = robot.tcp.position;
-//!                 changed |= 1 << i;
+//!     fn start(_cell: &Workcell, _specs: &[ObjectSpec], _objects: &[ObjectState], _robot: &RobotState) -> Result<Self> {
+//!         Ok(Conveyor { speed: 0.05 })
+//!     }
+//!     fn step(&mut self, _robot: &RobotState, dt: f64, objects: &mut [ObjectState]) -> Result<Claims> {
+//!         let mut claims = Claims::NONE;
+//!         for (i, o) in objects.iter_mut().enumerate() {
+//!             if !o.held && o.pose.position.y > 0.9 {
+//!                 o.pose.position.x += self.speed * dt;
+//!                 claims.claim(i);
 //!             }
 //!         }
-//!         changed
+//!         Ok(claims)
 //!     }
-//!     fn states(&self) -> Vec<ObjectState> { self.states.borrow().clone() }
 //! }
 //!
-//! l2d2_sdk::export_dynamics!(Sticky);
+//! l2d2_sdk::export_dynamics!(Conveyor);
 //! ```
 //!
 //! ## A segmenter
@@ -112,10 +124,11 @@
 //! ```no_run
 //! use l2d2_sdk::prelude::*;
 //!
+//! #[derive(Default)]
 //! struct Nothing;
 //! impl Segmenter for Nothing {
 //!     fn info() -> SegmenterInfo { SegmenterInfo { name: "nothing".into(), description: "Finds nothing.".into() } }
-//!     fn segment(_image: Image, _prompts: Vec<String>) -> Result<Vec<Detection>, String> { Ok(vec![]) }
+//!     fn segment(&mut self, _image: &Image, _prompts: &[String]) -> Result<Vec<Detection>> { Ok(vec![]) }
 //! }
 //! l2d2_sdk::export_segmenter!(Nothing);
 //! ```
@@ -124,10 +137,10 @@
 //!
 //! A baseline says which inputs it asks of the teacher ([`TeacherInput`]) and turns them
 //! into a 3D trajectory, typically by fitting a [`host::LearnedModel`] on task
-//! demonstrations. See the `baselines/` plugins of the l2d2 repository.
+//! demonstrations; see [`Baseline`].
 //!
-//! Build with `cargo build --release --target wasm32-wasip2` and load the `.wasm` (with its
-//! `plugin.toml` beside it, same stem) with `l2d2 --plugins DIR ...`.
+//! Build with `cargo build --release --target wasm32-wasip2`, put `NAME.wasm` and its
+//! manifest as `NAME.toml` in a folder, and run `l2d2 --plugins FOLDER plugins check NAME`.
 
 #![deny(missing_docs)]
 
@@ -135,7 +148,7 @@
 #[allow(missing_docs, clippy::all)]
 pub mod task_bindings {
     wit_bindgen::generate!({
-        path: "wit",
+        path: "wit/since_v0.2.0",
         world: "task",
         pub_export_macro: true,
         additional_derives: [PartialEq],
@@ -147,13 +160,13 @@ pub mod task_bindings {
 #[allow(missing_docs, clippy::all)]
 pub mod dynamics_bindings {
     wit_bindgen::generate!({
-        path: "wit",
+        path: "wit/since_v0.2.0",
         world: "dynamics",
         pub_export_macro: true,
         default_bindings_module: "$crate::dynamics_bindings",
         with: {
-            "l2d2:plugin/types@0.1.0": crate::task_bindings::l2d2::plugin::types,
-            "l2d2:plugin/host@0.1.0": crate::task_bindings::l2d2::plugin::host,
+            "l2d2:plugin/types@0.2.0": crate::task_bindings::l2d2::plugin::types,
+            "l2d2:plugin/host@0.2.0": crate::task_bindings::l2d2::plugin::host,
         },
     });
 }
@@ -162,13 +175,13 @@ pub mod dynamics_bindings {
 #[allow(missing_docs, clippy::all)]
 pub mod segmenter_bindings {
     wit_bindgen::generate!({
-        path: "wit",
+        path: "wit/since_v0.2.0",
         world: "segmenter",
         pub_export_macro: true,
         default_bindings_module: "$crate::segmenter_bindings",
         with: {
-            "l2d2:plugin/types@0.1.0": crate::task_bindings::l2d2::plugin::types,
-            "l2d2:plugin/host@0.1.0": crate::task_bindings::l2d2::plugin::host,
+            "l2d2:plugin/types@0.2.0": crate::task_bindings::l2d2::plugin::types,
+            "l2d2:plugin/host@0.2.0": crate::task_bindings::l2d2::plugin::host,
         },
     });
 }
@@ -177,21 +190,33 @@ pub mod segmenter_bindings {
 #[allow(missing_docs, clippy::all)]
 pub mod baseline_bindings {
     wit_bindgen::generate!({
-        path: "wit",
+        path: "wit/since_v0.2.0",
         world: "baseline",
         pub_export_macro: true,
         default_bindings_module: "$crate::baseline_bindings",
         with: {
-            "l2d2:plugin/types@0.1.0": crate::task_bindings::l2d2::plugin::types,
-            "l2d2:plugin/host@0.1.0": crate::task_bindings::l2d2::plugin::host,
+            "l2d2:plugin/types@0.2.0": crate::task_bindings::l2d2::plugin::types,
+            "l2d2:plugin/host@0.2.0": crate::task_bindings::l2d2::plugin::host,
         },
     });
 }
 
+pub mod baseline;
+mod error;
 pub mod geometry;
+mod log;
 pub mod math;
 pub mod plan;
 pub mod rng;
+pub mod rule;
+pub mod segmenter;
+pub mod task;
+
+pub use baseline::{Baseline, BaselineInfo, Example, KeypointHeight, TeacherInput, TeacherInputs};
+pub use error::{Context, Error, Result};
+pub use rule::{Claims, DynamicsRule, RuleInfo, StepOutcome};
+pub use segmenter::{Segmenter, SegmenterInfo};
+pub use task::{SegmentInfo, Task, TaskInfo};
 
 /// The shared records of the interface (vectors, poses, scenes, drawings, images, ...).
 pub use task_bindings::l2d2::plugin::types;
@@ -211,28 +236,6 @@ pub mod host {
     }
 }
 
-/// Implement this for a task plugin.
-pub use task_bindings::exports::l2d2::plugin::task_api::Guest as Task;
-pub use task_bindings::exports::l2d2::plugin::task_api::{Budget, SegmentInfo, TaskInfo};
-
-/// Implement this for a dynamics-rule plugin (with [`RuleState`] for its per-scene state).
-pub use dynamics_bindings::exports::l2d2::plugin::dynamics_api::Guest as DynamicsRule;
-/// The per-scene state of a dynamics rule.
-pub use dynamics_bindings::exports::l2d2::plugin::dynamics_api::GuestRule as RuleState;
-pub use dynamics_bindings::exports::l2d2::plugin::dynamics_api::RuleInfo;
-
-/// Implement this for a segmenter plugin.
-pub use segmenter_bindings::exports::l2d2::plugin::segmenter_api::Guest as Segmenter;
-pub use segmenter_bindings::exports::l2d2::plugin::segmenter_api::SegmenterInfo;
-
-/// Implement this for a baseline plugin (with [`MethodState`] for a fitted instance).
-pub use baseline_bindings::exports::l2d2::plugin::baseline_api::Guest as Baseline;
-/// A fitted instance of a baseline method.
-pub use baseline_bindings::exports::l2d2::plugin::baseline_api::GuestMethod as MethodState;
-pub use baseline_bindings::exports::l2d2::plugin::baseline_api::{
-    BaselineInfo, Example, KeypointHeight, TeacherInput, TeacherInputs,
-};
-
 /// Everything a plugin usually needs, in one import.
 pub mod prelude {
     pub use crate::geometry::*;
@@ -241,39 +244,8 @@ pub mod prelude {
     pub use crate::rng::SplitMix;
     pub use crate::types::*;
     pub use crate::{
-        Baseline, BaselineInfo, Budget, DynamicsRule, Example, KeypointHeight, MethodState, RuleInfo, RuleState,
+        Baseline, BaselineInfo, Claims, Context, DynamicsRule, Error, Example, KeypointHeight, Result, RuleInfo,
         SegmentInfo, Segmenter, SegmenterInfo, Task, TaskInfo, TeacherInput, TeacherInputs,
     };
-}
-
-/// Exports a type implementing [`Task`] as the plugin's task.
-#[macro_export]
-macro_rules! export_task {
-    ($t:ident) => {
-        $crate::task_bindings::export!($t with_types_in $crate::task_bindings);
-    };
-}
-
-/// Exports a type implementing [`DynamicsRule`] as the plugin's rule.
-#[macro_export]
-macro_rules! export_dynamics {
-    ($t:ident) => {
-        $crate::dynamics_bindings::export!($t with_types_in $crate::dynamics_bindings);
-    };
-}
-
-/// Exports a type implementing [`Segmenter`] as the plugin's segmenter.
-#[macro_export]
-macro_rules! export_segmenter {
-    ($t:ident) => {
-        $crate::segmenter_bindings::export!($t with_types_in $crate::segmenter_bindings);
-    };
-}
-
-/// Exports a type implementing [`Baseline`] as the plugin's baseline method.
-#[macro_export]
-macro_rules! export_baseline {
-    ($t:ident) => {
-        $crate::baseline_bindings::export!($t with_types_in $crate::baseline_bindings);
-    };
+    pub use crate::{bail, ensure};
 }

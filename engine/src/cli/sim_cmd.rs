@@ -60,7 +60,6 @@ struct TaskRow {
     dynamics: Vec<String>,
     segments: Vec<(String, f64)>,
     horizon_s: f64,
-    budget: crate::world::Budget,
     source: String,
 }
 
@@ -80,7 +79,6 @@ pub fn tasks(a: TasksArgs, pa: &PluginArgs) -> CliResult {
             dynamics: i.dynamics,
             segments: i.segments,
             horizon_s: i.horizon_s,
-            budget: i.budget,
             source: entry.origin(),
         });
     }
@@ -203,6 +201,58 @@ pub struct ExpertArgs {
     /// Print JSON: {"task", "runs": [{"seed", "success", "segments"}], "success_mean"}.
     #[arg(long)]
     json: bool,
+    /// Write what happened in every episode to FILE, one JSON object a line: a "frame" every
+    /// 50 ms ({"seed", "time", "tcp": {"position", "rpy"}, "gripper_opening",
+    /// "gripper_closed", "objects": [{"name", "position", "rpy", "held", "fill"}]}), then the
+    /// episode's "score" ({"seed", "success", "segments"}).
+    #[arg(long, value_name = "FILE")]
+    trace: Option<PathBuf>,
+}
+
+/// One object in a trace frame.
+#[derive(Serialize)]
+struct TraceObject<'a> {
+    name: &'a str,
+    position: [f64; 3],
+    rpy: [f64; 3],
+    held: bool,
+    fill: f64,
+}
+
+fn pose_json(p: &crate::spatial::Pose) -> ([f64; 3], [f64; 3]) {
+    let t = p.translation.vector;
+    let (r, pi, y) = p.rotation.euler_angles();
+    ([t.x, t.y, t.z], [r, pi, y])
+}
+
+/// The JSON lines of one episode's trace.
+fn trace_lines(env: &Env, seed: u64, run: &ExpertRun, out: &mut String) {
+    let specs = &env.info().objects;
+    for f in env.rollout() {
+        let (position, rpy) = pose_json(&f.robot.tcp);
+        let objects: Vec<TraceObject> = specs
+            .iter()
+            .zip(&f.objects)
+            .map(|(spec, o)| {
+                let (position, rpy) = pose_json(&o.pose);
+                TraceObject { name: &spec.name, position, rpy, held: o.held, fill: o.fill }
+            })
+            .collect();
+        let line = serde_json::json!({
+            "type": "frame",
+            "seed": seed,
+            "time": f.time,
+            "tcp": {"position": position, "rpy": rpy},
+            "gripper_opening": f.robot.gripper_opening,
+            "gripper_closed": f.robot.gripper_closed,
+            "objects": objects,
+        });
+        out.push_str(&line.to_string());
+        out.push('\n');
+    }
+    let score = serde_json::json!({"type": "score", "seed": seed, "success": run.success, "segments": run.segments});
+    out.push_str(&score.to_string());
+    out.push('\n');
 }
 
 #[derive(Serialize)]
@@ -227,16 +277,25 @@ pub fn expert(a: ExpertArgs, pa: &PluginArgs) -> CliResult {
     let mut env = Env::new(&scene, &plugins, &a.task).map_err(CliError::domain)?;
     let bar = super::progress(seeds.len() as u64, &format!("expert {}", a.task), a.json);
     let mut runs = Vec::new();
+    let mut trace = String::new();
     for &seed in &seeds {
         let o = run_expert_env(&mut env, seed).map_err(CliError::domain)?;
         let mut segments = serde_json::Map::new();
         for s in &o.scores {
             segments.insert(s.name.clone(), serde_json::json!(s.score));
         }
-        runs.push(ExpertRun { seed, success: crate::world::success(&o.scores), segments, duration_s: o.duration_s });
+        let run = ExpertRun { seed, success: crate::world::success(&o.scores), segments, duration_s: o.duration_s };
+        if a.trace.is_some() {
+            trace_lines(&env, seed, &run, &mut trace);
+        }
+        runs.push(run);
         bar.inc(1);
     }
     bar.finish_and_clear();
+    if let Some(path) = &a.trace {
+        crate::files::write_atomic(path, trace.as_bytes())
+            .map_err(|e| CliError { code: 1, message: format!("cannot write the trace {}: {e}", path.display()) })?;
+    }
     let mean = runs.iter().map(|r| r.success).sum::<f64>() / runs.len() as f64;
     let report = ExpertReport { task: a.task.clone(), runs, success_mean: mean };
     if a.json {

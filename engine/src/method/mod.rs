@@ -218,8 +218,9 @@ impl Context<'_> {
         correction: Option<&StageCorrection>,
     ) -> Result<Vec<Demonstration>, PluginError> {
         let ctx = Arc::new(self.scene.host_context());
-        let mut rules =
-            self.rules.iter().map(|r| self.plugins.dynamics(r, ctx.clone())).collect::<Result<Vec<_>, _>>()?;
+        let mut rules = crate::sim::RuleChain::new(
+            self.rules.iter().map(|r| self.plugins.dynamics(r, ctx.clone())).collect::<Result<Vec<_>, _>>()?,
+        );
         let cell = Workcell::of_scene(self.scene);
         let mut agg = Aggregator {
             mapping: m,

@@ -101,7 +101,7 @@ fn aggregation_of_a_hand_made_drawing() {
     let env = crate::sim::Env::new(&s, &plugins, "lift").unwrap();
     let specs = env.info().objects.clone();
     let ctx = Arc::new(s.host_context());
-    let mut rules = vec![plugins.dynamics("grasp-attach", ctx).unwrap()];
+    let mut rules = crate::sim::RuleChain::new(vec![plugins.dynamics("grasp-attach", ctx).unwrap()]);
     // A straight stroke on the slab from A to the cube at B, closing there, then on to C.
     let (a, b, c) = (Point3::new(-0.2, 0.6, 0.025), Point3::new(0.0, 0.7, 0.025), Point3::new(0.2, 0.8, 0.025));
     let (pa, pb, pc) =

@@ -18,6 +18,9 @@ pub enum PluginErrorKind {
     /// The call returned, but its output breaks the interface's rules (NaN, wrong lengths,
     /// out-of-range pixels, ...).
     BadOutput,
+    /// The plugin returned an error of its own (a bad configuration, a scene it cannot
+    /// handle); the message is the plugin's.
+    Reported,
     /// Built for another major version of the interface.
     Incompatible,
     /// Not a component, the wrong world, a bad manifest, a missing capability grant.
@@ -35,6 +38,7 @@ impl PluginErrorKind {
             Self::Panic => "panic",
             Self::Trap => "trap",
             Self::BadOutput => "bad_output",
+            Self::Reported => "reported",
             Self::Incompatible => "incompatible",
             Self::Invalid => "invalid",
             Self::NotFound => "not_found",
@@ -70,6 +74,11 @@ impl PluginError {
     /// Bad output of a call.
     pub fn bad_output(plugin: &str, call: &str, message: impl Into<String>) -> Self {
         Self::new(PluginErrorKind::BadOutput, plugin, call, message)
+    }
+
+    /// An error the plugin returned from `call`.
+    pub fn reported(plugin: &str, call: &str, message: impl Into<String>) -> Self {
+        Self::new(PluginErrorKind::Reported, plugin, call, message)
     }
 
     /// An invalid plugin.

@@ -16,7 +16,7 @@ use wasmtime_wasi::{WasiCtx, WasiCtxBuilder, WasiCtxView, WasiView};
 
 use super::bindings::{self, wit, wit_host};
 use super::error::{PluginError, PluginErrorKind};
-use super::manifest::{Capability, INTERFACE_VERSION, PluginKind, interface_compatible, parse_version};
+use super::manifest::{Capability, InterfaceVersion, PluginKind};
 use super::models::{ModelHandle, ModelRequest};
 use super::registry::PluginEntry;
 use crate::camera::{Camera, Pixel, Projection};
@@ -303,21 +303,76 @@ impl wit_host::HostLearnedModel for HostState {
     }
 }
 
+// Plugins built against 0.1 import `l2d2:plugin/host@0.1.0`: the same functions over the same
+// records, answered by the current implementation.
+impl bindings::v0_1::wit_host::Host for HostState {
+    fn log(&mut self, level: bindings::v0_1::wit_host::LogLevel, message: String) {
+        use bindings::v0_1::wit_host::LogLevel as Old;
+        let level = match level {
+            Old::Debug => wit_host::LogLevel::Debug,
+            Old::Info => wit_host::LogLevel::Info,
+            Old::Warn => wit_host::LogLevel::Warn,
+            Old::Error => wit_host::LogLevel::Error,
+        };
+        wit_host::Host::log(self, level, message)
+    }
+    fn cameras(&mut self) -> Vec<wit::CameraInfo> {
+        wit_host::Host::cameras(self)
+    }
+    fn project(&mut self, camera: String, point: wit::Vec3) -> Option<wit::Pixel> {
+        wit_host::Host::project(self, camera, point)
+    }
+    fn unproject(&mut self, camera: String, pixel: wit::Pixel, depth: f64) -> Result<wit::Vec3, String> {
+        wit_host::Host::unproject(self, camera, pixel, depth)
+    }
+    fn forward_kinematics(&mut self, joints: Vec<f64>) -> Result<wit::Pose, String> {
+        wit_host::Host::forward_kinematics(self, joints)
+    }
+    fn inverse_kinematics(&mut self, tcp: wit::Pose, seed: Vec<f64>) -> Result<Vec<f64>, String> {
+        wit_host::Host::inverse_kinematics(self, tcp, seed)
+    }
+}
+
+impl bindings::v0_1::wit_host::HostLearnedModel for HostState {
+    fn create(&mut self, spec: wit::ModelSpec, seed: u64) -> Result<Resource<ModelHandle>, String> {
+        wit_host::HostLearnedModel::create(self, spec, seed)
+    }
+    fn fit(
+        &mut self,
+        model: Resource<ModelHandle>,
+        inputs: Vec<f32>,
+        targets: Vec<f32>,
+        rows: u32,
+        options: wit::FitOptions,
+    ) -> Result<wit::FitReport, String> {
+        wit_host::HostLearnedModel::fit(self, model, inputs, targets, rows, options)
+    }
+    fn predict(&mut self, model: Resource<ModelHandle>, inputs: Vec<f32>, rows: u32) -> Result<Vec<f32>, String> {
+        wit_host::HostLearnedModel::predict(self, model, inputs, rows)
+    }
+    fn drop(&mut self, model: Resource<ModelHandle>) -> wasmtime::Result<()> {
+        wit_host::HostLearnedModel::drop(self, model)
+    }
+}
+
 /// A world the host can instantiate.
 pub(crate) trait WorldBinding: Sized + Send + 'static {
     /// Pre-instantiated component.
     type Pre: Clone + Send + Sync + 'static;
     /// The kind this world serves.
     const KIND: PluginKind;
+    /// The interface version it was generated from.
+    const VERSION: InterfaceVersion;
     fn pre(linker: &Linker<HostState>, component: &Component) -> wasmtime::Result<Self::Pre>;
     fn instantiate(pre: &Self::Pre, store: &mut Store<HostState>) -> wasmtime::Result<Self>;
 }
 
 macro_rules! world_binding {
-    ($ty:ty, $pre:ty, $kind:expr) => {
+    ($ty:ty, $pre:ty, $kind:expr, $version:expr) => {
         impl WorldBinding for $ty {
             type Pre = $pre;
             const KIND: PluginKind = $kind;
+            const VERSION: InterfaceVersion = $version;
             fn pre(linker: &Linker<HostState>, component: &Component) -> wasmtime::Result<Self::Pre> {
                 <$pre>::new(linker.instantiate_pre(component)?)
             }
@@ -328,16 +383,41 @@ macro_rules! world_binding {
     };
 }
 
-world_binding!(bindings::task::Task, bindings::task::TaskPre<HostState>, PluginKind::Task);
-world_binding!(bindings::dynamics::Dynamics, bindings::dynamics::DynamicsPre<HostState>, PluginKind::Dynamics);
-world_binding!(bindings::segmenter::Segmenter, bindings::segmenter::SegmenterPre<HostState>, PluginKind::Segmenter);
-world_binding!(bindings::baseline::Baseline, bindings::baseline::BaselinePre<HostState>, PluginKind::Baseline);
+use InterfaceVersion::{V0_1, V0_2};
+world_binding!(bindings::task::Task, bindings::task::TaskPre<HostState>, PluginKind::Task, V0_2);
+world_binding!(bindings::dynamics::Dynamics, bindings::dynamics::DynamicsPre<HostState>, PluginKind::Dynamics, V0_2);
+world_binding!(
+    bindings::segmenter::Segmenter,
+    bindings::segmenter::SegmenterPre<HostState>,
+    PluginKind::Segmenter,
+    V0_2
+);
+world_binding!(bindings::baseline::Baseline, bindings::baseline::BaselinePre<HostState>, PluginKind::Baseline, V0_2);
+world_binding!(bindings::v0_1::task::Task, bindings::v0_1::task::TaskPre<HostState>, PluginKind::Task, V0_1);
+world_binding!(
+    bindings::v0_1::dynamics::Dynamics,
+    bindings::v0_1::dynamics::DynamicsPre<HostState>,
+    PluginKind::Dynamics,
+    V0_1
+);
+world_binding!(
+    bindings::v0_1::segmenter::Segmenter,
+    bindings::v0_1::segmenter::SegmenterPre<HostState>,
+    PluginKind::Segmenter,
+    V0_1
+);
+world_binding!(
+    bindings::v0_1::baseline::Baseline,
+    bindings::v0_1::baseline::BaselinePre<HostState>,
+    PluginKind::Baseline,
+    V0_1
+);
 
 struct Shared {
     engine: Engine,
     linkers: HashMap<PluginKind, Linker<HostState>>,
     config: SandboxConfig,
-    memo: Mutex<HashMap<String, Component>>,
+    memo: Mutex<HashMap<String, (Component, InterfaceVersion)>>,
 }
 
 /// The plugin host. Cheap to clone; one per process is enough.
@@ -369,16 +449,38 @@ impl PluginHost {
         for kind in PluginKind::ALL {
             let mut l: Linker<HostState> = Linker::new(&engine);
             wasmtime_wasi::p2::add_to_linker_sync(&mut l).map_err(|e| host_error("start", e))?;
+            // Every supported version's imports, side by side (their instance names differ).
             let r = match kind {
-                PluginKind::Task => bindings::task::Task::add_to_linker::<HostState, HasSelf<HostState>>(&mut l, |s| s),
+                PluginKind::Task => bindings::task::Task::add_to_linker::<HostState, HasSelf<HostState>>(&mut l, |s| s)
+                    .and_then(|_| {
+                        bindings::v0_1::task::Task::add_to_linker::<HostState, HasSelf<HostState>>(&mut l, |s| s)
+                    }),
                 PluginKind::Dynamics => {
                     bindings::dynamics::Dynamics::add_to_linker::<HostState, HasSelf<HostState>>(&mut l, |s| s)
+                        .and_then(|_| {
+                            bindings::v0_1::dynamics::Dynamics::add_to_linker::<HostState, HasSelf<HostState>>(
+                                &mut l,
+                                |s| s,
+                            )
+                        })
                 }
                 PluginKind::Segmenter => {
                     bindings::segmenter::Segmenter::add_to_linker::<HostState, HasSelf<HostState>>(&mut l, |s| s)
+                        .and_then(|_| {
+                            bindings::v0_1::segmenter::Segmenter::add_to_linker::<HostState, HasSelf<HostState>>(
+                                &mut l,
+                                |s| s,
+                            )
+                        })
                 }
                 PluginKind::Baseline => {
                     bindings::baseline::Baseline::add_to_linker::<HostState, HasSelf<HostState>>(&mut l, |s| s)
+                        .and_then(|_| {
+                            bindings::v0_1::baseline::Baseline::add_to_linker::<HostState, HasSelf<HostState>>(
+                                &mut l,
+                                |s| s,
+                            )
+                        })
                 }
             };
             r.map_err(|e| host_error("start", e))?;
@@ -406,8 +508,8 @@ impl PluginHost {
     }
 
     /// Compiles (or fetches from the cache) and checks a plugin's component: a component, of
-    /// the manifest's world, built for a compatible interface version.
-    pub(crate) fn component(&self, entry: &PluginEntry) -> Result<Component, PluginError> {
+    /// the manifest's world, built for a supported interface version (which it returns).
+    pub(crate) fn component(&self, entry: &PluginEntry) -> Result<(Component, InterfaceVersion), PluginError> {
         let name = &entry.manifest.name;
         let bytes = entry.wasm_bytes()?;
         if bytes.len() < 8 || &bytes[0..4] != b"\0asm" {
@@ -431,11 +533,11 @@ impl PluginHost {
             return Ok(c);
         }
         let component = self.compile_cached(&key, &bytes, name, &entry.origin())?;
-        self.check_interface(&component, entry)?;
+        let version = self.check_interface(&component, entry)?;
         if let Ok(mut m) = self.shared.memo.lock() {
-            m.insert(key, component.clone());
+            m.insert(key, (component.clone(), version));
         }
-        Ok(component)
+        Ok((component, version))
     }
 
     fn compile_cached(&self, key: &str, bytes: &[u8], name: &str, origin: &str) -> Result<Component, PluginError> {
@@ -472,7 +574,7 @@ impl PluginHost {
         Ok(component)
     }
 
-    fn check_interface(&self, component: &Component, entry: &PluginEntry) -> Result<(), PluginError> {
+    fn check_interface(&self, component: &Component, entry: &PluginEntry) -> Result<InterfaceVersion, PluginError> {
         let name = &entry.manifest.name;
         let ty = component.component_type();
         let mut ours = Vec::new();
@@ -489,18 +591,32 @@ impl PluginHost {
                 format!("{} exports no l2d2:plugin interface: it was not built against l2d2-sdk", entry.origin()),
             ));
         };
-        if !interface_compatible(version) {
+        let claimed = &entry.manifest.interface;
+        let Some(found) = InterfaceVersion::of(version) else {
+            let manifest_says = if InterfaceVersion::of(claimed) == InterfaceVersion::of(version) {
+                String::new()
+            } else {
+                format!(", although the field `interface` of its manifest says {claimed}")
+            };
             return Err(PluginError::new(
                 PluginErrorKind::Incompatible,
                 name.as_str(),
                 "load",
                 format!(
-                    "the component was built for interface l2d2:plugin@{version}, but this engine implements l2d2:plugin@{INTERFACE_VERSION}{}",
-                    if parse_version(version) == parse_version(&entry.manifest.interface) {
-                        String::new()
-                    } else {
-                        format!(" (its manifest claims {})", entry.manifest.interface)
-                    }
+                    "{} was built for interface l2d2:plugin@{version}{manifest_says}; this engine loads {}: rebuild it against l2d2-sdk {}",
+                    entry.origin(),
+                    InterfaceVersion::supported_list(),
+                    super::manifest::INTERFACE_VERSION
+                ),
+            ));
+        };
+        if InterfaceVersion::of(claimed) != Some(found) {
+            return Err(PluginError::invalid(
+                name,
+                "load",
+                format!(
+                    "the field `interface` of the manifest of {} says {claimed}, but the component was built for l2d2:plugin@{version}: set `interface = \"{version}\"`",
+                    entry.origin()
                 ),
             ));
         }
@@ -517,7 +633,12 @@ impl PluginHost {
                 ),
             ));
         }
-        Ok(())
+        Ok(found)
+    }
+
+    /// The interface version a plugin's component was built for (compiling it if needed).
+    pub(crate) fn version(&self, entry: &PluginEntry) -> Result<InterfaceVersion, PluginError> {
+        self.component(entry).map(|(_, v)| v)
     }
 
     /// Instantiates a plugin of world `W` in a fresh sandbox.
@@ -547,7 +668,14 @@ impl PluginHost {
                 ));
             }
         }
-        let component = self.component(entry)?;
+        let (component, version) = self.component(entry)?;
+        if version != W::VERSION {
+            return Err(PluginError::invalid(
+                &name,
+                "load",
+                format!("internal: a {} component was instantiated as {}", version.as_str(), W::VERSION.as_str()),
+            ));
+        }
         let linker = &self.shared.linkers[&W::KIND];
         let pre = W::pre(linker, &component).map_err(|e| {
             PluginError::invalid(
@@ -732,11 +860,6 @@ pub(crate) struct Sandboxed<W: WorldBinding> {
 }
 
 impl<W: WorldBinding> Sandboxed<W> {
-    /// The plugin's name.
-    pub fn name(&self) -> &str {
-        &self.template.name
-    }
-
     /// Whether the last call failed (state held in the instance is gone).
     pub fn was_reset(&self) -> bool {
         !self.live

@@ -6,8 +6,47 @@ use serde::{Deserialize, Serialize};
 
 use super::error::PluginError;
 
-/// The interface version this engine implements (`l2d2:plugin@...`).
-pub const INTERFACE_VERSION: &str = "0.1.0";
+/// The newest interface version this engine implements (`l2d2:plugin@...`): what
+/// `l2d2-sdk` builds against and `plugins new` writes into manifests.
+pub const INTERFACE_VERSION: &str = "0.2.0";
+
+/// The interface versions the engine loads. For 0.x the minor number is the major one: a
+/// component built against any `0.MINOR.PATCH` of a supported minor loads, whatever the patch
+/// (patch releases only fix documentation; they never change a record or a function).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub enum InterfaceVersion {
+    /// `l2d2:plugin@0.1.*`: the first SDK (task calls cannot fail, no claims).
+    V0_1,
+    /// `l2d2:plugin@0.2.*`: fallible task calls, rule claims, no task budget.
+    V0_2,
+}
+
+impl InterfaceVersion {
+    /// Every supported version, oldest first.
+    pub const SUPPORTED: [InterfaceVersion; 2] = [Self::V0_1, Self::V0_2];
+
+    /// The supported version a dotted version string belongs to, if any.
+    pub fn of(version: &str) -> Option<Self> {
+        match parse_version(version)? {
+            (0, 1, _) => Some(Self::V0_1),
+            (0, 2, _) => Some(Self::V0_2),
+            _ => None,
+        }
+    }
+
+    /// `0.1.*` or `0.2.*`, for messages.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Self::V0_1 => "0.1.*",
+            Self::V0_2 => "0.2.*",
+        }
+    }
+
+    /// The supported versions, for messages: "0.1.*, 0.2.*".
+    pub fn supported_list() -> String {
+        Self::SUPPORTED.iter().map(|v| v.as_str()).collect::<Vec<_>>().join(", ")
+    }
+}
 
 /// The four plugin kinds, one WIT world each.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
@@ -128,13 +167,6 @@ pub fn parse_version(v: &str) -> Option<(u64, u64, u64)> {
     Some((a, b, c))
 }
 
-/// Whether a plugin built for interface `theirs` can run on this engine: same major version
-/// (for 0.x, same minor), and not newer than the engine within it.
-pub fn interface_compatible(theirs: &str) -> bool {
-    let (Some(t), Some(o)) = (parse_version(theirs), parse_version(INTERFACE_VERSION)) else { return false };
-    if o.0 == 0 { t.0 == 0 && t.1 == o.1 && t.2 <= o.2 } else { t.0 == o.0 && (t.1, t.2) <= (o.1, o.2) }
-}
-
 impl Manifest {
     /// Parses and validates manifest text; `origin` names the file in errors.
     pub fn parse(text: &str, origin: &str) -> Result<Self, PluginError> {
@@ -172,14 +204,15 @@ impl Manifest {
                 f.interface
             )));
         }
-        if !interface_compatible(&f.interface) {
+        if InterfaceVersion::of(&f.interface).is_none() {
             return Err(PluginError::new(
                 super::PluginErrorKind::Incompatible,
                 &f.name,
                 "load",
                 format!(
-                    "built for interface l2d2:plugin@{}, but this engine implements l2d2:plugin@{INTERFACE_VERSION}; rebuild the plugin against l2d2-sdk {INTERFACE_VERSION}",
-                    f.interface
+                    "{origin}: field `interface`: the plugin was built for l2d2:plugin@{}, but this engine loads {}; rebuild it against l2d2-sdk {INTERFACE_VERSION}",
+                    f.interface,
+                    InterfaceVersion::supported_list()
                 ),
             ));
         }
@@ -228,6 +261,20 @@ mod tests {
         let m = Manifest::parse(&format!("{GOOD}capabilities = [\"clock\", \"read:weights\"]\n"), "x.toml").unwrap();
         assert_eq!(m.capabilities, vec![Capability::Clock, Capability::Read("weights".into())]);
         assert!(Capability::parse("read:../etc").is_none());
-        assert!(interface_compatible("0.1.0") && !interface_compatible("0.2.0") && !interface_compatible("1.0.0"));
+    }
+
+    #[test]
+    fn the_version_rule_is_applied_as_stated() {
+        // 0.x: the minor is the major; any patch of a supported minor loads.
+        assert_eq!(InterfaceVersion::of("0.1.0"), Some(InterfaceVersion::V0_1));
+        assert_eq!(InterfaceVersion::of("0.1.7"), Some(InterfaceVersion::V0_1));
+        assert_eq!(InterfaceVersion::of("0.2.0"), Some(InterfaceVersion::V0_2));
+        assert_eq!(InterfaceVersion::of("0.2.13"), Some(InterfaceVersion::V0_2));
+        for v in ["0.3.0", "1.0.0", "0.0.9", "abc"] {
+            assert_eq!(InterfaceVersion::of(v), None, "{v}");
+        }
+        assert_eq!(InterfaceVersion::of(INTERFACE_VERSION), Some(InterfaceVersion::V0_2));
+        let m = Manifest::parse(&GOOD.replace("interface = \"0.1.0\"", "interface = \"0.1.7\""), "x.toml").unwrap();
+        assert_eq!(m.interface, "0.1.7");
     }
 }

@@ -65,10 +65,19 @@ pub trait DynamicsRule: Send {
     ) -> Result<(), PluginError>;
     /// Replaces the object states the rule holds.
     fn set_states(&mut self, states: &[ObjectState]) -> Result<(), PluginError>;
-    /// One step; returns the bit mask of objects it changed.
-    fn step(&mut self, robot: &RobotState, dt: f64) -> Result<u64, PluginError>;
+    /// One step: which objects it changed and which it claims.
+    fn step(&mut self, robot: &RobotState, dt: f64) -> Result<StepOutcome, PluginError>;
     /// The current object states, written into `out`.
     fn states(&mut self, out: &mut Vec<ObjectState>) -> Result<(), PluginError>;
+}
+
+/// What one step of a rule did, as bit masks over the task's objects (bit i: object i).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct StepOutcome {
+    /// Objects whose state the rule changed (all bits: every object).
+    pub changed: u64,
+    /// Objects the rule controls this step: gravity and support leave them alone.
+    pub claimed: u64,
 }
 
 /// A binary mask the size of the image, one byte a pixel.

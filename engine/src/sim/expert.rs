@@ -173,8 +173,8 @@ pub fn exercise_rule(scene: &Scene, rule: &mut dyn DynamicsRule, steps: usize) -
         } else {
             robot_at(cell.table_top_z + 0.025 + 0.2 * (t - 0.6), true, 0.05)
         };
-        let mask = rule.step(&r, DT_S)?;
-        if mask != 0 {
+        let outcome = rule.step(&r, DT_S)?;
+        if outcome.changed != 0 {
             rule.states(&mut out)?;
         }
     }

@@ -9,6 +9,7 @@
 pub mod collision;
 pub mod expert;
 pub mod physics;
+pub mod rules;
 
 use std::sync::Arc;
 
@@ -21,6 +22,7 @@ use crate::spatial::{Pose, Twist};
 use crate::world::{
     Frame, GripperAction, ObjectSpec, ObjectState, RobotState, SegmentScore, Shape, TaskInfo, Workcell,
 };
+pub use rules::RuleChain;
 
 pub use collision::CollisionWorld;
 
@@ -87,13 +89,11 @@ pub struct Sim {
     gripper: GripperGeometry,
     cell: Workcell,
     specs: Vec<ObjectSpec>,
-    rules: Vec<Box<dyn DynamicsRule>>,
-    dirty: Vec<bool>,
+    rules: RuleChain,
     control: VelocityControl,
     scratch: ControlScratch,
     collision: CollisionWorld,
     state: SimState,
-    buffer: Vec<ObjectState>,
     table_contact: bool,
 }
 
@@ -124,8 +124,7 @@ impl Sim {
             gripper: scene.gripper,
             cell: Workcell::of_scene(scene),
             specs,
-            dirty: vec![true; rules.len()],
-            rules,
+            rules: RuleChain::new(rules),
             control: VelocityControl::default(),
             scratch: ControlScratch::new(dof),
             collision: CollisionWorld::new(scene),
@@ -137,7 +136,6 @@ impl Sim {
                 fall_speed: vec![0.0; n],
                 time: 0.0,
             },
-            buffer: Vec::new(),
             table_contact: false,
         }
     }
@@ -209,10 +207,7 @@ impl Sim {
             time: 0.0,
         };
         let robot = self.robot_state();
-        for rule in &mut self.rules {
-            rule.start(&self.cell, &self.specs, &self.state.objects, &robot)?;
-        }
-        self.dirty = vec![false; self.rules.len()];
+        self.rules.start(&self.cell, &self.specs, &self.state.objects, &robot)?;
         self.table_contact = false;
         Ok(self.observe())
     }
@@ -254,14 +249,13 @@ impl Sim {
         } else {
             (s.gripper_opening + step).min(self.gripper.max_opening_m)
         };
-        // Arm: never command the fingertips below the table.
+        // Arm: the fingertips stop on the table, anything held on the surface under it.
         let mut twist = action.twist;
-        let lowest = self.lowest_point(&tcp_now);
-        let floor = self.cell.table_top_z + TABLE_CLEARANCE_M;
-        // Descend at most to the table (or rise out of it when already too low).
-        self.table_contact = lowest + twist.linear.z * dt < floor;
+        let clearance = self.clearance(&tcp_now);
+        // Descend at most to the surface (or rise out of it when already too low).
+        self.table_contact = clearance + twist.linear.z * dt < 0.0;
         if self.table_contact {
-            twist.linear.z = (floor - lowest) / dt;
+            twist.linear.z = -clearance / dt;
         }
         self.control.step(&self.robot, &mut self.state.q, &twist, dt, &mut self.scratch);
         // Rotation about a point can still dip a corner: lift out along z if it did.
@@ -279,37 +273,21 @@ impl Sim {
             RobotState { tcp, gripper_opening: self.state.gripper_opening, gripper_closed: self.state.gripper_closed };
         carry(&mut self.state.objects, &robot.tcp);
         // Rules, in order; each sees what the previous ones did.
-        for r in 0..self.rules.len() {
-            if self.dirty[r] {
-                self.rules[r].set_states(&self.state.objects)?;
-                self.dirty[r] = false;
-            }
-            let mask = self.rules[r].step(&robot, dt)?;
-            if mask != 0 {
-                self.rules[r].states(&mut self.buffer)?;
-                for (i, o) in self.buffer.iter().enumerate() {
-                    if i >= 64 || mask & (1u64 << i) != 0 {
-                        self.state.objects[i] = *o;
-                    }
-                }
-                for (k, d) in self.dirty.iter_mut().enumerate() {
-                    if k != r {
-                        *d = true;
-                    }
-                }
-            }
-        }
-        // Gravity for released objects.
+        let claimed = self.rules.step(&robot, dt, &mut self.state.objects)?;
+        // Gravity and support for everything neither held nor claimed.
         let cell = self.cell;
-        let fell = physics::settle(&self.specs, &mut self.state.objects, &mut self.state.fall_speed, &cell, dt);
+        let fell =
+            physics::settle(&self.specs, &mut self.state.objects, &mut self.state.fall_speed, claimed, &cell, dt);
         if fell {
-            self.dirty.iter_mut().for_each(|d| *d = true);
+            self.rules.invalidate();
         }
         Ok(())
     }
 
-    /// The lowest point of the fingers (and held objects) at a TCP pose, world z.
-    fn lowest_point(&self, tcp: &Pose) -> f64 {
+    /// How far the fingertips may still descend before they touch the table, and each held
+    /// object before it touches the surface under it (less [`TABLE_CLEARANCE_M`]); negative
+    /// when already too low.
+    fn clearance(&self, tcp: &Pose) -> f64 {
         let g = &self.gripper;
         let half = self.state.gripper_opening * 0.5 + g.finger_thickness_m;
         let hw = g.finger_width_m * 0.5;
@@ -319,12 +297,15 @@ impl Sim {
                 lowest = lowest.min((tcp * nalgebra::Point3::new(sx, sy, 0.0)).z);
             }
         }
-        for (spec, o) in self.specs.iter().zip(&self.state.objects) {
+        let mut clearance = lowest - (self.cell.table_top_z + TABLE_CLEARANCE_M);
+        for (i, (spec, o)) in self.specs.iter().zip(&self.state.objects).enumerate() {
             if o.held {
-                lowest = lowest.min(physics::lowest_point(&spec.shape, &o.pose));
+                let support = physics::support_z(&self.specs, &self.state.objects, i, &self.cell);
+                let gap = physics::lowest_point(&spec.shape, &o.pose) - (support + TABLE_CLEARANCE_M);
+                clearance = clearance.min(gap);
             }
         }
-        lowest
+        clearance
     }
 }
 

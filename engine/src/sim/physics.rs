@@ -1,7 +1,12 @@
-//! Gravity and support: objects that are not held fall until they rest on the table, on a
-//! bin's floor or on its rim.
+//! Gravity and support: objects that are neither held nor claimed by a rule fall until they
+//! rest on the highest surface under their footprint: the table (or the floor beside it), the
+//! top face of a box or a cylinder, a bowl's or a bin's floor or rim. Released objects stack.
+//!
+//! Footprints are shapes in the table plane: discs for upright cylinders, bowls and spheres,
+//! rectangles (turned with the object's yaw) for upright boxes and bins, and the bounding
+//! rectangle of anything tipped. Nothing tips or slides: an object keeps its orientation.
 
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 
 use crate::spatial::Pose;
 use crate::world::{ObjectSpec, ObjectState, Shape, Workcell};
@@ -10,6 +15,14 @@ use crate::world::{ObjectSpec, ObjectState, Shape, Workcell};
 pub const GRAVITY: f64 = 9.81;
 /// Where objects that fall off the table stop (the floor), below the table top, m.
 pub const FLOOR_BELOW_TABLE_M: f64 = 0.75;
+/// Footprints must overlap by this much for one object to rest on another, m (edges that
+/// merely graze do not hold an object up).
+pub const MIN_OVERLAP_M: f64 = 0.005;
+/// A surface counts as under an object when it is at most this far above the object's lowest
+/// point, m; higher surfaces are beside it. Also how far a slightly sunk object is lifted out.
+pub const SUPPORT_REACH_M: f64 = 0.03;
+/// How far from vertical (cosine) an object's z axis may be to count as upright.
+const UPRIGHT_COS: f64 = 0.999;
 
 /// Half the height of an object's rotated bounding box along world z.
 pub fn vertical_half_extent(shape: &Shape, pose: &Pose) -> f64 {
@@ -31,60 +44,204 @@ pub fn lowest_point(shape: &Shape, pose: &Pose) -> f64 {
     }
 }
 
-/// The height an object at (x, y) of footprint radius `r` comes to rest on (the surface z).
-fn support_z(specs: &[ObjectSpec], states: &[ObjectState], me: usize, x: f64, y: f64, r: f64, cell: &Workcell) -> f64 {
-    let on_table = x >= cell.table_min.x && x <= cell.table_max.x && y >= cell.table_min.y && y <= cell.table_max.y;
+/// A region of the table plane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Footprint {
+    /// A disc.
+    Disc {
+        /// Centre.
+        centre: Vector2<f64>,
+        /// Radius.
+        radius: f64,
+    },
+    /// A rectangle turned by `yaw` about its centre.
+    Rect {
+        /// Centre.
+        centre: Vector2<f64>,
+        /// Half edge lengths along its own axes.
+        half: Vector2<f64>,
+        /// Rotation about world z, rad.
+        yaw: f64,
+    },
+}
+
+impl Footprint {
+    /// The footprint of `shape` at `pose`, shrunk on every side by `inset` (a wall).
+    pub fn of(shape: &Shape, pose: &Pose, inset: f64) -> Self {
+        let c = pose.translation.vector;
+        let centre = Vector2::new(c.x, c.y);
+        let r = pose.rotation;
+        let upright = (r * Vector3::z()).z.abs() > UPRIGHT_COS;
+        let h = shape.half_extents();
+        match shape {
+            Shape::Cylinder { .. } | Shape::Bowl { .. } if upright => Footprint::Disc { centre, radius: h.x - inset },
+            Shape::Sphere { radius } => Footprint::Disc { centre, radius: radius - inset },
+            Shape::Box { .. } | Shape::Bin { .. } if upright => {
+                let x = r * Vector3::x();
+                Footprint::Rect { centre, half: Vector2::new(h.x - inset, h.y - inset), yaw: x.y.atan2(x.x) }
+            }
+            _ => {
+                // Tipped: the bounding rectangle of the rotated box.
+                let (ax, ay, az) = (r * Vector3::x(), r * Vector3::y(), r * Vector3::z());
+                let hx = ax.x.abs() * h.x + ay.x.abs() * h.y + az.x.abs() * h.z;
+                let hy = ax.y.abs() * h.x + ay.y.abs() * h.y + az.y.abs() * h.z;
+                Footprint::Rect { centre, half: Vector2::new(hx - inset, hy - inset), yaw: 0.0 }
+            }
+        }
+    }
+
+    /// Whether a point of the plane lies inside.
+    pub fn contains(&self, p: Vector2<f64>) -> bool {
+        match *self {
+            Footprint::Disc { centre, radius } => (p - centre).norm() <= radius,
+            Footprint::Rect { centre, half, yaw } => {
+                let l = rotate(p - centre, -yaw);
+                l.x.abs() <= half.x && l.y.abs() <= half.y
+            }
+        }
+    }
+
+    /// How deep two footprints overlap, m (negative: the gap between them).
+    pub fn overlap(&self, other: &Footprint) -> f64 {
+        use Footprint::{Disc, Rect};
+        match (*self, *other) {
+            (Disc { centre: a, radius: ra }, Disc { centre: b, radius: rb }) => ra + rb - (a - b).norm(),
+            (Disc { centre, radius }, r @ Rect { .. }) | (r @ Rect { .. }, Disc { centre, radius }) => {
+                radius - r.signed_distance(centre)
+            }
+            (Rect { .. }, Rect { .. }) => self.rect_overlap(other),
+        }
+    }
+
+    /// Signed distance from a point to a rectangle (negative inside).
+    fn signed_distance(&self, p: Vector2<f64>) -> f64 {
+        let Footprint::Rect { centre, half, yaw } = *self else { return 0.0 };
+        let l = rotate(p - centre, -yaw);
+        let q = Vector2::new(l.x.abs() - half.x, l.y.abs() - half.y);
+        Vector2::new(q.x.max(0.0), q.y.max(0.0)).norm() + q.x.max(q.y).min(0.0)
+    }
+
+    /// Overlap of two rectangles along the separating axis that separates them most.
+    fn rect_overlap(&self, other: &Footprint) -> f64 {
+        let (Footprint::Rect { centre: ca, half: ha, yaw: ya }, Footprint::Rect { centre: cb, half: hb, yaw: yb }) =
+            (*self, *other)
+        else {
+            return 0.0;
+        };
+        let axes = |yaw: f64| [Vector2::new(yaw.cos(), yaw.sin()), Vector2::new(-yaw.sin(), yaw.cos())];
+        let (a, b) = (axes(ya), axes(yb));
+        let d = cb - ca;
+        a.iter()
+            .chain(b.iter())
+            .map(|n| {
+                let ra = ha.x * a[0].dot(n).abs() + ha.y * a[1].dot(n).abs();
+                let rb = hb.x * b[0].dot(n).abs() + hb.y * b[1].dot(n).abs();
+                ra + rb - d.dot(n).abs()
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
+fn rotate(v: Vector2<f64>, angle: f64) -> Vector2<f64> {
+    let (s, c) = angle.sin_cos();
+    Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
+}
+
+/// A horizontal surface another object can rest on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Surface {
+    /// Height, world z.
+    pub z: f64,
+    /// Where it is.
+    pub area: Footprint,
+    /// A container's floor holds what has its centre over it; a top face or a rim holds what
+    /// overlaps it.
+    pub holds_by_centre: bool,
+}
+
+/// The surfaces an object offers at `pose`: the top of a box or a cylinder; a bowl's or bin's
+/// floor and rim (only upright ones hold anything inside); nothing for spheres and spoons.
+pub fn surfaces(shape: &Shape, pose: &Pose) -> Vec<Surface> {
+    let c = pose.translation.vector;
+    let top = c.z + vertical_half_extent(shape, pose);
+    let upright = (pose.rotation * Vector3::z()).z > UPRIGHT_COS;
+    let face = Surface { z: top, area: Footprint::of(shape, pose, 0.0), holds_by_centre: false };
+    match *shape {
+        Shape::Box { .. } | Shape::Cylinder { .. } => vec![face],
+        Shape::Bowl { wall, .. } | Shape::Bin { wall, .. } if upright => {
+            let bottom = c.z - vertical_half_extent(shape, pose);
+            vec![Surface { z: bottom + wall, area: Footprint::of(shape, pose, wall), holds_by_centre: true }, face]
+        }
+        Shape::Bowl { .. } | Shape::Bin { .. } => vec![face],
+        Shape::Sphere { .. } | Shape::Spoon { .. } => vec![],
+    }
+}
+
+/// The height of the surface object `me` comes to rest on, from where it is now.
+pub fn support_z(specs: &[ObjectSpec], states: &[ObjectState], me: usize, cell: &Workcell) -> f64 {
+    let pose = &states[me].pose;
+    let p = pose.translation.vector;
+    let centre = Vector2::new(p.x, p.y);
+    let on_table =
+        p.x >= cell.table_min.x && p.x <= cell.table_max.x && p.y >= cell.table_min.y && p.y <= cell.table_max.y;
     let mut z = if on_table { cell.table_top_z } else { cell.table_top_z - FLOOR_BELOW_TABLE_M };
+    let mine = Footprint::of(&specs[me].shape, pose, 0.0);
+    let bottom = lowest_point(&specs[me].shape, pose);
     for (k, (spec, s)) in specs.iter().zip(states).enumerate() {
         if k == me || s.held {
             continue;
         }
-        if let Shape::Bin { size, wall } = spec.shape {
-            let c = s.pose.translation.vector;
-            let (hx, hy) = (size[0] * 0.5, size[1] * 0.5);
-            let (dx, dy) = ((x - c.x).abs(), (y - c.y).abs());
-            let bottom = c.z - size[2] * 0.5;
-            if dx < hx - wall && dy < hy - wall {
-                z = z.max(bottom + wall);
-            } else if dx < hx + r && dy < hy + r {
-                z = z.max(bottom + size[2]);
+        // A container's floor holds what is over it; its rim only what is not.
+        let mut inside = false;
+        for surface in surfaces(&spec.shape, &s.pose) {
+            if surface.z > bottom + SUPPORT_REACH_M {
+                continue;
+            }
+            let under = if surface.holds_by_centre {
+                inside = surface.area.contains(centre);
+                inside
+            } else {
+                !inside && surface.area.overlap(&mine) >= MIN_OVERLAP_M
+            };
+            if under {
+                z = z.max(surface.z);
             }
         }
     }
     z
 }
 
-/// Lets every free object fall for `dt`; returns whether any moved.
+/// Lets every object that is movable and neither held nor in `claimed` (bit i: object i) fall
+/// for `dt`; returns whether any moved.
 pub fn settle(
     specs: &[ObjectSpec],
     states: &mut [ObjectState],
     fall_speed: &mut [f64],
+    claimed: u64,
     cell: &Workcell,
     dt: f64,
 ) -> bool {
     let mut moved = false;
     for i in 0..states.len() {
-        if states[i].held || !specs[i].movable {
+        let is_claimed = i < 64 && claimed & (1u64 << i) != 0;
+        if states[i].held || !specs[i].movable || is_claimed {
             fall_speed[i] = 0.0;
             continue;
         }
-        let p = states[i].pose.translation.vector;
-        let h = vertical_half_extent(&specs[i].shape, &states[i].pose);
-        let r = {
-            let e = specs[i].shape.half_extents();
-            e.x.max(e.y) * 0.7
-        };
-        let rest = support_z(specs, states, i, p.x, p.y, r, cell) + h;
-        if p.z > rest + 1e-6 {
+        let z = states[i].pose.translation.vector.z;
+        // How far the pose sits above the object's lowest point.
+        let offset = z - lowest_point(&specs[i].shape, &states[i].pose);
+        let rest = support_z(specs, states, i, cell) + offset;
+        if z > rest + 1e-6 {
             fall_speed[i] -= GRAVITY * dt;
-            let z = (p.z + fall_speed[i] * dt).max(rest);
-            if z <= rest {
+            let next = (z + fall_speed[i] * dt).max(rest);
+            if next <= rest {
                 fall_speed[i] = 0.0;
             }
-            states[i].pose.translation.vector.z = z;
+            states[i].pose.translation.vector.z = next;
             moved = true;
-        } else if p.z < rest - 1e-6 && (rest - p.z) < 0.05 {
-            // Slightly sunk (e.g. released at the surface): put it on top.
+        } else if z < rest - 1e-6 && (rest - z) <= SUPPORT_REACH_M {
+            // Slightly sunk (released at the surface): put it on top.
             states[i].pose.translation.vector.z = rest;
             fall_speed[i] = 0.0;
             moved = true;
@@ -94,3 +251,6 @@ pub fn settle(
     }
     moved
 }
+
+#[cfg(test)]
+mod tests;

@@ -109,8 +109,8 @@ fn push_contact_pushes_without_tunnelling_at_full_speed() {
     let robot = |x: f64| RobotState { tcp: tcp_at(x, 0.7, low), gripper_opening: 0.0, gripper_closed: true };
     rule.start(&cell, &info.objects, &[bowl], &robot(-0.2)).unwrap();
     // One step of 35 cm straight through the bowl (35 m/s at 100 Hz): the sweep still catches it.
-    let mask = rule.step(&robot(0.15), DT_S).unwrap();
-    assert_eq!(mask, 1);
+    let outcome = rule.step(&robot(0.15), DT_S).unwrap();
+    assert_eq!(outcome, crate::plugin::StepOutcome { changed: 1, claimed: 0 });
     let mut out = Vec::new();
     rule.states(&mut out).unwrap();
     let c = out[0].position();
@@ -121,7 +121,7 @@ fn push_contact_pushes_without_tunnelling_at_full_speed() {
     let high =
         |x: f64| RobotState { tcp: tcp_at(x, 0.7, s.table_top_z + 0.2), gripper_opening: 0.0, gripper_closed: true };
     rule.start(&cell, &info.objects, &[bowl], &high(-0.2)).unwrap();
-    assert_eq!(rule.step(&high(0.2), DT_S).unwrap(), 0);
+    assert_eq!(rule.step(&high(0.2), DT_S).unwrap(), crate::plugin::StepOutcome::default());
 }
 
 #[test]

@@ -11,7 +11,7 @@ use crate::camera::{Camera, Pixel};
 use crate::demo::{DemoState, Demonstration, ObjectFeature, Source};
 use crate::learn::mapping::{MapScratch, MappingNet};
 use crate::learn::stage::{StageCorrection, StrokeContext};
-use crate::plugin::{DynamicsRule, PluginError};
+use crate::plugin::PluginError;
 use crate::spatial::{Pose, rotation_from_sliders};
 use crate::world::{ObjectSpec, ObjectState, RobotState, Workcell};
 
@@ -58,7 +58,7 @@ pub struct Aggregator<'a> {
     /// Which objects perception tracks (indices into `specs`), in feature order.
     pub tracked: &'a [usize],
     /// The task's dynamics rules, in order.
-    pub rules: &'a mut [Box<dyn DynamicsRule>],
+    pub rules: &'a mut crate::sim::RuleChain,
     /// Points per drawing.
     pub points: usize,
     /// Stroke smoothing.
@@ -133,11 +133,7 @@ impl Aggregator<'_> {
         let max_open = self.cell.gripper.max_opening_m;
         let first = robot_at(0, if stroke.closed[0] { 0.0 } else { max_open });
         crate::sim::carry(&mut objects, &first.tcp);
-        for rule in self.rules.iter_mut() {
-            rule.start(self.cell, self.specs, &objects, &first)?;
-        }
-        let mut buffer = Vec::new();
-        let mut dirty = vec![false; self.rules.len()];
+        self.rules.start(self.cell, self.specs, &objects, &first)?;
         let mut states = Vec::with_capacity(tcp.len());
         for (i, p) in tcp.iter().enumerate() {
             // A drawing has no timing: the fingers are still open on the point where the close
@@ -146,24 +142,8 @@ impl Aggregator<'_> {
             let opening = if !stroke.closed[i] || just_closed { max_open } else { 0.0 };
             let robot = robot_at(i, opening);
             crate::sim::carry(&mut objects, &robot.tcp);
-            for r in 0..self.rules.len() {
-                if dirty[r] {
-                    self.rules[r].set_states(&objects)?;
-                    dirty[r] = false;
-                }
-                let mask = self.rules[r].step(&robot, crate::sim::DT_S)?;
-                if mask != 0 {
-                    self.rules[r].states(&mut buffer)?;
-                    for (k, o) in buffer.iter().enumerate() {
-                        if k >= 64 || mask & (1u64 << k) != 0 {
-                            objects[k] = *o;
-                        }
-                    }
-                    for (m, d) in dirty.iter_mut().enumerate() {
-                        *d |= m != r;
-                    }
-                }
-            }
+            // Claims do not matter here: a drawing's aggregation applies no gravity.
+            self.rules.step(&robot, crate::sim::DT_S, &mut objects)?;
             let features = self
                 .tracked
                 .iter()

@@ -6,11 +6,12 @@ use l2d2_sdk::prelude::*;
 
 const BALL: f64 = 0.03;
 
+#[derive(Default)]
 struct Poke;
 
 impl Task for Poke {
-    fn info() -> TaskInfo {
-        TaskInfo {
+    fn info(&self) -> Result<TaskInfo> {
+        Ok(TaskInfo {
             name: "poke".into(),
             description: "Poke the purple ball with the closed gripper.".into(),
             objects: vec![ObjectSpec {
@@ -23,30 +24,29 @@ impl Task for Poke {
             // No object dynamics: the ball stays where it is.
             dynamics: vec![],
             horizon_s: 8.0,
-            budget: Budget { drawings: 20, physical: 4 },
             segments: vec![SegmentInfo { name: "poke".into(), weight: 1.0 }],
             stroke_points: 100,
-        }
+        })
     }
 
-    fn sample_scene(seed: u64, cell: Workcell) -> Vec<ObjectState> {
+    fn sample_scene(&mut self, seed: u64, cell: &Workcell) -> Result<Vec<ObjectState>> {
         let mut rng = SplitMix::new(seed);
-        let (lo, hi) = table_area(&cell, 0.1);
-        vec![ObjectState::resting(Vec3::new(rng.range(lo.x, hi.x), rng.range(lo.y, hi.y), cell.table_top_z + BALL))]
+        let (lo, hi) = table_area(cell, 0.1);
+        Ok(vec![ObjectState::resting(Vec3::new(rng.range(lo.x, hi.x), rng.range(lo.y, hi.y), cell.table_top_z + BALL))])
     }
 
-    fn expert_plan(_cell: Workcell, _robot: RobotState, objects: Vec<ObjectState>) -> Vec<Keyframe> {
+    fn expert_plan(&mut self, _cell: &Workcell, _robot: &RobotState, objects: &[ObjectState]) -> Result<Vec<Keyframe>> {
         let b = objects[0].pose.position;
-        vec![
+        Ok(vec![
             keyframe(b + Vec3::new(0.0, 0.0, 0.15), Quat::DOWN, GripperAction::Close, 0.3, 0.3),
             keyframe(b + Vec3::new(0.0, 0.0, BALL + 0.005), Quat::DOWN, GripperAction::Close, 0.15, 0.2),
             keyframe(b + Vec3::new(0.0, 0.0, 0.15), Quat::DOWN, GripperAction::Close, 0.2, 0.0),
-        ]
+        ])
     }
 
-    fn score(_cell: Workcell, rollout: Vec<Frame>) -> Vec<SegmentScore> {
-        let poked = ever(&rollout, |f| f.robot.tcp.position.distance(f.objects[0].pose.position) < BALL + 0.015);
-        vec![segment("poke", 1.0, poked)]
+    fn score(&mut self, _cell: &Workcell, rollout: &[Frame]) -> Result<Vec<SegmentScore>> {
+        let poked = ever(rollout, |f| f.robot.tcp.position.distance(f.objects[0].pose.position) < BALL + 0.015);
+        Ok(vec![segment("poke", 1.0, poked)])
     }
 }
 

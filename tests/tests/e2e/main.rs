@@ -4,6 +4,7 @@ mod camera;
 mod kinematics;
 mod learning;
 mod plugins;
+mod sdk;
 mod tasks;
 
 pub use l2d2_tests::{Run, install_fixture, root, run_bin, scene, temp_dir};

@@ -12,12 +12,13 @@ use l2d2::world::Workcell;
 
 use crate::{install_fixture, l2d2, root, temp_dir};
 
-const FIXTURES: [(&str, &str, &str); 9] = [
+const FIXTURES: [(&str, &str, &str); 10] = [
     ("loop-forever", "timeout", "sample-scene"),
     ("alloc-unbounded", "out_of_memory", "sample-scene"),
     ("panic-message", "panic", "sample-scene"),
     ("trap", "trap", "sample-scene"),
     ("wrong-length", "bad_output", "sample-scene"),
+    ("reported-error", "reported", "sample-scene"),
     ("nan-output", "bad_output", "states"),
     ("other-interface", "incompatible", "load"),
     ("wrong-world", "invalid", "load"),
@@ -49,13 +50,14 @@ fn list_shows_the_builtin_plugins() {
         ("push-contact", "dynamics"),
         ("scoop", "dynamics"),
         ("color", "segmenter"),
+        ("stack", "task"),
     ] {
         let row = rows
             .iter()
             .find(|r| r["name"] == name && r["kind"] == kind)
             .unwrap_or_else(|| panic!("{name} ({kind}) missing"));
         assert_eq!(row["source"], "builtin");
-        assert_eq!(row["interface"], "0.1.0");
+        assert_eq!(row["interface"], "0.2.0");
         assert!(row["version"].is_string());
     }
 }
@@ -89,7 +91,7 @@ fn every_fixture_fails_with_its_own_named_error() {
     assert!(msg("loop-forever").contains("400 ms deadline"));
     assert!(msg("alloc-unbounded").contains("64.0 MiB cap"));
     let m = msg("other-interface");
-    assert!(m.contains("1.0.0") && m.contains("0.1.0"), "{m}");
+    assert!(m.contains("1.0.0") && m.contains("0.1.*, 0.2.*"), "{m}");
     assert!(msg("wrong-world").contains("wrong world"));
     assert!(msg("not-a-component").contains("not a component"));
     assert!(msg("nan-output").contains("not finite"));
@@ -288,13 +290,19 @@ fn a_native_segmenter_loads_behind_the_same_trait() {
 
 #[test]
 fn a_baseline_plugin_fits_an_engine_model_through_host_imports() {
+    let dir = temp_dir("baseline");
+    install_fixture(&dir, "learned-baseline");
+    baseline_fits_and_reconstructs(&dir);
+}
+
+/// The learned-baseline fixture in `dir` (of any interface version) fits on straight strokes
+/// and reconstructs a new one within 3 cm.
+pub fn baseline_fits_and_reconstructs(dir: &std::path::Path) {
     use l2d2::camera::Pixel;
     use l2d2::plugin::{BaselineExample, TeacherInput, TeacherInputs};
     use l2d2::sketch::{Drawing, ImageRef};
     use l2d2::world::RobotState;
-    let dir = temp_dir("baseline");
-    install_fixture(&dir, "learned-baseline");
-    let plugins = Plugins::new(&options(&dir, SandboxConfig::default())).unwrap();
+    let plugins = Plugins::new(&options(dir, SandboxConfig::default())).unwrap();
     let scene = Scene::builtin_default();
     let (_, cam) = scene.drawing_camera().unwrap();
     let mut b = plugins.baseline("fixture-learned-baseline", Arc::new(scene.host_context())).unwrap();
@@ -369,7 +377,7 @@ fn plugin_folders_come_from_the_environment_too() {
 
 /// Builds a crate outside the workspace in release mode, with a clean environment (the test
 /// runner's flags are for the host workspace, not for it); true on success.
-fn cargo_build(manifest: &std::path::Path, target_dir: &std::path::Path, extra: &[&str]) -> bool {
+pub fn cargo_build(manifest: &std::path::Path, target_dir: &std::path::Path, extra: &[&str]) -> bool {
     Command::new(cargo())
         .args(["build", "--release", "--manifest-path"])
         .arg(manifest)

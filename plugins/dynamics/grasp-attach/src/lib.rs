@@ -2,31 +2,14 @@
 //! movable object, the object attaches and moves rigidly with the gripper; when the gripper
 //! opens, it is released (the engine then lets it fall).
 
-use std::cell::RefCell;
-
 use l2d2_sdk::prelude::*;
 
 /// How close (signed distance from the TCP to the object's surface) the gripper must close.
 const ATTACH_DISTANCE_M: f64 = 0.02;
 
-struct GraspAttach;
-
-struct Scene {
+/// The rule on one scene.
+struct GraspAttach {
     specs: Vec<ObjectSpec>,
-    states: RefCell<Vec<ObjectState>>,
-}
-
-impl DynamicsRule for GraspAttach {
-    type Rule = Scene;
-
-    fn info() -> RuleInfo {
-        RuleInfo {
-            name: "grasp-attach".into(),
-            description:
-                "Attach when the gripper closes within 2 cm of an object; carry while closed; release on opening."
-                    .into(),
-        }
-    }
 }
 
 /// Width of an object across the gripper's closing direction (tool x), m.
@@ -39,28 +22,27 @@ fn width_along(spec: &ObjectSpec, state: &ObjectState, tool_x: Vec3) -> f64 {
         + q.rotate(Vec3::Z).dot(tool_x).abs() * h.z)
 }
 
-impl RuleState for Scene {
-    fn new(_cell: Workcell, specs: Vec<ObjectSpec>, states: Vec<ObjectState>, _robot: RobotState) -> Self {
-        Scene { specs, states: RefCell::new(states) }
+impl DynamicsRule for GraspAttach {
+    fn info() -> RuleInfo {
+        RuleInfo {
+            name: "grasp-attach".into(),
+            description:
+                "Attach when the gripper closes within 2 cm of an object; carry while closed; release on opening."
+                    .into(),
+        }
     }
 
-    fn set_states(&self, states: Vec<ObjectState>) {
-        *self.states.borrow_mut() = states;
+    fn start(_cell: &Workcell, specs: &[ObjectSpec], _objects: &[ObjectState], _robot: &RobotState) -> Result<Self> {
+        Ok(GraspAttach { specs: specs.to_vec() })
     }
 
-    fn step(&self, robot: RobotState, _dt: f64) -> u64 {
-        let mut states = self.states.borrow_mut();
-        let mut changed = 0u64;
+    fn step(&mut self, robot: &RobotState, _dt: f64, states: &mut [ObjectState]) -> Result<Claims> {
         let holding = states.iter().any(|s| s.held);
         let tool_x = robot.tcp.x_axis();
-        for (i, (spec, s)) in self.specs.iter().zip(states.iter_mut()).enumerate() {
-            let bit = if i < 64 { 1u64 << i } else { u64::MAX };
+        for (spec, s) in self.specs.iter().zip(states.iter_mut()) {
             if s.held {
-                s.pose = held_pose(&robot.tcp, &s.grasp);
-                // Following the gripper is the engine's job; only a release is news.
                 if !robot.gripper_closed {
                     s.held = false;
-                    changed |= bit;
                 }
                 continue;
             }
@@ -76,14 +58,10 @@ impl RuleState for Scene {
             if distance_to_object(&spec.shape, s, robot.tcp.position) < ATTACH_DISTANCE_M {
                 s.held = true;
                 s.grasp = robot.tcp.inverse() * s.pose;
-                changed |= bit;
             }
         }
-        changed
-    }
-
-    fn states(&self) -> Vec<ObjectState> {
-        self.states.borrow().clone()
+        // Released objects are the engine's: gravity and support put them down.
+        Ok(Claims::NONE)
     }
 }
 

@@ -2,28 +2,13 @@
 //! blocks) when they touch them. The fingertip path between steps is swept in small
 //! sub-steps, so even full-speed motion cannot tunnel through an object.
 
-use std::cell::{Cell, RefCell};
-
 use l2d2_sdk::prelude::*;
 
-struct PushContact;
-
-struct Scene {
+/// The rule on one scene.
+struct PushContact {
     cell: Workcell,
     specs: Vec<ObjectSpec>,
-    states: RefCell<Vec<ObjectState>>,
-    previous: Cell<Option<RobotState>>,
-}
-
-impl DynamicsRule for PushContact {
-    type Rule = Scene;
-
-    fn info() -> RuleInfo {
-        RuleInfo {
-            name: "push-contact".into(),
-            description: "Fingertips push table-top objects on contact, swept so fast motion cannot tunnel.".into(),
-        }
-    }
+    previous: RobotState,
 }
 
 /// Radius of the circle a standing object occupies on the table, if it can be pushed.
@@ -45,7 +30,7 @@ fn lerp_robot(a: &RobotState, b: &RobotState, t: f64) -> RobotState {
     }
 }
 
-impl Scene {
+impl PushContact {
     /// Pushes objects out of one fingertip position; returns the changed mask.
     fn resolve(&self, states: &mut [ObjectState], robot: &RobotState) -> u64 {
         let g = &self.cell.gripper;
@@ -108,18 +93,20 @@ impl Scene {
     }
 }
 
-impl RuleState for Scene {
-    fn new(cell: Workcell, specs: Vec<ObjectSpec>, states: Vec<ObjectState>, robot: RobotState) -> Self {
-        Scene { cell, specs, states: RefCell::new(states), previous: Cell::new(Some(robot)) }
+impl DynamicsRule for PushContact {
+    fn info() -> RuleInfo {
+        RuleInfo {
+            name: "push-contact".into(),
+            description: "Fingertips push table-top objects on contact, swept so fast motion cannot tunnel.".into(),
+        }
     }
 
-    fn set_states(&self, states: Vec<ObjectState>) {
-        *self.states.borrow_mut() = states;
+    fn start(cell: &Workcell, specs: &[ObjectSpec], _objects: &[ObjectState], robot: &RobotState) -> Result<Self> {
+        Ok(PushContact { cell: *cell, specs: specs.to_vec(), previous: *robot })
     }
 
-    fn step(&self, robot: RobotState, _dt: f64) -> u64 {
-        let before = self.previous.replace(Some(robot)).unwrap_or(robot);
-        let mut states = self.states.borrow_mut();
+    fn step(&mut self, robot: &RobotState, _dt: f64, states: &mut [ObjectState]) -> Result<Claims> {
+        let before = std::mem::replace(&mut self.previous, *robot);
         let mut changed = 0u64;
         let g = &self.cell.gripper;
         let tip_radius = 0.5 * g.finger_width.max(g.finger_thickness);
@@ -127,17 +114,14 @@ impl RuleState for Scene {
             before.tcp.position.distance(robot.tcp.position) + (before.gripper_opening - robot.gripper_opening).abs();
         let steps = ((travel / (0.3 * tip_radius)).ceil() as usize).clamp(1, 256);
         for k in 1..=steps {
-            let r = lerp_robot(&before, &robot, k as f64 / steps as f64);
-            changed |= self.resolve(&mut states, &r);
+            let r = lerp_robot(&before, robot, k as f64 / steps as f64);
+            changed |= self.resolve(states, &r);
         }
         if changed != 0 {
-            self.separate(&mut states, changed);
+            self.separate(states, changed);
         }
-        changed
-    }
-
-    fn states(&self) -> Vec<ObjectState> {
-        self.states.borrow().clone()
+        // Pushed objects stay on the table: gravity and support keep them there.
+        Ok(Claims::NONE)
     }
 }
 

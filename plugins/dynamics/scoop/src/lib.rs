@@ -2,8 +2,6 @@
 //! scoop is inside the filled part of the bowl with its opening facing up, and spills them
 //! when tipped over.
 
-use std::cell::RefCell;
-
 use l2d2_sdk::prelude::*;
 
 /// Fill gained per second while scooping (a full spoon in a third of a second).
@@ -17,24 +15,10 @@ const SPILL_UP: f64 = -0.2;
 /// One spoonful in bowl units (a full bowl holds many spoonfuls).
 const SPOONFUL_OF_BOWL: f64 = 0.05;
 
-struct Scoop;
-
-struct Scene {
-    specs: Vec<ObjectSpec>,
-    states: RefCell<Vec<ObjectState>>,
-}
-
-impl DynamicsRule for Scoop {
-    type Rule = Scene;
-
-    fn info() -> RuleInfo {
-        RuleInfo {
-            name: "scoop".into(),
-            description:
-                "A held spoon collects a bowl's contents when it scoops through them facing up; it spills when tipped."
-                    .into(),
-        }
-    }
+/// The rule on one scene: which objects are the spoon and the bowl.
+struct Scoop {
+    spoon: Option<usize>,
+    bowl: Option<(usize, BowlShape)>,
 }
 
 /// Height of the contents' surface in a bowl (world z), from its fill.
@@ -43,48 +27,45 @@ fn contents_top(bowl: &BowlShape, state: &ObjectState) -> f64 {
     floor + 0.6 * (bowl.height - bowl.wall) * state.fill.clamp(0.0, 1.0)
 }
 
-impl RuleState for Scene {
-    fn new(_cell: Workcell, specs: Vec<ObjectSpec>, states: Vec<ObjectState>, _robot: RobotState) -> Self {
-        Scene { specs, states: RefCell::new(states) }
-    }
-
-    fn set_states(&self, states: Vec<ObjectState>) {
-        *self.states.borrow_mut() = states;
-    }
-
-    fn step(&self, robot: RobotState, dt: f64) -> u64 {
-        let mut states = self.states.borrow_mut();
-        let mut changed = 0u64;
-        // Held objects follow the gripper (the engine moves its copy the same way).
-        for s in states.iter_mut().filter(|s| s.held) {
-            s.pose = held_pose(&robot.tcp, &s.grasp);
+impl DynamicsRule for Scoop {
+    fn info() -> RuleInfo {
+        RuleInfo {
+            name: "scoop".into(),
+            description:
+                "A held spoon collects a bowl's contents when it scoops through them facing up; it spills when tipped."
+                    .into(),
         }
-        let spoon = self.specs.iter().position(|o| matches!(o.shape, Shape::Spoon(_)));
-        let bowl = self.specs.iter().position(|o| matches!(o.shape, Shape::Bowl(_)));
-        let (Some(si), Some(bi)) = (spoon, bowl) else { return changed };
-        let Shape::Bowl(bowl_shape) = self.specs[bi].shape else { return changed };
+    }
+
+    fn start(_cell: &Workcell, specs: &[ObjectSpec], _objects: &[ObjectState], _robot: &RobotState) -> Result<Self> {
+        let spoon = specs.iter().position(|o| matches!(o.shape, Shape::Spoon(_)));
+        let bowl = specs.iter().enumerate().find_map(|(i, o)| match o.shape {
+            Shape::Bowl(b) => Some((i, b)),
+            _ => None,
+        });
+        Ok(Scoop { spoon, bowl })
+    }
+
+    fn step(&mut self, _robot: &RobotState, dt: f64, states: &mut [ObjectState]) -> Result<Claims> {
+        // A scene without a spoon or a bowl has nothing to scoop.
+        let (Some(si), Some((bi, bowl))) = (self.spoon, self.bowl) else { return Ok(Claims::NONE) };
+        let bowl_spec = Shape::Bowl(bowl);
         let (centre, opening) = spoon_scoop(&states[si]);
-        let inside = in_container(&self.specs[bi].shape, &states[bi], centre);
+        let inside = in_container(&bowl_spec, &states[bi], centre);
         let up = opening.z;
         let spoon_fill = states[si].fill;
-        if inside && centre.z < contents_top(&bowl_shape, &states[bi]) + 0.005 && up > COLLECT_UP && spoon_fill < 1.0 {
+        if inside && centre.z < contents_top(&bowl, &states[bi]) + 0.005 && up > COLLECT_UP && spoon_fill < 1.0 {
             let gain = (COLLECT_PER_S * dt).min(1.0 - spoon_fill).min(states[bi].fill / SPOONFUL_OF_BOWL);
             states[si].fill += gain;
             states[bi].fill = (states[bi].fill - gain * SPOONFUL_OF_BOWL).max(0.0);
-            changed |= (1 << si.min(63)) | (1 << bi.min(63));
         } else if spoon_fill > 0.0 && up < SPILL_UP {
             let loss = (SPILL_PER_S * dt).min(spoon_fill);
             states[si].fill -= loss;
             if inside {
                 states[bi].fill = (states[bi].fill + loss * SPOONFUL_OF_BOWL).min(1.0);
             }
-            changed |= (1 << si.min(63)) | (1 << bi.min(63));
         }
-        changed
-    }
-
-    fn states(&self) -> Vec<ObjectState> {
-        self.states.borrow().clone()
+        Ok(Claims::NONE)
     }
 }
 

@@ -3,6 +3,7 @@
 
 use l2d2_sdk::prelude::*;
 
+#[derive(Default)]
 struct Color;
 
 /// A colour a prompt may name: hue in degrees, or a grey level when `hue` is `None`.
@@ -117,10 +118,10 @@ impl Segmenter for Color {
         }
     }
 
-    fn segment(image: Image, prompts: Vec<String>) -> Result<Vec<Detection>, String> {
+    fn segment(&mut self, image: &Image, prompts: &[String]) -> Result<Vec<Detection>> {
         let (w, h) = (image.width as usize, image.height as usize);
         if image.rgba.len() != w * h * 4 {
-            return Err(format!("image is {w} x {h} but holds {} bytes, not {}", image.rgba.len(), w * h * 4));
+            l2d2_sdk::bail!("image is {w} x {h} but holds {} bytes, not {}", image.rgba.len(), w * h * 4);
         }
         let pixels: Vec<(f32, f32, f32)> = image.rgba.chunks_exact(4).map(|p| hsv(p[0], p[1], p[2])).collect();
         let mut out = Vec::new();

@@ -10,6 +10,7 @@ const WALL: f64 = 0.01;
 /// The bin's fixed position on the table (x, y), robot base frame.
 const BIN_XY: (f64, f64) = (0.28, 0.86);
 
+#[derive(Default)]
 struct PickPlace;
 
 fn bin_state(cell: &Workcell) -> ObjectState {
@@ -17,8 +18,8 @@ fn bin_state(cell: &Workcell) -> ObjectState {
 }
 
 impl Task for PickPlace {
-    fn info() -> TaskInfo {
-        TaskInfo {
+    fn info(&self) -> Result<TaskInfo> {
+        Ok(TaskInfo {
             name: "pick-place".into(),
             description:
                 "Reach the yellow block, grasp and lift it, carry it and drop it into the green bin (1/3 each).".into(),
@@ -40,52 +41,51 @@ impl Task for PickPlace {
             ],
             dynamics: vec!["grasp-attach".into()],
             horizon_s: 16.0,
-            budget: Budget { drawings: 48, physical: 12 },
             segments: vec![
                 SegmentInfo { name: "reach".into(), weight: 1.0 / 3.0 },
                 SegmentInfo { name: "grasp-lift".into(), weight: 1.0 / 3.0 },
                 SegmentInfo { name: "carry-drop".into(), weight: 1.0 / 3.0 },
             ],
             stroke_points: 100,
-        }
+        })
     }
 
-    fn sample_scene(seed: u64, cell: Workcell) -> Vec<ObjectState> {
+    fn sample_scene(&mut self, seed: u64, cell: &Workcell) -> Result<Vec<ObjectState>> {
         let mut rng = SplitMix::new(seed);
-        let (lo, hi) = table_area(&cell, 0.07);
-        let bin = bin_state(&cell);
-        loop {
+        let (lo, hi) = table_area(cell, 0.07);
+        let bin = bin_state(cell);
+        Ok(loop {
             let p = Vec3::new(rng.range(lo.x, hi.x), rng.range(lo.y, hi.y), cell.table_top_z + BLOCK * 0.5);
             // Keep the block clear of the bin.
             if (p.x - BIN_XY.0).abs() > BIN.x * 0.5 + 0.08 || (p.y - BIN_XY.1).abs() > BIN.y * 0.5 + 0.08 {
-                return vec![ObjectState::resting(p), bin];
+                break vec![ObjectState::resting(p), bin];
             }
-        }
+        })
     }
 
-    fn expert_plan(cell: Workcell, _robot: RobotState, objects: Vec<ObjectState>) -> Vec<Keyframe> {
+    fn expert_plan(&mut self, cell: &Workcell, _robot: &RobotState, objects: &[ObjectState]) -> Result<Vec<Keyframe>> {
         let carry_z = cell.table_top_z + BIN.z + 0.16;
         let mut plan = pick_keyframes(objects[0].pose.position, carry_z);
         let over = objects[1].pose.position;
         plan.push(keyframe(Vec3::new(over.x, over.y, carry_z), Quat::DOWN, GripperAction::Open, 0.25, 0.8));
-        plan
+        Ok(plan)
     }
 
-    fn score(cell: Workcell, rollout: Vec<Frame>) -> Vec<SegmentScore> {
+    fn score(&mut self, cell: &Workcell, rollout: &[Frame]) -> Result<Vec<SegmentScore>> {
         let block = Shape::Box(Vec3::new(BLOCK, BLOCK, BLOCK));
-        let reached = ever(&rollout, |f| distance_to_object(&block, &f.objects[0], f.robot.tcp.position) < 0.02);
-        let lifted = ever(&rollout, |f| {
+        let reached = ever(rollout, |f| distance_to_object(&block, &f.objects[0], f.robot.tcp.position) < 0.02);
+        let lifted = ever(rollout, |f| {
             f.objects[0].held && f.objects[0].pose.position.z - BLOCK * 0.5 - cell.table_top_z > 0.05
         });
         let bin_shape = Shape::Bin(BinShape { size: BIN, wall: WALL });
-        let dropped = final_state(&rollout, 0)
-            .zip(final_state(&rollout, 1))
+        let dropped = final_state(rollout, 0)
+            .zip(final_state(rollout, 1))
             .is_some_and(|(block, bin)| !block.held && in_container(&bin_shape, bin, block.pose.position));
-        vec![
+        Ok(vec![
             segment("reach", 1.0 / 3.0, reached),
             segment("grasp-lift", 1.0 / 3.0, lifted),
             segment("carry-drop", 1.0 / 3.0, dropped),
-        ]
+        ])
     }
 }
 

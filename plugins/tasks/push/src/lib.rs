@@ -8,6 +8,7 @@ const HEIGHT: f64 = 0.06;
 /// The bowl's centre must end within this distance of the table centre.
 const CENTRE_REGION_M: f64 = 0.1;
 
+#[derive(Default)]
 struct Push;
 
 fn bowl() -> ObjectSpec {
@@ -35,39 +36,38 @@ fn away_from_centre(rng: &mut SplitMix, cell: &Workcell) -> Vec3 {
 }
 
 impl Task for Push {
-    fn info() -> TaskInfo {
-        TaskInfo {
+    fn info(&self) -> Result<TaskInfo> {
+        Ok(TaskInfo {
             name: "push".into(),
             description: "Reach the blue bowl placed away from the table centre and push it into the centre region (reach 50%, push 50%)."
                 .into(),
             objects: vec![bowl()],
             dynamics: vec!["push-contact".into()],
             horizon_s: 15.0,
-            budget: Budget { drawings: 50, physical: 10 },
             segments: vec![SegmentInfo { name: "reach".into(), weight: 0.5 }, SegmentInfo { name: "push".into(), weight: 0.5 }],
             stroke_points: 100,
-        }
+        })
     }
 
-    fn sample_scene(seed: u64, cell: Workcell) -> Vec<ObjectState> {
+    fn sample_scene(&mut self, seed: u64, cell: &Workcell) -> Result<Vec<ObjectState>> {
         let mut rng = SplitMix::new(seed);
-        vec![ObjectState::resting(away_from_centre(&mut rng, &cell))]
+        Ok(vec![ObjectState::resting(away_from_centre(&mut rng, cell))])
     }
 
-    fn expert_plan(cell: Workcell, _robot: RobotState, objects: Vec<ObjectState>) -> Vec<Keyframe> {
-        let c = table_centre(&cell);
-        push_keyframes(&cell, objects[0].pose.position, Vec3::new(c.x, c.y, objects[0].pose.position.z), RADIUS)
+    fn expert_plan(&mut self, cell: &Workcell, _robot: &RobotState, objects: &[ObjectState]) -> Result<Vec<Keyframe>> {
+        let c = table_centre(cell);
+        Ok(push_keyframes(cell, objects[0].pose.position, Vec3::new(c.x, c.y, objects[0].pose.position.z), RADIUS))
     }
 
-    fn score(cell: Workcell, rollout: Vec<Frame>) -> Vec<SegmentScore> {
+    fn score(&mut self, cell: &Workcell, rollout: &[Frame]) -> Result<Vec<SegmentScore>> {
         let top = cell.table_top_z;
-        let reached = ever(&rollout, |f| {
+        let reached = ever(rollout, |f| {
             let b = f.objects[0].pose.position;
             f.robot.tcp.position.distance_xy(b) < RADIUS + 0.03 && f.robot.tcp.position.z < top + HEIGHT + 0.02
         });
-        let centre = table_centre(&cell);
-        let pushed = final_state(&rollout, 0).is_some_and(|s| s.pose.position.distance_xy(centre) < CENTRE_REGION_M);
-        vec![segment("reach", 0.5, reached), segment("push", 0.5, pushed)]
+        let centre = table_centre(cell);
+        let pushed = final_state(rollout, 0).is_some_and(|s| s.pose.position.distance_xy(centre) < CENTRE_REGION_M);
+        Ok(vec![segment("reach", 0.5, reached), segment("push", 0.5, pushed)])
     }
 }
 

@@ -11,6 +11,7 @@ const SPOON_REACH: f64 = 0.15;
 /// The spoon must end holding at least this much.
 const SCOOPED: f64 = 0.5;
 
+#[derive(Default)]
 struct Scoop;
 
 fn bowl_shape() -> Shape {
@@ -33,8 +34,8 @@ fn tcp_for(spoon: Vec3, q: Quat) -> Vec3 {
 }
 
 impl Task for Scoop {
-    fn info() -> TaskInfo {
-        TaskInfo {
+    fn info(&self) -> Result<TaskInfo> {
+        Ok(TaskInfo {
             name: "scoop".into(),
             description: "With a spoon in the gripper, reach into the blue bowl and scoop its contents by rotating (reach 50%, scoop 50%)."
                 .into(),
@@ -50,15 +51,14 @@ impl Task for Scoop {
             ],
             dynamics: vec!["scoop".into()],
             horizon_s: 14.0,
-            budget: Budget { drawings: 48, physical: 12 },
             segments: vec![SegmentInfo { name: "reach".into(), weight: 0.5 }, SegmentInfo { name: "scoop".into(), weight: 0.5 }],
             stroke_points: 100,
-        }
+        })
     }
 
-    fn sample_scene(seed: u64, cell: Workcell) -> Vec<ObjectState> {
+    fn sample_scene(&mut self, seed: u64, cell: &Workcell) -> Result<Vec<ObjectState>> {
         let mut rng = SplitMix::new(seed);
-        let (lo, hi) = table_area(&cell, RADIUS + 0.04);
+        let (lo, hi) = table_area(cell, RADIUS + 0.04);
         let bowl = Vec3::new(rng.range(lo.x, hi.x), rng.range(lo.y, hi.y), cell.table_top_z + HEIGHT * 0.5);
         // The spoon starts in the gripper above the home position; the engine places it at
         // the TCP using the grasp offset.
@@ -66,10 +66,10 @@ impl Task for Scoop {
         let spoon = ObjectState { pose: Pose::IDENTITY * g, held: true, grasp: g, fill: 0.0 };
         let mut bowl_state = ObjectState::resting(bowl);
         bowl_state.fill = 1.0;
-        vec![spoon, bowl_state]
+        Ok(vec![spoon, bowl_state])
     }
 
-    fn expert_plan(cell: Workcell, _robot: RobotState, objects: Vec<ObjectState>) -> Vec<Keyframe> {
+    fn expert_plan(&mut self, cell: &Workcell, _robot: &RobotState, objects: &[ObjectState]) -> Result<Vec<Keyframe>> {
         let b = objects[1].pose.position;
         let floor = cell.table_top_z + WALL;
         let dip = floor + 0.02;
@@ -93,16 +93,16 @@ impl Task for Scoop {
         }
         let lifted = Vec3::new(b.x + 0.015, b.y, b.z + HEIGHT + 0.1);
         plan.push(keyframe(tcp_for(lifted, tilted(1.2)), tilted(1.2), GripperAction::Close, 0.12, 0.5));
-        plan
+        Ok(plan)
     }
 
-    fn score(_cell: Workcell, rollout: Vec<Frame>) -> Vec<SegmentScore> {
+    fn score(&mut self, _cell: &Workcell, rollout: &[Frame]) -> Result<Vec<SegmentScore>> {
         let bowl = bowl_shape();
-        let reached = ever(&rollout, |f| in_container(&bowl, &f.objects[1], f.objects[0].pose.position));
-        let scooped = final_state(&rollout, 0).zip(final_state(&rollout, 1)).is_some_and(|(spoon, b)| {
+        let reached = ever(rollout, |f| in_container(&bowl, &f.objects[1], f.objects[0].pose.position));
+        let scooped = final_state(rollout, 0).zip(final_state(rollout, 1)).is_some_and(|(spoon, b)| {
             spoon.fill >= SCOOPED && spoon.pose.position.z > b.pose.position.z + HEIGHT * 0.5
         });
-        vec![segment("reach", 0.5, reached), segment("scoop", 0.5, scooped)]
+        Ok(vec![segment("reach", 0.5, reached), segment("scoop", 0.5, scooped)])
     }
 }
 

@@ -14,11 +14,12 @@ const CENTRE_REGION_M: f64 = 0.1;
 /// "Next to the bowl": the can's centre within this gap beyond touching the bowl.
 const NEXT_TO_M: f64 = 0.12;
 
+#[derive(Default)]
 struct SetTable;
 
 impl Task for SetTable {
-    fn info() -> TaskInfo {
-        TaskInfo {
+    fn info(&self) -> Result<TaskInfo> {
+        Ok(TaskInfo {
             name: "set-table".into(),
             description: "Push the blue bowl to the table centre, then pick the red can and place it next to the bowl."
                 .into(),
@@ -40,7 +41,6 @@ impl Task for SetTable {
             ],
             dynamics: vec!["push-contact".into(), "grasp-attach".into()],
             horizon_s: 32.0,
-            budget: Budget { drawings: 100, physical: 25 },
             segments: vec![
                 SegmentInfo { name: "reach-bowl".into(), weight: 0.25 },
                 SegmentInfo { name: "push-bowl".into(), weight: 0.25 },
@@ -49,15 +49,15 @@ impl Task for SetTable {
                 SegmentInfo { name: "place-can".into(), weight: 0.5 / 3.0 },
             ],
             stroke_points: 200,
-        }
+        })
     }
 
-    fn sample_scene(seed: u64, cell: Workcell) -> Vec<ObjectState> {
+    fn sample_scene(&mut self, seed: u64, cell: &Workcell) -> Result<Vec<ObjectState>> {
         let mut rng = SplitMix::new(seed);
-        let centre = table_centre(&cell);
-        let (lo, hi) = table_area(&cell, BOWL_R + 0.02);
+        let centre = table_centre(cell);
+        let (lo, hi) = table_area(cell, BOWL_R + 0.02);
         let can = Vec3::new(CAN_XY.0, CAN_XY.1, cell.table_top_z + CAN_H * 0.5);
-        loop {
+        Ok(loop {
             let a = rng.range(0.0, std::f64::consts::TAU);
             let r = rng.range(0.2, 0.3);
             let p = Vec3::new(centre.x + r * a.cos(), centre.y + r * a.sin(), cell.table_top_z + BOWL_H * 0.5);
@@ -65,15 +65,15 @@ impl Task for SetTable {
             // The bowl starts clear of the can, and its way to the centre does not cross it.
             let clear = p.distance_xy(can) > BOWL_R + CAN_R + 0.12;
             if inside && clear {
-                return vec![ObjectState::resting(p), ObjectState::resting(can)];
+                break vec![ObjectState::resting(p), ObjectState::resting(can)];
             }
-        }
+        })
     }
 
-    fn expert_plan(cell: Workcell, _robot: RobotState, objects: Vec<ObjectState>) -> Vec<Keyframe> {
-        let c = table_centre(&cell);
+    fn expert_plan(&mut self, cell: &Workcell, _robot: &RobotState, objects: &[ObjectState]) -> Result<Vec<Keyframe>> {
+        let c = table_centre(cell);
         let bowl_to = Vec3::new(c.x, c.y, objects[0].pose.position.z);
-        let mut plan = push_keyframes(&cell, objects[0].pose.position, bowl_to, BOWL_R);
+        let mut plan = push_keyframes(cell, objects[0].pose.position, bowl_to, BOWL_R);
         if let Some(last) = plan.last_mut() {
             last.gripper = GripperAction::Open;
         }
@@ -86,32 +86,32 @@ impl Task for SetTable {
         plan.push(keyframe(Vec3::new(place.x, place.y, carry_z), Quat::DOWN, GripperAction::Close, 0.25, 0.0));
         plan.push(keyframe(Vec3::new(place.x, place.y, place.z + 0.005), Quat::DOWN, GripperAction::Open, 0.12, 0.6));
         plan.push(keyframe(Vec3::new(place.x, place.y, carry_z), Quat::DOWN, GripperAction::Open, 0.2, 0.2));
-        plan
+        Ok(plan)
     }
 
-    fn score(cell: Workcell, rollout: Vec<Frame>) -> Vec<SegmentScore> {
+    fn score(&mut self, cell: &Workcell, rollout: &[Frame]) -> Result<Vec<SegmentScore>> {
         let top = cell.table_top_z;
-        let centre = table_centre(&cell);
-        let reach_bowl = ever(&rollout, |f| {
+        let centre = table_centre(cell);
+        let reach_bowl = ever(rollout, |f| {
             f.robot.tcp.position.distance_xy(f.objects[0].pose.position) < BOWL_R + 0.03
                 && f.robot.tcp.position.z < top + BOWL_H + 0.02
         });
-        let bowl_end = final_state(&rollout, 0).map(|s| s.pose.position);
+        let bowl_end = final_state(rollout, 0).map(|s| s.pose.position);
         let push_bowl = bowl_end.is_some_and(|b| b.distance_xy(centre) < CENTRE_REGION_M);
-        let reach_can = ever(&rollout, |f| f.robot.tcp.position.distance_xy(f.objects[1].pose.position) < 0.03);
-        let lift_can = ever(&rollout, |f| f.objects[1].held && f.objects[1].pose.position.z - CAN_H * 0.5 - top > 0.05);
-        let place_can = final_state(&rollout, 1).zip(bowl_end).is_some_and(|(can, bowl)| {
+        let reach_can = ever(rollout, |f| f.robot.tcp.position.distance_xy(f.objects[1].pose.position) < 0.03);
+        let lift_can = ever(rollout, |f| f.objects[1].held && f.objects[1].pose.position.z - CAN_H * 0.5 - top > 0.05);
+        let place_can = final_state(rollout, 1).zip(bowl_end).is_some_and(|(can, bowl)| {
             let d = can.pose.position.distance_xy(bowl);
             let standing = (can.pose.position.z - CAN_H * 0.5 - top).abs() < 0.01 && can.pose.z_axis().z > 0.95;
             !can.held && standing && d > BOWL_R + CAN_R - 0.005 && d < BOWL_R + CAN_R + NEXT_TO_M
         });
-        vec![
+        Ok(vec![
             segment("reach-bowl", 0.25, reach_bowl),
             segment("push-bowl", 0.25, push_bowl),
             segment("reach-can", 0.5 / 3.0, reach_can),
             segment("grasp-lift-can", 0.5 / 3.0, lift_can),
             segment("place-can", 0.5 / 3.0, place_can),
-        ]
+        ])
     }
 }
 
