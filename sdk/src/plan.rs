@@ -1,6 +1,34 @@
-//! Helpers for task plugins: keyframes, segment scores, and questions asked of a rollout.
+//! Helpers for task plugins (keyframes, segment scores, questions asked of a rollout) and for
+//! baselines (a trajectory from predicted positions and a drawing's gripper marks).
 
-use crate::types::{Frame, GripperAction, Keyframe, ObjectState, Pose, Quat, SegmentScore, Vec3, Workcell};
+use crate::types::{
+    Frame, GripperAction, GripperEvent, Keyframe, ObjectState, Pose, Quat, RobotState, SegmentScore, Vec3, Workcell,
+};
+
+/// Robot states through `positions` (one per drawing point, in order) with the TCP pointing
+/// down; the gripper is closed from each close mark of `marks` until the next open mark, its
+/// fingers `open_width` apart while open.
+pub fn trajectory_with_marks(
+    positions: impl IntoIterator<Item = Vec3>,
+    marks: &[GripperEvent],
+    open_width: f64,
+) -> Vec<RobotState> {
+    let mut closed = false;
+    positions
+        .into_iter()
+        .enumerate()
+        .map(|(i, p)| {
+            if let Some(g) = marks.iter().rev().find(|g| g.index as usize <= i) {
+                closed = g.action == GripperAction::Close;
+            }
+            RobotState {
+                tcp: Pose::new(p, Quat::DOWN),
+                gripper_opening: if closed { 0.0 } else { open_width },
+                gripper_closed: closed,
+            }
+        })
+        .collect()
+}
 
 /// A keyframe moving the TCP to `position` with `orientation`.
 pub fn keyframe(position: Vec3, orientation: Quat, gripper: GripperAction, speed: f64, dwell: f64) -> Keyframe {

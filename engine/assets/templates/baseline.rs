@@ -55,20 +55,8 @@ impl Baseline for PixelMap {
         let points = &inputs.drawing.points;
         let x: Vec<f32> = points.iter().flat_map(scaled).collect();
         let y = model.predict(&x, points.len() as u32)?;
-        let mut closed = false;
-        Ok(y.chunks(3)
-            .enumerate()
-            .map(|(i, p)| {
-                if let Some(g) = inputs.drawing.gripper.iter().rev().find(|g| g.index as usize <= i) {
-                    closed = g.action == GripperAction::Close;
-                }
-                RobotState {
-                    tcp: Pose::new(Vec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])), Quat::DOWN),
-                    gripper_opening: if closed { 0.0 } else { 0.085 },
-                    gripper_closed: closed,
-                }
-            })
-            .collect())
+        let positions = y.chunks(3).map(|p| Vec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])));
+        Ok(trajectory_with_marks(positions, &inputs.drawing.gripper, 0.085))
     }
 }
 

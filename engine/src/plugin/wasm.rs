@@ -90,6 +90,22 @@ struct RawTaskInfo {
     stroke_points: u32,
 }
 
+/// Any version's `task-info` (the same fields, generated once per version) as a [`RawTaskInfo`].
+macro_rules! raw_task_info {
+    ($i:expr) => {{
+        let i = $i;
+        RawTaskInfo {
+            name: i.name,
+            description: i.description,
+            objects: i.objects,
+            dynamics: i.dynamics,
+            horizon_s: i.horizon_s,
+            segments: i.segments.into_iter().map(|s| (s.name, s.weight)).collect(),
+            stroke_points: i.stroke_points,
+        }
+    }};
+}
+
 fn convert_task_info(i: RawTaskInfo) -> Result<TaskInfo, Invalid> {
     if i.name.trim().is_empty() {
         return Err("info.name is empty".into());
@@ -163,29 +179,13 @@ impl WasmTask {
             InterfaceVersion::V0_1 => {
                 let mut sb = host.instantiate::<v0_1::task::Task>(entry, ctx, grants)?;
                 let i = sb.call("info", false, |w, s| w.l2d2_plugin_task_api().call_info(s))?;
-                let raw = RawTaskInfo {
-                    name: i.name,
-                    description: i.description,
-                    objects: i.objects,
-                    dynamics: i.dynamics,
-                    horizon_s: i.horizon_s,
-                    segments: i.segments.into_iter().map(|s| (s.name, s.weight)).collect(),
-                    stroke_points: i.stroke_points,
-                };
+                let raw = raw_task_info!(i);
                 (TaskWorld::V0_1(sb), raw)
             }
             InterfaceVersion::V0_2 => {
                 let mut sb = host.instantiate::<bindings::task::Task>(entry, ctx, grants)?;
                 let i = reported(sb.call("info", false, |w, s| w.l2d2_plugin_task_api().call_info(s))?, &name, "info")?;
-                let raw = RawTaskInfo {
-                    name: i.name,
-                    description: i.description,
-                    objects: i.objects,
-                    dynamics: i.dynamics,
-                    horizon_s: i.horizon_s,
-                    segments: i.segments.into_iter().map(|s| (s.name, s.weight)).collect(),
-                    stroke_points: i.stroke_points,
-                };
+                let raw = raw_task_info!(i);
                 (TaskWorld::V0_2(sb), raw)
             }
         };
