@@ -764,7 +764,12 @@ impl PluginHost {
         let state = store.data_mut();
         state.forward_output();
         let stderr = state.stderr_text();
-        if let Some(bytes) = state.limiter.refused.take() {
+        // A panic is the plugin's own story even after a refused growth it handled.
+        let refused = state.limiter.refused.take();
+        if stderr.contains("panicked at") {
+            return PluginError::new(PluginErrorKind::Panic, plugin, call, panic_message(&stderr));
+        }
+        if let Some(bytes) = refused {
             return PluginError::new(
                 PluginErrorKind::OutOfMemory,
                 plugin,
@@ -892,6 +897,8 @@ impl<W: WorldBinding> Sandboxed<W> {
             let s = self.store.data_mut();
             s.call_started = Instant::now();
             s.host_time = Duration::ZERO;
+            // A refusal an earlier call handled says nothing about this call's failure.
+            s.limiter.refused = None;
         }
         self.store.set_epoch_deadline(deadline_ticks(cfg.timeout));
         if let Some(fuel) = cfg.fuel {

@@ -12,13 +12,14 @@ use l2d2::world::Workcell;
 
 use crate::{install_fixture, l2d2, root, temp_dir};
 
-const FIXTURES: [(&str, &str, &str); 10] = [
+const FIXTURES: [(&str, &str, &str); 11] = [
     ("loop-forever", "timeout", "sample-scene"),
     ("alloc-unbounded", "out_of_memory", "sample-scene"),
     ("panic-message", "panic", "sample-scene"),
     ("trap", "trap", "sample-scene"),
     ("wrong-length", "bad_output", "sample-scene"),
     ("reported-error", "reported", "sample-scene"),
+    ("oom-handled", "panic", "sample-scene"),
     ("nan-output", "bad_output", "states"),
     ("other-interface", "incompatible", "load"),
     ("wrong-world", "invalid", "load"),
@@ -88,6 +89,7 @@ fn every_fixture_fails_with_its_own_named_error() {
         r.json()["error"]["message"].as_str().unwrap().to_string()
     };
     assert!(msg("panic-message").contains("fixture panic: the cube is missing"));
+    assert!(msg("oom-handled").contains("handled the refused growth"));
     assert!(msg("loop-forever").contains("400 ms deadline"));
     assert!(msg("alloc-unbounded").contains("64.0 MiB cap"));
     let m = msg("other-interface");
