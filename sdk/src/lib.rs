@@ -218,6 +218,22 @@ pub use rule::{Claims, DynamicsRule, RuleInfo, StepOutcome};
 pub use segmenter::{Segmenter, SegmenterInfo};
 pub use task::{SegmentInfo, Task, TaskInfo};
 
+/// What the export macros expand to; not an API.
+#[doc(hidden)]
+pub mod __private {
+    use std::cell::RefCell;
+    use std::thread::LocalKey;
+
+    /// Runs `f` on the plugin's one instance, made with `Default` on first use. The engine calls a
+    /// component from one thread and never re-enters it, so the borrow cannot clash.
+    pub fn with_instance<T: Default + 'static, R>(
+        key: &'static LocalKey<RefCell<Option<T>>>,
+        f: impl FnOnce(&mut T) -> R,
+    ) -> R {
+        key.with(|cell| f(cell.borrow_mut().get_or_insert_with(T::default)))
+    }
+}
+
 /// The shared records of the interface (vectors, poses, scenes, drawings, images, ...).
 pub use task_bindings::l2d2::plugin::types;
 

@@ -39,11 +39,8 @@ macro_rules! export_segmenter {
                     image: t::Image,
                     prompts: ::std::vec::Vec<::std::string::String>,
                 ) -> ::core::result::Result<::std::vec::Vec<t::Detection>, ::std::string::String> {
-                    INSTANCE.with(|cell| {
-                        let mut slot = cell.borrow_mut();
-                        let s = slot.get_or_insert_with(<$t as ::core::default::Default>::default);
-                        $crate::Segmenter::segment(s, &image, &prompts).map_err(::std::string::String::from)
-                    })
+                    $crate::__private::with_instance(&INSTANCE, |s| $crate::Segmenter::segment(s, &image, &prompts))
+                        .map_err(::std::string::String::from)
                 }
             }
 

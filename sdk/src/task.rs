@@ -52,11 +52,7 @@ macro_rules! export_task {
             fn with<R>(
                 f: impl FnOnce(&mut $t) -> $crate::Result<R>,
             ) -> ::core::result::Result<R, ::std::string::String> {
-                INSTANCE.with(|cell| {
-                    let mut slot = cell.borrow_mut();
-                    let task = slot.get_or_insert_with(<$t as ::core::default::Default>::default);
-                    f(task).map_err(::std::string::String::from)
-                })
+                $crate::__private::with_instance(&INSTANCE, f).map_err(::std::string::String::from)
             }
 
             struct Export;

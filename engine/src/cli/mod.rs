@@ -9,6 +9,7 @@ mod kinematics_cmd;
 mod mapping_cmd;
 mod plugin_args;
 mod plugins_cmd;
+mod plugins_new;
 mod report_cmd;
 mod reproduce_cmd;
 mod sim_cmd;

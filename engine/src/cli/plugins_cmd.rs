@@ -1,4 +1,4 @@
-//! `l2d2 plugins list`, `l2d2 plugins check` and `l2d2 plugins new`.
+//! `l2d2 plugins list` and `l2d2 plugins check` (`plugins new` is in `plugins_new`).
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -27,40 +27,7 @@ pub enum PluginsCommand {
     #[command(
         after_help = "Examples:\n  l2d2 plugins new --kind task stack-cups\n  l2d2 plugins new --kind dynamics magnet ~/src --sdk ~/l2d2/sdk"
     )]
-    New(NewArgs),
-}
-
-#[derive(Debug, Args)]
-pub struct NewArgs {
-    /// What the plugin is.
-    #[arg(long, value_enum)]
-    kind: NewKind,
-    /// The plugin's name: lowercase letters, digits and dashes (also the crate's name).
-    name: String,
-    /// The folder to create the crate in (it is written to DIR/NAME).
-    #[arg(default_value = ".")]
-    dir: PathBuf,
-    /// Where the SDK comes from: a path to its folder (`sdk/` of an l2d2 checkout) or a version
-    /// requirement for the registry (e.g. 0.2). Default: this build's own SDK folder when it
-    /// exists on this machine, else version 0.2.
-    #[arg(long, value_name = "PATH|VERSION")]
-    sdk: Option<String>,
-    /// Print JSON: {"name", "kind", "dir", "files", "sdk"}.
-    #[arg(long)]
-    json: bool,
-}
-
-/// The kinds `plugins new` can write.
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-pub enum NewKind {
-    /// A task: objects, scenes, the expert's plan, scoring.
-    Task,
-    /// An object-dynamics rule.
-    Dynamics,
-    /// A segmentation backend.
-    Segmenter,
-    /// A sketch baseline method.
-    Baseline,
+    New(super::plugins_new::NewArgs),
 }
 
 #[derive(Debug, Args)]
@@ -100,7 +67,7 @@ pub fn run(cmd: PluginsCommand, pa: &PluginArgs) -> CliResult {
     match cmd {
         PluginsCommand::List(a) => list(a, pa),
         PluginsCommand::Check(a) => check(a, pa),
-        PluginsCommand::New(a) => new(a),
+        PluginsCommand::New(a) => super::plugins_new::run(a),
     }
 }
 
@@ -290,115 +257,3 @@ pub fn self_test(plugins: &Plugins, entry: &PluginEntry, scene: &Scene) -> Resul
 
 /// Seeds `plugins check` runs a task's expert on.
 const EXPERT_SEEDS: u64 = 5;
-
-const TEMPLATE_README: &str = include_str!("../../assets/templates/README.md");
-const TEMPLATE_TASK: &str = include_str!("../../../examples/plugin-template/src/lib.rs");
-const TEMPLATE_DYNAMICS: &str = include_str!("../../assets/templates/dynamics.rs");
-const TEMPLATE_SEGMENTER: &str = include_str!("../../assets/templates/segmenter.rs");
-const TEMPLATE_BASELINE: &str = include_str!("../../assets/templates/baseline.rs");
-
-#[derive(Serialize)]
-struct NewOk {
-    name: String,
-    kind: &'static str,
-    dir: String,
-    files: Vec<String>,
-    sdk: String,
-}
-
-fn new(a: NewArgs) -> CliResult {
-    let name = a.name.trim();
-    let valid = !name.is_empty()
-        && name.len() <= 64
-        && name.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-')
-        && name.starts_with(|c: char| c.is_ascii_lowercase());
-    if !valid {
-        return Err(CliError::usage(format!(
-            "plugin name \"{name}\": expected lowercase letters, digits and dashes, starting with a letter (e.g. stack-cups)"
-        )));
-    }
-    let (kind, source) = match a.kind {
-        NewKind::Task => ("task", TEMPLATE_TASK.replace("\"poke\"", "\"__NAME__\"")),
-        NewKind::Dynamics => ("dynamics", TEMPLATE_DYNAMICS.to_string()),
-        NewKind::Segmenter => ("segmenter", TEMPLATE_SEGMENTER.to_string()),
-        NewKind::Baseline => ("baseline", TEMPLATE_BASELINE.to_string()),
-    };
-    let out = a.dir.join(name);
-    if out.exists() {
-        return Err(CliError {
-            code: 1,
-            message: format!("{} already exists: choose another name or folder (nothing was written)", out.display()),
-        });
-    }
-    let sdk = match a.sdk {
-        Some(s) => s,
-        None => {
-            let own = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../sdk");
-            match own.canonicalize() {
-                Ok(p) if p.join("Cargo.toml").is_file() => p.display().to_string(),
-                _ => "0.2".to_string(),
-            }
-        }
-    };
-    let sdk_dep = if sdk.chars().next().is_some_and(|c| c.is_ascii_digit()) {
-        format!("l2d2-sdk = \"{sdk}\"")
-    } else {
-        let path = std::path::Path::new(&sdk);
-        if !path.join("Cargo.toml").is_file() {
-            return Err(CliError::usage(format!(
-                "--sdk {sdk}: no Cargo.toml there; give the SDK's folder or a version"
-            )));
-        }
-        format!("l2d2-sdk = {{ path = {:?} }}", path.canonicalize().unwrap_or_else(|_| path.to_path_buf()))
-    };
-    let krate = name.replace('-', "_");
-    let fill = |t: &str| t.replace("__NAME__", name).replace("__KIND__", kind).replace("__CRATE__", &krate);
-    let description = match a.kind {
-        NewKind::Task => "Poke the purple ball with the closed gripper (from the task template).",
-        NewKind::Dynamics => "An open gripper holds objects just under it like a magnet (from the rule template).",
-        NewKind::Segmenter => "Finds the red pixels for prompts starting with 'red' (from the segmenter template).",
-        NewKind::Baseline => {
-            "Maps drawn pixels to 3D with a network fitted on demonstrations (from the baseline template)."
-        }
-    };
-    let cargo = format!(
-        "[package]\nname = \"{name}\"\nversion = \"0.1.0\"\nedition = \"2024\"\npublish = false\n\n[lib]\ncrate-type = [\"cdylib\"]\n\n[dependencies]\n{sdk_dep}\n\n[profile.release]\nopt-level = \"s\"\nstrip = true\n\n# Its own workspace, so it builds wherever it is.\n[workspace]\n"
-    );
-    let manifest = format!(
-        "name = \"{name}\"\nkind = \"{kind}\"\nversion = \"0.1.0\"\ninterface = \"{}\"\ndescription = \"{description}\"\ncapabilities = []\n",
-        crate::plugin::INTERFACE_VERSION
-    );
-    let files: [(&str, String); 5] = [
-        ("Cargo.toml", cargo),
-        ("plugin.toml", manifest),
-        ("src/lib.rs", fill(&source)),
-        ("README.md", fill(TEMPLATE_README)),
-        (".gitignore", "/target\n".to_string()),
-    ];
-    // Written into a temporary sibling and renamed, so a failure leaves nothing half made.
-    let tmp = a.dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let write_all = || -> std::io::Result<()> {
-        std::fs::create_dir_all(tmp.join("src"))?;
-        for (file, text) in &files {
-            std::fs::write(tmp.join(file), text)?;
-        }
-        std::fs::rename(&tmp, &out)
-    };
-    if let Err(e) = write_all() {
-        let _ = std::fs::remove_dir_all(&tmp);
-        return Err(CliError { code: 1, message: format!("cannot write {}: {e}", out.display()) });
-    }
-    let ok = NewOk {
-        name: name.to_string(),
-        kind,
-        dir: out.display().to_string(),
-        files: files.iter().map(|(f, _)| f.to_string()).collect(),
-        sdk: sdk_dep,
-    };
-    if a.json {
-        return print_json(&ok);
-    }
-    println!("wrote {} ({kind} plugin '{name}', {})", ok.dir, ok.sdk);
-    println!("next: cd {} && cargo build --release --target wasm32-wasip2   (see its README.md)", ok.dir);
-    Ok(())
-}

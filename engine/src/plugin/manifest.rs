@@ -138,6 +138,14 @@ struct ManifestFile {
     capabilities: Vec<String>,
 }
 
+/// Whether `name` is a plugin name: lowercase letters, digits and dashes, not starting with a
+/// dash.
+pub fn valid_name(name: &str) -> bool {
+    !name.is_empty()
+        && name.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-')
+        && !name.starts_with('-')
+}
+
 /// A validated manifest.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Manifest {
@@ -172,10 +180,7 @@ impl Manifest {
     pub fn parse(text: &str, origin: &str) -> Result<Self, PluginError> {
         let bad = |msg: String| PluginError::invalid(origin, "manifest", msg);
         let f: ManifestFile = toml::from_str(text).map_err(|e| bad(format!("{origin}: {e}")))?;
-        if f.name.is_empty()
-            || !f.name.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-')
-            || f.name.starts_with('-')
-        {
+        if !valid_name(&f.name) {
             return Err(bad(format!(
                 "{origin}: field `name`: expected lowercase letters, digits and dashes, found \"{}\"",
                 f.name

@@ -252,7 +252,7 @@ enum DynamicsWorld {
     V0_2(Sandboxed<bindings::dynamics::Dynamics>),
 }
 
-/// Calls a `rule` method on either version; `$wrap` turns 0.1's return into 0.2's.
+/// Calls a `rule` method that has the same signature in every version.
 macro_rules! rule_call {
     ($self:ident, $call:literal, $hot:expr, $method:ident ( $($arg:expr),* )) => {
         match &mut $self.world {

@@ -159,21 +159,23 @@ pub struct Surface {
     pub holds_by_centre: bool,
 }
 
-/// The surfaces an object offers at `pose`: the top of a box or a cylinder; a bowl's or bin's
-/// floor and rim (only upright ones hold anything inside); nothing for spheres and spoons.
-pub fn surfaces(shape: &Shape, pose: &Pose) -> Vec<Surface> {
+/// The surfaces an object offers at `pose` (at most two; a container's floor first): the top of
+/// a box or a cylinder; a bowl's or bin's floor and rim (only upright ones hold anything
+/// inside); nothing for spheres and spoons. An array, not a `Vec`: this runs for every pair of
+/// objects every simulation step.
+pub fn surfaces(shape: &Shape, pose: &Pose) -> [Option<Surface>; 2] {
     let c = pose.translation.vector;
-    let top = c.z + vertical_half_extent(shape, pose);
+    let half = vertical_half_extent(shape, pose);
     let upright = (pose.rotation * Vector3::z()).z > UPRIGHT_COS;
-    let face = Surface { z: top, area: Footprint::of(shape, pose, 0.0), holds_by_centre: false };
+    let face = Surface { z: c.z + half, area: Footprint::of(shape, pose, 0.0), holds_by_centre: false };
     match *shape {
-        Shape::Box { .. } | Shape::Cylinder { .. } => vec![face],
+        Shape::Box { .. } | Shape::Cylinder { .. } => [Some(face), None],
         Shape::Bowl { wall, .. } | Shape::Bin { wall, .. } if upright => {
-            let bottom = c.z - vertical_half_extent(shape, pose);
-            vec![Surface { z: bottom + wall, area: Footprint::of(shape, pose, wall), holds_by_centre: true }, face]
+            let floor = Surface { z: c.z - half + wall, area: Footprint::of(shape, pose, wall), holds_by_centre: true };
+            [Some(floor), Some(face)]
         }
-        Shape::Bowl { .. } | Shape::Bin { .. } => vec![face],
-        Shape::Sphere { .. } | Shape::Spoon { .. } => vec![],
+        Shape::Bowl { .. } | Shape::Bin { .. } => [Some(face), None],
+        Shape::Sphere { .. } | Shape::Spoon { .. } => [None, None],
     }
 }
 
@@ -193,7 +195,7 @@ pub fn support_z(specs: &[ObjectSpec], states: &[ObjectState], me: usize, cell: 
         }
         // A container's floor holds what is over it; its rim only what is not.
         let mut inside = false;
-        for surface in surfaces(&spec.shape, &s.pose) {
+        for surface in surfaces(&spec.shape, &s.pose).into_iter().flatten() {
             if surface.z > bottom + SUPPORT_REACH_M {
                 continue;
             }
