@@ -71,6 +71,9 @@ impl TransformerConfig {
     }
 }
 
+/// The most activation floats one training batch or one inference chunk may hold (256 MB).
+pub const MAX_CHUNK_ACTIVATIONS: usize = 64_000_000;
+
 /// The burn model.
 #[derive(Module, Debug)]
 pub struct SequenceTransformer {
@@ -259,9 +262,12 @@ impl TransformerModel {
         let model = self.model.valid();
         let device = super::inference_device();
         let mut out = Vec::with_capacity(rows * no);
-        const CHUNK: usize = 256;
-        for start in (0..rows).step_by(CHUNK) {
-            let n = CHUNK.min(rows - start);
+        // Rows a chunk, so one chunk's activations stay within what a training batch may hold.
+        let per_row =
+            (self.config.max_length * (4 * self.config.model_dim + self.config.heads * self.config.max_length)).max(1);
+        let chunk = (MAX_CHUNK_ACTIVATIONS / per_row).clamp(1, 256);
+        for start in (0..rows).step_by(chunk) {
+            let n = chunk.min(rows - start);
             let tx = Tensor::<3>::from_data(
                 TensorData::new(x[start * l * ni..(start + n) * l * ni].to_vec(), [n, l, ni]),
                 &device,

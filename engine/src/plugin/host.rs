@@ -11,13 +11,13 @@ use std::time::{Duration, Instant};
 use sha2::{Digest, Sha256};
 use wasmtime::component::{Component, HasSelf, Linker, Resource, ResourceTable};
 use wasmtime::{Config, Engine, ResourceLimiter, Store, Trap, UpdateDeadline};
-use wasmtime_wasi::p2::pipe::MemoryOutputPipe;
 use wasmtime_wasi::{WasiCtx, WasiCtxBuilder, WasiCtxView, WasiView};
 
 use super::bindings::{self, wit, wit_host};
 use super::error::{PluginError, PluginErrorKind};
 use super::manifest::{Capability, InterfaceVersion, PluginKind};
-use super::models::{ModelHandle, ModelRequest};
+use super::models::{MAX_PLUGIN_FIT_WORK, MAX_PLUGIN_MODELS, MAX_PLUGIN_PARAMETERS, ModelHandle, ModelRequest};
+use super::output::{CapturedOutput, OutputBudget};
 use super::registry::PluginEntry;
 use crate::camera::{Camera, Pixel, Projection};
 use crate::log::{self, Level};
@@ -33,7 +33,7 @@ pub struct SandboxConfig {
     pub memory_bytes: usize,
     /// Fuel per call, for deterministic limits in tests (`None`: no fuel metering).
     pub fuel: Option<u64>,
-    /// Bytes of stdout and of stderr kept per instance.
+    /// Bytes of stdout, of stderr and of `log` lines kept per call (the rest is dropped and counted).
     pub output_cap_bytes: usize,
     /// Where compiled components are cached (`None`: no disk cache).
     pub cache_dir: Option<PathBuf>,
@@ -124,15 +124,32 @@ impl ResourceLimiter for MemoryLimiter {
     }
 }
 
+/// What one instance's learned models take from the engine.
+#[derive(Debug, Default)]
+struct ModelUsage {
+    live: usize,
+    parameters: usize,
+    fit_work: f64,
+}
+
 /// Per-store state: WASI context, resources, limits, captured output and the host services.
 pub struct HostState {
     wasi: WasiCtx,
     table: ResourceTable,
     pub(crate) limiter: MemoryLimiter,
-    stdout: MemoryOutputPipe,
-    stderr: MemoryOutputPipe,
-    seen_out: usize,
-    seen_err: usize,
+    stdout: CapturedOutput,
+    stderr: CapturedOutput,
+    /// The current call's stderr, kept for the panic message of a failure.
+    last_stderr: String,
+    /// What the instance may still send to the engine's log.
+    output: OutputBudget,
+    /// Bytes of the `log` import the current call wrote, and dropped.
+    log_bytes: usize,
+    log_dropped: usize,
+    /// The per-call cap of each stream and of the log import.
+    output_cap: usize,
+    /// The learned models the instance holds, and the training it has had done.
+    models: ModelUsage,
     plugin: String,
     ctx: Arc<HostContext>,
     call_started: Instant,
@@ -159,21 +176,46 @@ impl HostState {
         r
     }
 
+    /// Sends what the call printed to the engine's log, every line tagged as the plugin's,
+    /// within the instance's budget; one note says what was dropped.
     fn forward_output(&mut self) {
-        for (pipe, seen, stream) in
-            [(&self.stdout, &mut self.seen_out, "stdout"), (&self.stderr, &mut self.seen_err, "stderr")]
-        {
-            let bytes = pipe.contents();
-            if bytes.len() > *seen {
-                let text = String::from_utf8_lossy(&bytes[*seen..]);
-                log::write(Level::Info, &format!("{} {stream}", self.plugin), text.trim_end());
-                *seen = bytes.len();
+        let source = |stream: &str| format!("plugin {} {stream}", self.plugin);
+        let mut dropped = std::mem::take(&mut self.log_dropped);
+        self.log_bytes = 0;
+        self.last_stderr.clear();
+        for (pipe, stream) in [(self.stdout.clone(), "stdout"), (self.stderr.clone(), "stderr")] {
+            let (bytes, lost) = pipe.take();
+            dropped += lost;
+            if stream == "stderr" {
+                self.last_stderr = String::from_utf8_lossy(&bytes).into_owned();
+            }
+            let ok = self.output.admit(bytes.len());
+            dropped += bytes.len() - ok;
+            if ok > 0 {
+                let text = String::from_utf8_lossy(&bytes[..ok]);
+                log::write(Level::Info, &source(stream), text.trim_end());
+            }
+        }
+        if dropped > 0 {
+            self.output.dropped += dropped;
+            if !self.output.noted || self.output.forwarded < super::output::RUN_CAP_BYTES {
+                log::write(
+                    Level::Warn,
+                    &source("output"),
+                    &format!(
+                        "{dropped} bytes of output dropped ({} in all): at most {} KiB a call and {} KiB an instance reach the log",
+                        self.output.dropped,
+                        self.output_cap >> 10,
+                        super::output::RUN_CAP_BYTES >> 10
+                    ),
+                );
+                self.output.noted = true;
             }
         }
     }
 
     fn stderr_text(&self) -> String {
-        String::from_utf8_lossy(&self.stderr.contents()).into_owned()
+        self.last_stderr.clone()
     }
 }
 
@@ -187,8 +229,19 @@ impl wit_host::Host for HostState {
             wit_host::LogLevel::Warn => Level::Warn,
             wit_host::LogLevel::Error => Level::Error,
         };
+        // Counted against the call's and the instance's output like stdout.
         let msg: String = message.chars().take(4096).collect();
-        log::write(l, &self.plugin, &msg);
+        if self.log_bytes + msg.len() > self.output_cap {
+            self.log_dropped += msg.len();
+            return;
+        }
+        self.log_bytes += msg.len();
+        let ok = self.output.admit(msg.len());
+        if ok < msg.len() {
+            self.log_dropped += msg.len() - ok;
+            return;
+        }
+        log::write(l, &format!("plugin {}", self.plugin), &msg);
     }
 
     fn cameras(&mut self) -> Vec<wit::CameraInfo> {
@@ -266,6 +319,17 @@ impl wit_host::HostLearnedModel for HostState {
             }),
         };
         let handle = ModelHandle::create(request, seed)?;
+        // The engine's memory a plugin holds across calls: bounded in total, not per model.
+        let p = handle.parameters();
+        let u = &mut self.models;
+        if u.live + 1 > MAX_PLUGIN_MODELS || u.parameters + p > MAX_PLUGIN_PARAMETERS {
+            return Err(format!(
+                "this plugin holds {} models with {} parameters; with this one ({p}) it would pass the limit of {MAX_PLUGIN_MODELS} models and {MAX_PLUGIN_PARAMETERS} parameters a plugin: drop a model first",
+                u.live, u.parameters
+            ));
+        }
+        u.live += 1;
+        u.parameters += p;
         self.table.push(handle).map_err(|e| e.to_string())
     }
 
@@ -285,6 +349,19 @@ impl wit_host::HostLearnedModel for HostState {
                 learning_rate: options.learning_rate,
                 seed: options.seed,
             };
+            // Host time spent training for a plugin: bounded by the work it asks for, per
+            // instance as well as per call (the per-call bound is in `ModelHandle::fit`).
+            let work = m.fit_work(opts.steps, opts.batch_size.min(rows as usize));
+            // (A fit over the per-call bound is refused by `fit` itself, with that message.)
+            if work <= super::models::MAX_FIT_WORK && s.models.fit_work + work > MAX_PLUGIN_FIT_WORK {
+                return Err(format!(
+                    "this plugin has trained {:.2e} multiply-adds; this fit ({work:.2e}) would pass the {MAX_PLUGIN_FIT_WORK:.0e} a plugin may spend",
+                    s.models.fit_work
+                ));
+            }
+            if work <= super::models::MAX_FIT_WORK {
+                s.models.fit_work += work;
+            }
             let (steps, loss) = m.fit(&inputs, &targets, rows as usize, opts)?;
             Ok(wit::FitReport { steps: steps as u32, final_loss: loss })
         })
@@ -298,7 +375,9 @@ impl wit_host::HostLearnedModel for HostState {
     }
 
     fn drop(&mut self, model: Resource<ModelHandle>) -> wasmtime::Result<()> {
-        self.table.delete(model)?;
+        let handle = self.table.delete(model)?;
+        self.models.live = self.models.live.saturating_sub(1);
+        self.models.parameters = self.models.parameters.saturating_sub(handle.parameters());
         Ok(())
     }
 }
@@ -693,8 +772,8 @@ impl PluginHost {
 
     fn new_store(&self, t: &StoreTemplate) -> Result<Store<HostState>, PluginError> {
         let cfg = &self.shared.config;
-        let stdout = MemoryOutputPipe::new(cfg.output_cap_bytes);
-        let stderr = MemoryOutputPipe::new(cfg.output_cap_bytes);
+        let stdout = CapturedOutput::new(cfg.output_cap_bytes);
+        let stderr = CapturedOutput::new(cfg.output_cap_bytes);
         let mut b = WasiCtxBuilder::new();
         b.stdout(stdout.clone()).stderr(stderr.clone());
         if !t.caps.contains(&Capability::Clock) {
@@ -732,8 +811,12 @@ impl PluginHost {
             limiter: MemoryLimiter { max_bytes: cfg.memory_bytes, refused: None },
             stdout,
             stderr,
-            seen_out: 0,
-            seen_err: 0,
+            last_stderr: String::new(),
+            output: OutputBudget::new(),
+            log_bytes: 0,
+            log_dropped: 0,
+            output_cap: cfg.output_cap_bytes,
+            models: ModelUsage::default(),
             plugin: t.name.clone(),
             ctx: t.ctx.clone(),
             call_started: Instant::now(),

@@ -17,6 +17,7 @@ pub mod host;
 pub mod manifest;
 pub mod models;
 pub mod native;
+pub mod output;
 pub mod registry;
 mod wasm;
 

@@ -18,8 +18,22 @@ pub const MAX_PARAMETERS: usize = 16_000_000;
 /// The most numbers one `predict` may return.
 pub const MAX_OUTPUT_NUMBERS: usize = 16_000_000;
 
-/// The most activation floats one training minibatch may hold (256 MB).
-pub const MAX_BATCH_ACTIVATIONS: usize = 64_000_000;
+/// The most activation floats one training minibatch (or one `predict` chunk) may hold
+/// (256 MB). A model whose single row needs more is refused when it is created.
+pub const MAX_BATCH_ACTIVATIONS: usize = crate::learn::transformer::MAX_CHUNK_ACTIVATIONS;
+
+/// The most parameters all of one plugin instance's live models may have together (freed
+/// when a model is dropped or the instance goes).
+pub const MAX_PLUGIN_PARAMETERS: usize = 32_000_000;
+
+/// The most models one plugin instance may hold at once.
+pub const MAX_PLUGIN_MODELS: usize = 64;
+
+/// Training work one `fit` may ask for, in multiply-adds (about a minute here).
+pub const MAX_FIT_WORK: f64 = 1.0e12;
+
+/// Training work one plugin instance may spend over its life, in multiply-adds.
+pub const MAX_PLUGIN_FIT_WORK: f64 = 5.0e12;
 
 /// A model held for a plugin.
 #[derive(Debug)]
@@ -62,6 +76,12 @@ impl ModelHandle {
         if parameters > MAX_PARAMETERS {
             return Err(format!("the model has {parameters} parameters; at most {MAX_PARAMETERS} are allowed"));
         }
+        let per_row = activations_per_row(&request);
+        if per_row > MAX_BATCH_ACTIVATIONS {
+            return Err(format!(
+                "one row of this model holds {per_row} activations in training, over the {MAX_BATCH_ACTIVATIONS} a batch may hold: use fewer heads, layers or tokens"
+            ));
+        }
         let model = match request {
             ModelRequest::Mlp(config) => Model::Mlp(Box::new(MlpModel {
                 weights: MlpWeights::init(&config, seed),
@@ -72,6 +92,28 @@ impl ModelHandle {
             ModelRequest::Transformer(config) => Model::Transformer(Box::new(TransformerModel::new(config, seed)?)),
         };
         Ok(Self { model, seed })
+    }
+
+    /// Trainable numbers.
+    pub fn parameters(&self) -> usize {
+        match &self.model {
+            Model::Mlp(m) => m.config.parameters(),
+            Model::Transformer(t) => t.config().parameters(),
+        }
+    }
+
+    /// Multiply-adds `steps` of training at `batch` rows cost (forward and backward: three
+    /// passes over every parameter a row touches, and attention's scores for transformers).
+    pub fn fit_work(&self, steps: usize, batch: usize) -> f64 {
+        let per_row = match &self.model {
+            Model::Mlp(m) => m.config.parameters() as f64,
+            Model::Transformer(t) => {
+                let c = t.config();
+                let (l, d) = (c.max_length as f64, c.model_dim as f64);
+                c.parameters() as f64 * l + c.layers as f64 * 2.0 * l * l * d
+            }
+        };
+        3.0 * per_row * batch as f64 * steps as f64
     }
 
     /// Numbers per input row and per output row.
@@ -100,9 +142,17 @@ impl ModelHandle {
             return Err(format!("learning-rate must be in (0, 1), found {}", opts.learning_rate));
         }
         let per_row = match &self.model {
-            Model::Mlp(m) => m.config.ensemble * m.config.widths().iter().sum::<usize>(),
+            Model::Mlp(m) => activations_per_row(&ModelRequest::Mlp(m.config.clone())),
             Model::Transformer(t) => t.config().activations_per_row(),
         };
+        let work = self.fit_work(opts.steps, opts.batch_size.min(rows));
+        if work > MAX_FIT_WORK {
+            return Err(format!(
+                "{} steps at batch {} are {work:.2e} multiply-adds of training; one fit may ask for at most {MAX_FIT_WORK:.0e}",
+                opts.steps,
+                opts.batch_size.min(rows)
+            ));
+        }
         let max_batch = (MAX_BATCH_ACTIVATIONS / per_row.max(1)).max(1);
         if opts.batch_size.min(rows) > max_batch {
             return Err(format!("batch-size {} is too large for this model: at most {max_batch}", opts.batch_size));
@@ -160,6 +210,14 @@ impl ModelHandle {
             }
             Model::Transformer(t) => t.predict(inputs, rows),
         }
+    }
+}
+
+/// Activation floats one training row of a model keeps.
+fn activations_per_row(request: &ModelRequest) -> usize {
+    match request {
+        ModelRequest::Mlp(c) => c.ensemble * c.widths().iter().sum::<usize>(),
+        ModelRequest::Transformer(c) => c.activations_per_row(),
     }
 }
 

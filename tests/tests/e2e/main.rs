@@ -3,6 +3,7 @@
 mod camera;
 mod kinematics;
 mod learning;
+mod limits;
 mod plugins;
 mod sdk;
 mod tasks;

@@ -1,0 +1,98 @@
+//! Engine limits that hold against hostile plugins: output that cannot flood the log or fail
+//! an honest plugin, and engine-side learned-model memory and training bounded per plugin.
+
+use std::sync::Arc;
+
+use l2d2::plugin::{DiscoveryOptions, Grants, PluginErrorKind, Plugins, PluginsOptions};
+use l2d2::scene::Scene;
+
+use crate::{install_fixture, run_bin, temp_dir};
+
+#[test]
+fn plugin_output_is_capped_tagged_and_never_fails_an_honest_plugin() {
+    let dir = temp_dir("chatty");
+    install_fixture(&dir, "chatty");
+    // 2,000 calls of a line each: 90 KB, more than the 64 KiB one instance used to hold.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_l2d2-under-test"))
+        .args(["--plugins", dir.to_str().unwrap(), "expert", "--task", "fixture-chatty", "--seeds", "0..2000"])
+        .env("L2D2_LOG", "info")
+        .env_remove("L2D2_PLUGIN_PATH")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{}", stderr.lines().last().unwrap_or_default());
+    for seed in [0, 1000, 1999] {
+        assert!(stderr.contains(&format!("sampled seed {seed})")), "seed {seed}'s line reached the log");
+        assert!(stderr.contains(&format!("logged seed {seed}")), "seed {seed}'s log call reached the log");
+    }
+    // The burst of seed 7 is cut at the per-call cap, with a note.
+    let note = stderr.lines().find(|l| l.contains("bytes of output dropped")).expect("a note on dropped output");
+    assert!(note.starts_with("[warn plugin fixture-chatty output]"), "{note}");
+    let burst = stderr.lines().filter(|l| l.ends_with(&"x".repeat(199))).count();
+    assert!((300..=340).contains(&burst), "{burst} burst lines reached the log; 64 KiB holds about 327");
+    // A plugin cannot pose as the engine: every line it printed carries its tag.
+    for line in stderr.lines().filter(|l| l.contains("error: engine failure")) {
+        assert!(line.starts_with("[info plugin fixture-chatty stdout] "), "{line}");
+    }
+}
+
+#[test]
+fn learned_models_are_bounded_per_plugin_in_number_size_attention_and_training() {
+    use l2d2::plugin::{BaselineExample, TeacherInputs};
+    use l2d2::sketch::{Drawing, ImageRef};
+    let dir = temp_dir("hoarder");
+    install_fixture(&dir, "model-hoarder");
+    let plugins = Plugins::new(&PluginsOptions {
+        discovery: DiscoveryOptions { dirs: vec![dir.clone()], use_env: false, overrides: vec![] },
+        grants: Grants::default(),
+        sandbox: None,
+        native_segmenters: vec![],
+    })
+    .unwrap();
+    let scene = Scene::builtin_default();
+    let mut b = plugins.baseline("fixture-model-hoarder", Arc::new(scene.host_context())).unwrap();
+    let drawing = Drawing::new(
+        ImageRef { id: "x".into(), width: 1080, height: 810 },
+        vec![l2d2::Pixel::new(10.0, 10.0), l2d2::Pixel::new(20.0, 20.0)],
+        vec![],
+        vec![],
+    )
+    .unwrap();
+    let example = BaselineExample {
+        inputs: TeacherInputs { drawing, second_drawing: None, heights: vec![], object_pixels: vec![] },
+        trajectory: vec![],
+    };
+    // Twice: a new method drops the old one's models, so the same totals hold again.
+    for round in 0..2 {
+        let e = b.fit(round, std::slice::from_ref(&example)).unwrap_err();
+        assert_eq!(e.kind, PluginErrorKind::Reported, "{e}");
+        let m = &e.message;
+        assert!(m.starts_with("3 refusals; the small model trained 10 steps"), "{m}");
+        assert!(m.contains("kept 7: this plugin holds 7 models with 28252056 parameters"), "{m}");
+        assert!(m.contains("limit of 64 models and 32000000 parameters"), "{m}");
+        assert!(m.contains("activations in training, over the 64000000 a batch may hold"), "{m}");
+        assert!(m.contains("multiply-adds of training; one fit may ask for at most 1e12"), "{m}");
+    }
+    // The largest attention the engine admits, predicted 8 rows at once: the engine runs
+    // them in chunks it can hold (one row of activations is 135 MB; 8 at once would be 1 GB).
+    let before = peak_rss_kib();
+    let t = std::time::Instant::now();
+    let inputs = example.inputs.clone();
+    let rec = b.reconstruct(&inputs).unwrap();
+    assert_eq!(rec.len(), 8);
+    let grew_mib = peak_rss_kib().saturating_sub(before) / 1024;
+    assert!(grew_mib < 700, "the process's peak memory grew by {grew_mib} MiB while predicting");
+    assert!(t.elapsed().as_secs() < 120, "predicting took {:?}", t.elapsed());
+    // The engine carries on.
+    let r = run_bin(env!("CARGO_BIN_EXE_l2d2-under-test"), &["expert", "--task", "lift", "--seeds", "1"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+}
+
+/// The process's peak resident memory, KiB (VmHWM in /proc/self/status; 0 where unknown).
+fn peak_rss_kib() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).map(str::to_string))
+        .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
+        .unwrap_or(0)
+}
