@@ -37,6 +37,13 @@ pub struct SandboxConfig {
     pub output_cap_bytes: usize,
     /// Where compiled components are cached (`None`: no disk cache).
     pub cache_dir: Option<PathBuf>,
+    /// Plugin time one instance may spend over its life, all calls together: a plugin that
+    /// stays just under the per-call deadline cannot make a command run for hours.
+    pub instance_budget: Duration,
+    /// Largest component file the engine compiles.
+    pub max_component_bytes: usize,
+    /// Longest a component may take to compile.
+    pub compile_timeout: Duration,
 }
 
 impl Default for SandboxConfig {
@@ -47,6 +54,10 @@ impl Default for SandboxConfig {
             fuel: None,
             output_cap_bytes: 64 << 10,
             cache_dir: default_cache_dir(),
+            instance_budget: Duration::from_secs(600),
+            // Admits a plugin that carries a model runtime (tract-onnx builds to about 20 MB).
+            max_component_bytes: 128 << 20,
+            compile_timeout: Duration::from_secs(300),
         }
     }
 }
@@ -590,6 +601,21 @@ impl PluginHost {
     /// the manifest's world, built for a supported interface version (which it returns).
     pub(crate) fn component(&self, entry: &PluginEntry) -> Result<(Component, InterfaceVersion), PluginError> {
         let name = &entry.manifest.name;
+        let max = self.shared.config.max_component_bytes;
+        if let Some(size) = entry.wasm_size()
+            && size > max as u64
+        {
+            return Err(PluginError::invalid(
+                name,
+                "load",
+                format!(
+                    "{} is {:.1} MiB; the engine compiles components of at most {:.1} MiB",
+                    entry.origin(),
+                    size as f64 / 1048576.0,
+                    max as f64 / 1048576.0
+                ),
+            ));
+        }
         let bytes = entry.wasm_bytes()?;
         if bytes.len() < 8 || &bytes[0..4] != b"\0asm" {
             return Err(PluginError::invalid(name, "load", format!("{} is not a WebAssembly file", entry.origin())));
@@ -637,9 +663,7 @@ impl PluginHost {
                 ),
             }
         }
-        let component = Component::new(engine, bytes).map_err(|e| {
-            PluginError::invalid(name, "load", format!("{origin} is not a valid component: {}", e.root_cause()))
-        })?;
+        let component = self.compile_bounded(bytes, name, origin)?;
         if let Some(f) = &file {
             match component.serialize() {
                 Ok(data) => {
@@ -651,6 +675,36 @@ impl PluginHost {
             }
         }
         Ok(component)
+    }
+
+    /// Compiles on a worker thread and gives up after the compile timeout, so a small file that
+    /// takes minutes to compile cannot hold a command (the abandoned compile finishes on its own
+    /// thread and is dropped).
+    fn compile_bounded(&self, bytes: &[u8], name: &str, origin: &str) -> Result<Component, PluginError> {
+        let engine = self.shared.engine.clone();
+        let owned = bytes.to_vec();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::Builder::new()
+            .name(format!("l2d2-compile-{name}"))
+            .spawn(move || {
+                let _ = tx.send(Component::new(&engine, &owned));
+            })
+            .map_err(|e| host_error("compile", e))?;
+        let limit = self.shared.config.compile_timeout;
+        match rx.recv_timeout(limit) {
+            Ok(Ok(c)) => Ok(c),
+            Ok(Err(e)) => Err(PluginError::invalid(
+                name,
+                "load",
+                format!("{origin} is not a valid component: {}", e.root_cause()),
+            )),
+            Err(_) => Err(PluginError::new(
+                PluginErrorKind::Timeout,
+                name,
+                "load",
+                format!("{origin} did not compile within {:.1} s; the engine gives up on it", limit.as_secs_f64()),
+            )),
+        }
     }
 
     fn check_interface(&self, component: &Component, entry: &PluginEntry) -> Result<InterfaceVersion, PluginError> {
@@ -767,7 +821,7 @@ impl PluginHost {
             StoreTemplate { name: name.clone(), ctx, caps: entry.manifest.capabilities.clone(), dir: entry.dir() };
         let mut store = self.new_store(&template)?;
         let world = W::instantiate(&pre, &mut store).map_err(|e| self.classify(&mut store, e, &name, "instantiate"))?;
-        Ok(Sandboxed { store, world, pre, live: true, host: self.clone(), template })
+        Ok(Sandboxed { spent: Duration::ZERO, store, world, pre, live: true, host: self.clone(), template })
     }
 
     fn new_store(&self, t: &StoreTemplate) -> Result<Store<HostState>, PluginError> {
@@ -796,7 +850,8 @@ impl PluginHost {
                         format!("capability read:{dir} needs a plugin folder; built-in plugins have none"),
                     )
                 })?;
-                b.preopened_dir(base.join(dir), dir, wasmtime_wasi::FsPerms::ReadOnly).map_err(|e| {
+                let granted = resolve_grant(&base, dir).map_err(|m| PluginError::invalid(&t.name, "load", m))?;
+                b.preopened_dir(granted, dir, wasmtime_wasi::FsPerms::ReadOnly).map_err(|e| {
                     PluginError::invalid(
                         &t.name,
                         "load",
@@ -889,6 +944,38 @@ impl PluginHost {
     }
 }
 
+/// The folder a `read:DIR` grant opens: `DIR` inside the plugin's folder, itself no symbolic
+/// link, and still inside the plugin's folder once every link above it is resolved.
+fn resolve_grant(base: &std::path::Path, dir: &str) -> Result<PathBuf, String> {
+    let path = base.join(dir);
+    let meta = std::fs::symlink_metadata(&path)
+        .map_err(|e| format!("capability read:{dir}: cannot open {}: {e}", path.display()))?;
+    if meta.file_type().is_symlink() {
+        return Err(format!(
+            "capability read:{dir}: {} is a symbolic link; a granted folder must be a real folder inside the plugin's folder",
+            path.display()
+        ));
+    }
+    if !meta.is_dir() {
+        return Err(format!("capability read:{dir}: {} is not a folder", path.display()));
+    }
+    let (real, root) = match (path.canonicalize(), base.canonicalize()) {
+        (Ok(r), Ok(b)) => (r, b),
+        (Err(e), _) | (_, Err(e)) => {
+            return Err(format!("capability read:{dir}: cannot resolve {}: {e}", path.display()));
+        }
+    };
+    if !real.starts_with(&root) {
+        return Err(format!(
+            "capability read:{dir}: {} resolves to {}, outside the plugin's folder {}",
+            path.display(),
+            real.display(),
+            root.display()
+        ));
+    }
+    Ok(real)
+}
+
 fn deadline_ticks(timeout: Duration) -> u64 {
     (timeout.as_millis() as u64 / TICK.as_millis() as u64).max(1)
 }
@@ -939,6 +1026,8 @@ struct StoreTemplate {
 /// One plugin instance in its sandbox. After a failed call the store is discarded and the next
 /// call starts a fresh instance, so one bad call never poisons the engine.
 pub(crate) struct Sandboxed<W: WorldBinding> {
+    /// Plugin time spent in calls so far, across revivals (bounded by the instance budget).
+    spent: Duration,
     store: Store<HostState>,
     world: W,
     pre: W::Pre,
@@ -974,20 +1063,42 @@ impl<W: WorldBinding> Sandboxed<W> {
         hot: bool,
         f: impl FnOnce(&W, &mut Store<HostState>) -> wasmtime::Result<R>,
     ) -> Result<R, PluginError> {
+        // Copied out: the call needs `self` mutably.
+        let (timeout, budget, fuel) = {
+            let c = self.host.config();
+            (c.timeout, c.instance_budget, c.fuel)
+        };
+        if self.spent >= budget {
+            return Err(PluginError::new(
+                PluginErrorKind::Timeout,
+                self.template.name.as_str(),
+                call,
+                format!(
+                    "has spent {:.1} s in calls, its budget for one run ({:.0} s): the command stops here",
+                    self.spent.as_secs_f64(),
+                    budget.as_secs_f64()
+                ),
+            ));
+        }
         self.revive()?;
-        let cfg = self.host.config();
+        // The call's deadline: the per-call one, or what is left of the budget.
+        let deadline = timeout.min(budget - self.spent);
         {
             let s = self.store.data_mut();
             s.call_started = Instant::now();
             s.host_time = Duration::ZERO;
+            s.timeout = deadline;
             // A refusal an earlier call handled says nothing about this call's failure.
             s.limiter.refused = None;
         }
-        self.store.set_epoch_deadline(deadline_ticks(cfg.timeout));
-        if let Some(fuel) = cfg.fuel {
+        self.store.set_epoch_deadline(deadline_ticks(deadline));
+        if let Some(fuel) = fuel {
             let _ = self.store.set_fuel(fuel);
         }
-        match f(&self.world, &mut self.store) {
+        let result = f(&self.world, &mut self.store);
+        let s = self.store.data();
+        self.spent += s.call_started.elapsed().saturating_sub(s.host_time);
+        match result {
             Ok(v) => {
                 if !hot {
                     self.store.data_mut().forward_output();
@@ -996,7 +1107,15 @@ impl<W: WorldBinding> Sandboxed<W> {
             }
             Err(e) => {
                 self.live = false;
-                Err(self.host.classify(&mut self.store, e, &self.template.name, call))
+                let mut err = self.host.classify(&mut self.store, e, &self.template.name, call);
+                if err.kind == PluginErrorKind::Timeout && deadline < timeout {
+                    err.message = format!(
+                        "ran out of its budget for one run: {:.1} s in calls, {:.0} s allowed",
+                        self.spent.as_secs_f64(),
+                        budget.as_secs_f64()
+                    );
+                }
+                Err(err)
             }
         }
     }

@@ -49,6 +49,14 @@ impl PluginEntry {
         }
     }
 
+    /// The component's size in bytes, when it can be known without reading it.
+    pub fn wasm_size(&self) -> Option<u64> {
+        match &self.wasm {
+            WasmSource::Static(b) => Some(b.len() as u64),
+            WasmSource::File(p) => std::fs::metadata(p).ok().map(|m| m.len()),
+        }
+    }
+
     /// The file or "built-in plugin 'name'".
     pub fn origin(&self) -> String {
         match &self.source {

@@ -96,3 +96,84 @@ fn peak_rss_kib() -> u64 {
         .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
         .unwrap_or(0)
 }
+
+fn plugins_with(dir: &std::path::Path, sandbox: l2d2::plugin::SandboxConfig, grants: &[&str]) -> Plugins {
+    Plugins::new(&PluginsOptions {
+        discovery: DiscoveryOptions { dirs: vec![dir.to_path_buf()], use_env: false, overrides: vec![] },
+        grants: Grants::parse(&grants.iter().map(|g| g.to_string()).collect::<Vec<_>>()).unwrap(),
+        sandbox: Some(l2d2::plugin::SandboxConfig { cache_dir: None, ..sandbox }),
+        native_segmenters: vec![],
+    })
+    .unwrap()
+}
+
+#[test]
+fn an_instance_has_a_time_budget_for_all_its_calls() {
+    use std::time::{Duration, Instant};
+    let dir = temp_dir("budget");
+    install_fixture(&dir, "loop-forever");
+    let sandbox = l2d2::plugin::SandboxConfig {
+        timeout: Duration::from_millis(300),
+        instance_budget: Duration::from_millis(1000),
+        ..Default::default()
+    };
+    let plugins = plugins_with(&dir, sandbox, &[]);
+    let scene = Scene::builtin_default();
+    let cell = l2d2::world::Workcell::of_scene(&scene);
+    let mut t = plugins.task("fixture-loop-forever", Arc::new(scene.host_context())).unwrap();
+    let start = Instant::now();
+    let mut messages = Vec::new();
+    for seed in 0..8 {
+        let e = t.sample_scene(seed, &cell).unwrap_err();
+        assert_eq!(e.kind, PluginErrorKind::Timeout, "{e}");
+        messages.push(e.message);
+    }
+    // Three calls use their 300 ms deadline, the fourth the 100 ms left, then none may start.
+    assert!(messages[..3].iter().all(|m| m.contains("300 ms deadline")), "{messages:?}");
+    assert!(messages[3].contains("ran out of its budget for one run"), "{}", messages[3]);
+    assert!(messages[4..].iter().all(|m| m.contains("its budget for one run (1 s)")), "{messages:?}");
+    let took = start.elapsed();
+    assert!(took < Duration::from_millis(2500), "eight calls took {took:?}; the budget is 1 s");
+}
+
+#[test]
+fn components_too_large_or_too_slow_to_compile_are_refused() {
+    use std::time::Duration;
+    let dir = temp_dir("compile");
+    install_fixture(&dir, "wrong-length");
+    let scene = Scene::builtin_default();
+    let ctx = Arc::new(scene.host_context());
+    let small = l2d2::plugin::SandboxConfig { max_component_bytes: 10_000, ..Default::default() };
+    let e = plugins_with(&dir, small, &[]).task("fixture-wrong-length", ctx.clone()).err().unwrap();
+    assert_eq!(e.kind, PluginErrorKind::Invalid);
+    assert!(e.message.contains("the engine compiles components of at most 0.0 MiB"), "{e}");
+    let slow = l2d2::plugin::SandboxConfig { compile_timeout: Duration::from_micros(1), ..Default::default() };
+    let e = plugins_with(&dir, slow, &[]).task("fixture-wrong-length", ctx.clone()).err().unwrap();
+    assert_eq!(e.kind, PluginErrorKind::Timeout);
+    assert!(e.message.contains("did not compile within"), "{e}");
+    // With the defaults the same component loads.
+    assert!(plugins_with(&dir, Default::default(), &[]).task("fixture-wrong-length", ctx).is_ok());
+}
+
+#[test]
+fn a_granted_folder_must_be_a_real_folder_inside_the_plugins_own() {
+    let dir = temp_dir("grant-links");
+    install_fixture(&dir, "wrong-length");
+    let manifest = dir.join("wrong-length.toml");
+    let text =
+        std::fs::read_to_string(&manifest).unwrap().replace("capabilities = []", "capabilities = [\"read:weights\"]");
+    std::fs::write(&manifest, text).unwrap();
+    let scene = Scene::builtin_default();
+    let ctx = Arc::new(scene.host_context());
+    let load =
+        || plugins_with(&dir, Default::default(), &["fixture-wrong-length"]).task("fixture-wrong-length", ctx.clone());
+    // A link to a folder elsewhere.
+    let elsewhere = temp_dir("grant-elsewhere");
+    std::os::unix::fs::symlink(&elsewhere, dir.join("weights")).unwrap();
+    let e = load().err().unwrap();
+    assert!(e.message.contains("is a symbolic link"), "{e}");
+    // A real folder inside: allowed.
+    std::fs::remove_file(dir.join("weights")).unwrap();
+    std::fs::create_dir(dir.join("weights")).unwrap();
+    assert!(load().is_ok());
+}
