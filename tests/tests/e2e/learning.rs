@@ -267,17 +267,24 @@ fn shards_merge_into_exactly_the_unsharded_report() {
     let common = ["reproduce", "--quick", "--methods", "teleop-min,teleop", "--tasks", "lift", "--train-seeds", "1"];
     let run = |extra: &[&str], out: &std::path::Path| {
         let mut args: Vec<&str> = common.to_vec();
-        args.extend_from_slice(&["--master-seeds", "2", "--threads", "1", "--out", out.to_str().unwrap()]);
+        args.extend_from_slice(&["--master-seeds", "2", "--out", out.to_str().unwrap()]);
         args.extend_from_slice(extra);
         let r = l2d2(&args);
         assert_eq!(r.code, 0, "{extra:?}: {}", r.stderr);
         r
     };
-    run(&[], &whole);
+    run(&["--threads", "1"], &whole);
+    // Determinism does not depend on the worker threads: two give the same report as one.
+    let two = temp_dir("shard-two-threads");
+    run(&["--threads", "2"], &two);
+    assert!(
+        std::fs::read(whole.join("report.json")).unwrap() == std::fs::read(two.join("report.json")).unwrap(),
+        "report.json differs between 1 and 2 worker threads"
+    );
     // Three shards of two jobs: the last one is empty, and still merges.
     let parts: Vec<std::path::PathBuf> = (0..3).map(|i| temp_dir(&format!("shard-{i}"))).collect();
     for (i, p) in parts.iter().enumerate() {
-        let r = run(&["--shard", &format!("{i}/3")], p);
+        let r = run(&["--threads", "1", "--shard", &format!("{i}/3")], p);
         assert!(r.stdout.contains(&format!("shard {i}/3")), "{}", r.stdout);
         assert!(p.join("partial.json").is_file());
         assert!(!p.join("report.json").exists(), "a shard writes only its partial report");
