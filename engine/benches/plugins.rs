@@ -136,9 +136,9 @@ fn bench_rule(c: &mut Criterion, label: &str, rule: &mut dyn DynamicsRule, cell:
 
 fn benches(c: &mut Criterion) {
     let scene = Scene::builtin_default();
-    let cell = Workcell::of_scene(&scene);
+    let cell = scene.workcell();
     let plugins = Plugins::new(&PluginsOptions::default()).unwrap();
-    let ctx = Arc::new(scene.host_context());
+    let ctx = Arc::new(l2d2::plugin::HostContext::of_scene(&scene));
     let mut wasm = plugins.dynamics("grasp-attach", ctx.clone()).unwrap();
     bench_rule(c, "wasm", wasm.as_mut(), &cell);
     let mut native = NativeGraspAttach { specs: vec![], states: vec![] };

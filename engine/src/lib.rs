@@ -12,6 +12,7 @@
 pub mod camera;
 pub mod cli;
 pub mod demo;
+pub mod error;
 pub mod eval;
 pub mod files;
 pub mod learn;

@@ -7,6 +7,7 @@
 //! everything into the robot base frame using `robot.base_pose`, so the rest of the engine
 //! works in one frame.
 
+pub use crate::world::GripperGeometry;
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Point3, Vector3};
@@ -172,23 +173,6 @@ struct SceneSpec {
     table: TableSpec,
     workspace: WorkspaceSpec,
     camera: CameraSpec,
-}
-
-/// The two-finger gripper on the robot's tip.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GripperGeometry {
-    /// Distance between the fingers when fully open, m.
-    pub max_opening_m: f64,
-    /// How fast the fingers move (opening change per second), m/s.
-    pub speed_m_per_s: f64,
-    /// Finger length along the tool axis, m.
-    pub finger_length_m: f64,
-    /// Finger width (across the closing direction), m.
-    pub finger_width_m: f64,
-    /// Finger thickness (along the closing direction), m.
-    pub finger_thickness_m: f64,
-    /// Palm box between the flange and the fingers, m.
-    pub palm_size_m: [f64; 3],
 }
 
 /// How the engine chooses the camera people draw on.
@@ -499,15 +483,17 @@ impl Scene {
         }
     }
 
-    /// What plugins may ask of this scene: its cameras (the drawing camera as "main") and
-    /// its robot.
-    pub fn host_context(&self) -> crate::plugin::HostContext {
-        let mut cameras = Vec::new();
-        if let Ok((_, main)) = self.drawing_camera() {
-            cameras.push(("main".to_string(), main));
+    /// The workcell plugins see: table, working region W, gripper.
+    pub fn workcell(&self) -> crate::world::Workcell {
+        let h = self.table_size * 0.5;
+        let c = self.table_pose.translation.vector;
+        crate::world::Workcell {
+            table_top_z: self.table_top_z,
+            table_min: nalgebra::Point3::new(c.x - h.x, c.y - h.y, self.table_top_z),
+            table_max: nalgebra::Point3::new(c.x + h.x, c.y + h.y, self.table_top_z),
+            workspace: self.workspace,
+            gripper: self.gripper,
         }
-        cameras.extend(self.candidates.iter().cloned());
-        crate::plugin::HostContext { cameras, robot: Some(self.robot.clone()) }
     }
 
     /// Scores the candidates and places the camera (Algorithm 1, line 2).

@@ -5,7 +5,6 @@
 use nalgebra::{Point3, Vector3};
 use serde::Serialize;
 
-use crate::scene::{GripperGeometry, Scene};
 use crate::spatial::{Aabb, Pose};
 
 /// The shape of an object. Poses are at the centre of the bounding box (the scoop's centre
@@ -232,17 +231,19 @@ pub struct Workcell {
     pub gripper: GripperGeometry,
 }
 
-impl Workcell {
-    /// The workcell of a scene.
-    pub fn of_scene(scene: &Scene) -> Self {
-        let h = scene.table_size * 0.5;
-        let c = scene.table_pose.translation.vector;
-        Self {
-            table_top_z: scene.table_top_z,
-            table_min: Point3::new(c.x - h.x, c.y - h.y, scene.table_top_z),
-            table_max: Point3::new(c.x + h.x, c.y + h.y, scene.table_top_z),
-            workspace: scene.workspace,
-            gripper: scene.gripper,
-        }
-    }
+/// The two-finger gripper on the robot's tip.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GripperGeometry {
+    /// Distance between the fingers when fully open, m.
+    pub max_opening_m: f64,
+    /// How fast the fingers move (opening change per second), m/s.
+    pub speed_m_per_s: f64,
+    /// Finger length along the tool axis, m.
+    pub finger_length_m: f64,
+    /// Finger width (across the closing direction), m.
+    pub finger_width_m: f64,
+    /// Finger thickness (along the closing direction), m.
+    pub finger_thickness_m: f64,
+    /// Palm box between the flange and the fingers, m.
+    pub palm_size_m: [f64; 3],
 }

@@ -188,7 +188,7 @@ fn check(a: CheckArgs, pa: &PluginArgs) -> CliResult {
 
 /// Loads a plugin and exercises it; the first failure is returned as it is.
 pub fn self_test(plugins: &Plugins, entry: &PluginEntry, scene: &Scene) -> Result<CheckOk, PluginError> {
-    let ctx = Arc::new(scene.host_context());
+    let ctx = Arc::new(crate::plugin::HostContext::of_scene(scene));
     let m = entry.manifest.clone();
     let mut checks = vec![format!("manifest {} is valid; interface {} is supported", m.name, m.interface)];
     let mut warnings = Vec::new();

@@ -66,7 +66,7 @@ struct TaskRow {
 pub fn tasks(a: TasksArgs, pa: &PluginArgs) -> CliResult {
     let plugins = pa.plugins()?;
     let scene = Scene::builtin_default();
-    let ctx = std::sync::Arc::new(scene.host_context());
+    let ctx = std::sync::Arc::new(crate::plugin::HostContext::of_scene(&scene));
     let mut rows = Vec::new();
     for entry in plugins.registry.entries().iter().filter(|e| e.manifest.kind == PluginKind::Task) {
         let task = plugins.task(&entry.manifest.name, ctx.clone()).map_err(CliError::domain)?;

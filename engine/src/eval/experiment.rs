@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use super::rollout::{RolloutConfig, RolloutOutcome, rollout};
 use crate::camera::Camera;
 use crate::demo::ImageSize;
+use crate::error::EngineError;
 use crate::learn::mapping::{MappingConfig, MappingNet, MappingReport, PixelPairs};
 use crate::learn::policy::PolicyConfig;
 use crate::method::{Context, DrawnScene, Intent, Method, ReconstructionDiagnostics, TeachingData};
@@ -215,8 +216,8 @@ pub fn teach(
     camera: &Camera,
     cfg: &ExperimentConfig,
     train_seed: u64,
-) -> Result<TeachingData, PluginError> {
-    let ctx = Arc::new(scene.host_context());
+) -> Result<TeachingData, EngineError> {
+    let ctx = Arc::new(crate::plugin::HostContext::of_scene(scene));
     let mut env = Env::new(scene, plugins, task)?;
     let specs = env.info().objects.clone();
     let renderer = Renderer::new(scene, *camera);
@@ -257,7 +258,7 @@ pub fn teach(
         let image =
             ImageRef { id: format!("{task}-{seed}"), width: camera.intrinsics.width, height: camera.intrinsics.height };
         let drawing = draw(&cfg.drawer, camera, image, &obs.robot.tcp, start, &plan, &mut rng)
-            .map_err(|e| PluginError::invalid("drawer", "draw", e.to_string()))?;
+            .map_err(|e| EngineError::Teaching(format!("the simulated drawer failed on {task} seed {seed}: {e}")))?;
         let untracked = (0..obs.objects.len()).filter(|j| !tracked.contains(j)).map(|j| (j, obs.objects[j])).collect();
         // For the diagnostics only: where the plan works the gripper, and how far the first
         // tracked object goes when the plan is carried out.
@@ -381,11 +382,11 @@ fn run_job(
     train_seed: u64,
     check_perception: bool,
     tick: &(dyn Fn() + Sync),
-) -> Result<Vec<JobMethod>, PluginError> {
+) -> Result<Vec<JobMethod>, EngineError> {
     let Shared { scene, plugins, camera, cfg } = *sh;
     let seed = cfg.seed.wrapping_mul(1_000_003) ^ train_seed;
     let mapping =
-        train_mapping(scene, camera, &cfg.mapping, seed).map_err(|e| PluginError::invalid("mapping", "train", e))?;
+        train_mapping(scene, camera, &cfg.mapping, seed).map_err(|e| EngineError::learning("the mapping", e))?;
     let data = teach(scene, plugins, task, camera, cfg, train_seed)?;
     tick();
     let mut env = Env::new(scene, plugins, task)?;
@@ -411,7 +412,7 @@ fn run_job(
         seed,
     };
     let image = ImageSize { width: f64::from(camera.intrinsics.width), height: f64::from(camera.intrinsics.height) };
-    let host = Arc::new(scene.host_context());
+    let host = Arc::new(crate::plugin::HostContext::of_scene(scene));
     let mut segmenter = plugins.segmenter(&cfg.segmenter, host)?;
     let renderer = Renderer::new(scene, *camera);
     let mut out = Vec::new();
@@ -419,10 +420,14 @@ fn run_job(
         let trained = ctx.train(method, &data)?;
         if let Some(dir) = &cfg.checkpoints {
             let stem = format!("{task}-{}-seed{train_seed}", method.label().to_lowercase());
-            let save = |r: Result<(), String>| r.map_err(|e| PluginError::invalid("checkpoint", "save", e));
-            save(std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display())))?;
-            save(trained.policy.save(&dir.join(format!("{stem}-policy.bpk"))))?;
-            save(trained.mapping.save(&dir.join(format!("{stem}-mapping.bpk"))))?;
+            let write = |path: std::path::PathBuf, r: Result<(), String>| {
+                r.map_err(|message| EngineError::Write { path: path.clone(), message })
+            };
+            write(dir.clone(), std::fs::create_dir_all(dir).map_err(|e| e.to_string()))?;
+            let policy = dir.join(format!("{stem}-policy.bpk"));
+            write(policy.clone(), trained.policy.save(&policy))?;
+            let mapping = dir.join(format!("{stem}-mapping.bpk"));
+            write(mapping.clone(), trained.mapping.save(&mapping))?;
         }
         let mut evaluate = |mode: PerceptionMode| -> Result<Vec<RolloutOutcome>, PluginError> {
             (0..cfg.eval_configs)
@@ -484,10 +489,10 @@ pub fn run(
     opts: &PluginsOptions,
     cfg: &ExperimentConfig,
     tick: &(dyn Fn() + Sync),
-) -> Result<ExperimentOutcome, PluginError> {
+) -> Result<ExperimentOutcome, EngineError> {
     let started = std::time::Instant::now();
     let (camera, done) = run_jobs(scene, opts, cfg, None, tick)?;
-    let (_, cam) = scene.drawing_camera().map_err(|e| PluginError::invalid("scene", "camera", e.to_string()))?;
+    let (_, cam) = scene.drawing_camera()?;
     let mapping = mapping_reports(scene, &camera, &cam, &cfg.mapping, cfg.seed)?;
     let mut outcome = assemble(cfg, camera, done, mapping);
     outcome.wall_s = started.elapsed().as_secs_f64();
@@ -502,9 +507,8 @@ pub fn run_jobs(
     cfg: &ExperimentConfig,
     shard: Option<Shard>,
     tick: &(dyn Fn() + Sync),
-) -> Result<(String, Vec<JobOutcome>), PluginError> {
-    let (camera_name, camera) =
-        scene.drawing_camera().map_err(|e| PluginError::invalid("scene", "camera", e.to_string()))?;
+) -> Result<(String, Vec<JobOutcome>), EngineError> {
+    let (camera_name, camera) = scene.drawing_camera()?;
     let all = jobs(cfg);
     // Each master seed is the whole experiment again under its own seed.
     let per_master: Vec<ExperimentConfig> = (0..cfg.master_seeds.max(1) as u64)
@@ -513,7 +517,7 @@ pub fn run_jobs(
     let mine: Vec<(usize, (u64, String, u64))> =
         all.into_iter().enumerate().filter(|(k, _)| shard.is_none_or(|s| s.has(*k))).collect();
     let queue = Mutex::new(mine.into_iter().rev().collect::<Vec<_>>());
-    let results: Mutex<Vec<(usize, Result<JobOutcome, PluginError>)>> = Mutex::new(Vec::new());
+    let results: Mutex<Vec<(usize, Result<JobOutcome, EngineError>)>> = Mutex::new(Vec::new());
     std::thread::scope(|s| {
         for _ in 0..cfg.threads.max(1) {
             s.spawn(|| {
@@ -521,7 +525,7 @@ pub fn run_jobs(
                     Ok(p) => p,
                     Err(e) => {
                         if let Ok(mut r) = results.lock() {
-                            r.push((usize::MAX, Err(e)));
+                            r.push((usize::MAX, Err(e.into())));
                         }
                         return;
                     }
@@ -546,7 +550,7 @@ pub fn run_jobs(
             });
         }
     });
-    let mut done = results.into_inner().map_err(|_| PluginError::invalid("experiment", "run", "a worker panicked"))?;
+    let mut done = results.into_inner().map_err(|e| EngineError::Worker(e.to_string()))?;
     done.sort_by_key(|(k, _)| *k);
     let outcomes = done.into_iter().map(|(_, r)| r).collect::<Result<Vec<_>, _>>()?;
     Ok((camera_name, outcomes))
@@ -769,7 +773,7 @@ pub fn mapping_reports(
     camera: &Camera,
     cfg: &MappingConfig,
     seed: u64,
-) -> Result<Vec<CameraMapping>, PluginError> {
+) -> Result<Vec<CameraMapping>, EngineError> {
     let placement = scene.placement();
     let worst = placement
         .scores
@@ -784,7 +788,7 @@ pub fn mapping_reports(
     }
     cams.into_iter()
         .map(|(n, c)| {
-            let net = train_mapping(scene, &c, cfg, seed).map_err(|e| PluginError::invalid("mapping", "train", e))?;
+            let net = train_mapping(scene, &c, cfg, seed).map_err(|e| EngineError::learning("the mapping", e))?;
             Ok(CameraMapping { camera: n, report: net.evaluate(&c, &scene.workspace, 5000, seed) })
         })
         .collect()

@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::camera::{Camera, Pixel};
 use crate::demo::{Demonstration, ImageSize, Rows};
+use crate::error::EngineError;
 use crate::learn::mapping::{MappingNet, PixelPairs};
 use crate::learn::policy::{Policy, PolicyConfig};
 use crate::learn::stage::{StageCorrection, StageCorrectionConfig};
@@ -19,7 +20,7 @@ use crate::render::Renderer;
 use crate::scene::Scene;
 use crate::sketch::{Aggregator, Drawing, Smoothing};
 use crate::teacher::{PhysicalDemo, TimeModel, demonstration_from_recording};
-use crate::world::{ObjectSpec, ObjectState, Workcell};
+use crate::world::{ObjectSpec, ObjectState};
 
 /// A teaching method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
@@ -206,7 +207,7 @@ impl Context<'_> {
     }
 
     /// Algorithm 2's aggregation of every drawing with mapping `m`.
-    pub fn aggregate(&self, drawings: &[DrawnScene], m: &MappingNet) -> Result<Vec<Demonstration>, PluginError> {
+    pub fn aggregate(&self, drawings: &[DrawnScene], m: &MappingNet) -> Result<Vec<Demonstration>, EngineError> {
         self.aggregate_with(drawings, m, None)
     }
 
@@ -216,12 +217,12 @@ impl Context<'_> {
         drawings: &[DrawnScene],
         m: &MappingNet,
         correction: Option<&StageCorrection>,
-    ) -> Result<Vec<Demonstration>, PluginError> {
-        let ctx = Arc::new(self.scene.host_context());
+    ) -> Result<Vec<Demonstration>, EngineError> {
+        let ctx = Arc::new(crate::plugin::HostContext::of_scene(self.scene));
         let mut rules = crate::sim::RuleChain::new(
             self.rules.iter().map(|r| self.plugins.dynamics(r, ctx.clone())).collect::<Result<Vec<_>, _>>()?,
         );
-        let cell = Workcell::of_scene(self.scene);
+        let cell = self.scene.workcell();
         let mut agg = Aggregator {
             mapping: m,
             camera: &self.camera,
@@ -237,8 +238,8 @@ impl Context<'_> {
             .iter()
             .map(|d| {
                 agg.aggregate(&d.drawing, &d.object_pixels, &d.untracked).map_err(|e| match e {
-                    crate::sketch::AggregateError::Rule(p) => p,
-                    other => PluginError::invalid("aggregation", "aggregate", other.to_string()),
+                    crate::sketch::AggregateError::Rule(p) => EngineError::Plugin(p),
+                    other => EngineError::Aggregation(other.to_string()),
                 })
             })
             .collect()
@@ -246,7 +247,7 @@ impl Context<'_> {
 
     /// Physical demonstrations as policy data, their objects perceived through `m`.
     pub fn physical(&self, demos: &[PhysicalDemo], m: &MappingNet) -> Result<Vec<Demonstration>, PluginError> {
-        let ctx = Arc::new(self.scene.host_context());
+        let ctx = Arc::new(crate::plugin::HostContext::of_scene(self.scene));
         let mut segmenter = match self.perception {
             PerceptionMode::Image { .. } => Some(self.plugins.segmenter(self.segmenter, ctx)?),
             PerceptionMode::Projected { .. } => None,
@@ -290,8 +291,8 @@ impl Context<'_> {
     }
 
     /// Trains `method` on `data`.
-    pub fn train(&self, method: Method, data: &TeachingData) -> Result<Trained, PluginError> {
-        let err = |m: String| PluginError::invalid("training", method.label(), m);
+    pub fn train(&self, method: Method, data: &TeachingData) -> Result<Trained, EngineError> {
+        let err = |m: String| EngineError::learning(format!("the {} policy", method.label()), m);
         let image = self.image();
         let few = &data.physical[..data.few.min(data.physical.len())];
         let drawing_time: f64 = data.drawings.iter().map(|d| self.time.drawing_s(&d.drawing)).sum();

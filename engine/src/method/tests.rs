@@ -15,7 +15,7 @@ use crate::plugin::{Plugins, PluginsOptions};
 use crate::scene::Scene;
 use crate::sketch::{Aggregator, Drawing, GripperEvent, ImageRef, Smoothing};
 use crate::spatial::Aabb;
-use crate::world::{GripperAction, Workcell};
+use crate::world::GripperAction;
 
 fn scene() -> Scene {
     Scene::builtin_default()
@@ -97,10 +97,10 @@ fn aggregation_of_a_hand_made_drawing() {
     let plugins = Plugins::new(&PluginsOptions::default()).unwrap();
     let cam = s.candidate("front-high").unwrap();
     let net = MappingNet::train(&PixelPairs::synthetic(&cam, &slab(), 6000, 11), &quick_mapping(), None, 11).unwrap();
-    let cell = Workcell::of_scene(&s);
+    let cell = s.workcell();
     let env = crate::sim::Env::new(&s, &plugins, "lift").unwrap();
     let specs = env.info().objects.clone();
-    let ctx = Arc::new(s.host_context());
+    let ctx = Arc::new(crate::plugin::HostContext::of_scene(&s));
     let mut rules = crate::sim::RuleChain::new(vec![plugins.dynamics("grasp-attach", ctx).unwrap()]);
     // A straight stroke on the slab from A to the cube at B, closing there, then on to C.
     let (a, b, c) = (Point3::new(-0.2, 0.6, 0.025), Point3::new(0.0, 0.7, 0.025), Point3::new(0.2, 0.8, 0.025));

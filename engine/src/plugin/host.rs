@@ -82,6 +82,19 @@ pub struct HostContext {
     pub robot: Option<Robot>,
 }
 
+impl HostContext {
+    /// What plugins may ask of a scene: its cameras (the drawing camera as "main") and its
+    /// robot.
+    pub fn of_scene(scene: &crate::scene::Scene) -> Self {
+        let mut cameras = Vec::new();
+        if let Ok((_, main)) = scene.drawing_camera() {
+            cameras.push(("main".to_string(), main));
+        }
+        cameras.extend(scene.candidates.iter().cloned());
+        Self { cameras, robot: Some(scene.robot.clone()) }
+    }
+}
+
 /// Capabilities the user granted, per plugin name.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Grants {

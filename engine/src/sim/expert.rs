@@ -8,7 +8,7 @@ use super::{Action, DT_S, Env};
 use crate::plugin::{DynamicsRule, PluginError};
 use crate::scene::Scene;
 use crate::spatial::{Pose, Twist, pose_error};
-use crate::world::{GripperAction, Keyframe, ObjectSpec, ObjectState, RobotState, SegmentScore, Shape, Workcell};
+use crate::world::{GripperAction, Keyframe, ObjectSpec, ObjectState, RobotState, SegmentScore, Shape};
 
 /// Gains and limits of the keyframe follower.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -145,7 +145,7 @@ pub fn run_expert_env(env: &mut Env, seed: u64) -> Result<ExpertOutcome, PluginE
 /// Exercises a dynamics rule for `steps` steps: a cube on the table, the gripper coming down on
 /// it, closing and lifting. Returns the steps run; a misbehaving rule fails with its error.
 pub fn exercise_rule(scene: &Scene, rule: &mut dyn DynamicsRule, steps: usize) -> Result<usize, PluginError> {
-    let cell = Workcell::of_scene(scene);
+    let cell = scene.workcell();
     let specs = vec![ObjectSpec {
         name: "cube".into(),
         prompt: "red cube".into(),

@@ -122,7 +122,7 @@ impl Sim {
             robot: scene.robot.clone(),
             home: scene.home.clone(),
             gripper: scene.gripper,
-            cell: Workcell::of_scene(scene),
+            cell: scene.workcell(),
             specs,
             rules: RuleChain::new(rules),
             control: VelocityControl::default(),
@@ -324,14 +324,14 @@ pub struct Env {
 impl Env {
     /// Loads the task and its rules from the plugins.
     pub fn new(scene: &Scene, plugins: &Plugins, task: &str) -> Result<Self, PluginError> {
-        let ctx = Arc::new(scene.host_context());
+        let ctx = Arc::new(crate::plugin::HostContext::of_scene(scene));
         let task = plugins.task(task, ctx.clone())?;
         Self::with_task(scene, plugins, task)
     }
 
     /// With an already loaded task.
     pub fn with_task(scene: &Scene, plugins: &Plugins, task: Box<dyn Task>) -> Result<Self, PluginError> {
-        let ctx = Arc::new(scene.host_context());
+        let ctx = Arc::new(crate::plugin::HostContext::of_scene(scene));
         let info = task.info().clone();
         let rules = info.dynamics.iter().map(|r| plugins.dynamics(r, ctx.clone())).collect::<Result<Vec<_>, _>>()?;
         Ok(Self {

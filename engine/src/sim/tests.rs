@@ -101,9 +101,9 @@ fn released_objects_fall_to_the_table_or_into_the_bin() {
 #[test]
 fn push_contact_pushes_without_tunnelling_at_full_speed() {
     let (p, s) = (plugins(), scene());
-    let cell = Workcell::of_scene(&s);
+    let cell = s.workcell();
     let info = Env::new(&s, &p, "push").unwrap().info().clone();
-    let mut rule = p.dynamics("push-contact", Arc::new(s.host_context())).unwrap();
+    let mut rule = p.dynamics("push-contact", Arc::new(crate::plugin::HostContext::of_scene(&s))).unwrap();
     let bowl = ObjectState::resting(Pose::translation(0.0, 0.7, s.table_top_z + 0.03));
     let low = s.table_top_z + 0.025;
     let robot = |x: f64| RobotState { tcp: tcp_at(x, 0.7, low), gripper_opening: 0.0, gripper_closed: true };
@@ -210,8 +210,8 @@ fn frame(t: f64, tcp: Pose, closed: bool, objects: Vec<ObjectState>) -> Frame {
 #[test]
 fn scorers_give_the_paper_segments_on_hand_made_rollouts() {
     let (p, s) = (plugins(), scene());
-    let cell = Workcell::of_scene(&s);
-    let ctx = Arc::new(s.host_context());
+    let cell = s.workcell();
+    let ctx = Arc::new(crate::plugin::HostContext::of_scene(&s));
     let top = s.table_top_z;
     let far = tcp_at(0.3, 0.5, 0.4);
 

@@ -50,7 +50,8 @@ fn learned_models_are_bounded_per_plugin_in_number_size_attention_and_training()
     })
     .unwrap();
     let scene = Scene::builtin_default();
-    let mut b = plugins.baseline("fixture-model-hoarder", Arc::new(scene.host_context())).unwrap();
+    let mut b =
+        plugins.baseline("fixture-model-hoarder", Arc::new(l2d2::plugin::HostContext::of_scene(&scene))).unwrap();
     let drawing = Drawing::new(
         ImageRef { id: "x".into(), width: 1080, height: 810 },
         vec![l2d2::Pixel::new(10.0, 10.0), l2d2::Pixel::new(20.0, 20.0)],
@@ -119,8 +120,8 @@ fn an_instance_has_a_time_budget_for_all_its_calls() {
     };
     let plugins = plugins_with(&dir, sandbox, &[]);
     let scene = Scene::builtin_default();
-    let cell = l2d2::world::Workcell::of_scene(&scene);
-    let mut t = plugins.task("fixture-loop-forever", Arc::new(scene.host_context())).unwrap();
+    let cell = scene.workcell();
+    let mut t = plugins.task("fixture-loop-forever", Arc::new(l2d2::plugin::HostContext::of_scene(&scene))).unwrap();
     let start = Instant::now();
     let mut messages = Vec::new();
     for seed in 0..8 {
@@ -142,7 +143,7 @@ fn components_too_large_or_too_slow_to_compile_are_refused() {
     let dir = temp_dir("compile");
     install_fixture(&dir, "wrong-length");
     let scene = Scene::builtin_default();
-    let ctx = Arc::new(scene.host_context());
+    let ctx = Arc::new(l2d2::plugin::HostContext::of_scene(&scene));
     let small = l2d2::plugin::SandboxConfig { max_component_bytes: 10_000, ..Default::default() };
     let e = plugins_with(&dir, small, &[]).task("fixture-wrong-length", ctx.clone()).err().unwrap();
     assert_eq!(e.kind, PluginErrorKind::Invalid);
@@ -164,7 +165,7 @@ fn a_granted_folder_must_be_a_real_folder_inside_the_plugins_own() {
         std::fs::read_to_string(&manifest).unwrap().replace("capabilities = []", "capabilities = [\"read:weights\"]");
     std::fs::write(&manifest, text).unwrap();
     let scene = Scene::builtin_default();
-    let ctx = Arc::new(scene.host_context());
+    let ctx = Arc::new(l2d2::plugin::HostContext::of_scene(&scene));
     let load =
         || plugins_with(&dir, Default::default(), &["fixture-wrong-length"]).task("fixture-wrong-length", ctx.clone());
     // A link to a folder elsewhere.

@@ -26,7 +26,7 @@ fn fall(specs: &[ObjectSpec], states: &mut [ObjectState], claimed: u64, cell: &W
 }
 
 fn cell() -> Workcell {
-    Workcell::of_scene(&Scene::builtin_default())
+    Scene::builtin_default().workcell()
 }
 
 #[test]
