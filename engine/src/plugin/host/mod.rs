@@ -1,27 +1,29 @@
-//! The wasmtime host: one `Engine` and one `Linker` per world, a `Store` per plugin instance,
-//! the sandbox (deadline, memory cap, optional fuel, no ambient capabilities, captured output),
-//! the compiled-component cache, the host imports plugins call, and the mapping of every
-//! failure to a named [`PluginError`].
+//! The wasmtime host: one `Engine` and one `Linker` per kind, a `Store` per plugin instance,
+//! the sandbox and its limits (deadline, the instance's time budget, memory cap, optional fuel,
+//! no ambient capabilities, captured output), and the mapping of every failure to a named
+//! [`PluginError`]. Compiling and caching components is in `compile`, the host imports plugins
+//! call in `imports`.
 
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use sha2::{Digest, Sha256};
-use wasmtime::component::{Component, HasSelf, Linker, Resource, ResourceTable};
+use wasmtime::component::{Component, HasSelf, Linker, ResourceTable};
 use wasmtime::{Config, Engine, ResourceLimiter, Store, Trap, UpdateDeadline};
 use wasmtime_wasi::{WasiCtx, WasiCtxBuilder, WasiCtxView, WasiView};
 
-use super::bindings::{self, wit, wit_host};
+use super::bindings;
 use super::error::{PluginError, PluginErrorKind};
 use super::manifest::{Capability, InterfaceVersion, PluginKind};
-use super::models::{MAX_PLUGIN_FIT_WORK, MAX_PLUGIN_MODELS, MAX_PLUGIN_PARAMETERS, ModelHandle, ModelRequest};
 use super::output::{CapturedOutput, OutputBudget};
 use super::registry::PluginEntry;
-use crate::camera::{Camera, Pixel, Projection};
+use crate::camera::Camera;
 use crate::log::{self, Level};
 use crate::robot::Robot;
+
+mod compile;
+mod imports;
 
 /// Sandbox limits of every plugin call.
 #[derive(Debug, Clone, PartialEq)]
@@ -243,221 +245,6 @@ impl HostState {
     }
 }
 
-impl wit::Host for HostState {}
-
-impl wit_host::Host for HostState {
-    fn log(&mut self, level: wit_host::LogLevel, message: String) {
-        let l = match level {
-            wit_host::LogLevel::Debug => Level::Debug,
-            wit_host::LogLevel::Info => Level::Info,
-            wit_host::LogLevel::Warn => Level::Warn,
-            wit_host::LogLevel::Error => Level::Error,
-        };
-        // Counted against the call's and the instance's output like stdout.
-        let msg: String = message.chars().take(4096).collect();
-        if self.log_bytes + msg.len() > self.output_cap {
-            self.log_dropped += msg.len();
-            return;
-        }
-        self.log_bytes += msg.len();
-        let ok = self.output.admit(msg.len());
-        if ok < msg.len() {
-            self.log_dropped += msg.len() - ok;
-            return;
-        }
-        log::write(l, &format!("plugin {}", self.plugin), &msg);
-    }
-
-    fn cameras(&mut self) -> Vec<wit::CameraInfo> {
-        self.ctx
-            .cameras
-            .iter()
-            .map(|(name, c)| {
-                let k = c.intrinsics;
-                wit::CameraInfo {
-                    name: name.clone(),
-                    fx: k.fx,
-                    fy: k.fy,
-                    cx: k.cx,
-                    cy: k.cy,
-                    width: k.width,
-                    height: k.height,
-                    extrinsic: super::convert::pose(&c.t_cr),
-                }
-            })
-            .collect()
-    }
-
-    fn project(&mut self, camera: String, point: wit::Vec3) -> Option<wit::Pixel> {
-        let cam = self.camera(&camera)?;
-        match cam.project(&nalgebra::Point3::new(point.x, point.y, point.z)) {
-            Projection::InFront { pixel, .. } => Some(wit::Pixel { u: pixel.u, v: pixel.v }),
-            Projection::Behind { .. } => None,
-        }
-    }
-
-    fn unproject(&mut self, camera: String, pixel: wit::Pixel, depth: f64) -> Result<wit::Vec3, String> {
-        let cam = self.camera(&camera).ok_or_else(|| format!("no camera named '{camera}'"))?;
-        if !(depth.is_finite() && depth > 0.0 && pixel.u.is_finite() && pixel.v.is_finite()) {
-            return Err(format!(
-                "unproject needs a finite pixel and a positive depth, got ({}, {}) at {depth}",
-                pixel.u, pixel.v
-            ));
-        }
-        let p = cam.unproject(&Pixel::new(pixel.u, pixel.v), depth);
-        Ok(wit::Vec3 { x: p.x, y: p.y, z: p.z })
-    }
-
-    fn forward_kinematics(&mut self, joints: Vec<f64>) -> Result<wit::Pose, String> {
-        let robot = self.ctx.robot.as_ref().ok_or("no robot in this context")?;
-        robot.model.check_config(&joints).map_err(|e| e.to_string())?;
-        Ok(super::convert::pose(&robot.fk_tcp(&joints)))
-    }
-
-    fn inverse_kinematics(&mut self, tcp: wit::Pose, seed: Vec<f64>) -> Result<Vec<f64>, String> {
-        self.timed(|s| {
-            let robot = s.ctx.robot.as_ref().ok_or("no robot in this context")?;
-            let target = super::convert::from_pose(&tcp, "tcp")?;
-            robot.ik_tcp(&target, &seed).map_err(|e| e.to_string())
-        })
-    }
-}
-
-impl wit_host::HostLearnedModel for HostState {
-    fn create(&mut self, spec: wit::ModelSpec, seed: u64) -> Result<Resource<ModelHandle>, String> {
-        let request = match spec {
-            wit::ModelSpec::Mlp(m) => ModelRequest::Mlp(crate::learn::MlpConfig {
-                inputs: m.inputs as usize,
-                hidden: m.hidden.iter().map(|h| *h as usize).collect(),
-                outputs: m.outputs as usize,
-                activation: super::models::activation(m.activation),
-                ensemble: m.ensemble.max(1) as usize,
-            }),
-            wit::ModelSpec::Transformer(t) => ModelRequest::Transformer(crate::learn::TransformerConfig {
-                inputs: t.inputs as usize,
-                outputs: t.outputs as usize,
-                model_dim: t.model_dim as usize,
-                heads: t.heads as usize,
-                layers: t.layers as usize,
-                max_length: t.max_length as usize,
-            }),
-        };
-        let handle = ModelHandle::create(request, seed)?;
-        // The engine's memory a plugin holds across calls: bounded in total, not per model.
-        let p = handle.parameters();
-        let u = &mut self.models;
-        if u.live + 1 > MAX_PLUGIN_MODELS || u.parameters + p > MAX_PLUGIN_PARAMETERS {
-            return Err(format!(
-                "this plugin holds {} models with {} parameters; with this one ({p}) it would pass the limit of {MAX_PLUGIN_MODELS} models and {MAX_PLUGIN_PARAMETERS} parameters a plugin: drop a model first",
-                u.live, u.parameters
-            ));
-        }
-        u.live += 1;
-        u.parameters += p;
-        self.table.push(handle).map_err(|e| e.to_string())
-    }
-
-    fn fit(
-        &mut self,
-        model: Resource<ModelHandle>,
-        inputs: Vec<f32>,
-        targets: Vec<f32>,
-        rows: u32,
-        options: wit::FitOptions,
-    ) -> Result<wit::FitReport, String> {
-        self.timed(|s| {
-            let m = s.table.get_mut(&model).map_err(|e| e.to_string())?;
-            let opts = crate::learn::TrainOptions {
-                steps: options.steps as usize,
-                batch_size: options.batch_size.max(1) as usize,
-                learning_rate: options.learning_rate,
-                seed: options.seed,
-            };
-            // Host time spent training for a plugin: bounded by the work it asks for, per
-            // instance as well as per call (the per-call bound is in `ModelHandle::fit`).
-            let work = m.fit_work(opts.steps, opts.batch_size.min(rows as usize));
-            // (A fit over the per-call bound is refused by `fit` itself, with that message.)
-            if work <= super::models::MAX_FIT_WORK && s.models.fit_work + work > MAX_PLUGIN_FIT_WORK {
-                return Err(format!(
-                    "this plugin has trained {:.2e} multiply-adds; this fit ({work:.2e}) would pass the {MAX_PLUGIN_FIT_WORK:.0e} a plugin may spend",
-                    s.models.fit_work
-                ));
-            }
-            if work <= super::models::MAX_FIT_WORK {
-                s.models.fit_work += work;
-            }
-            let (steps, loss) = m.fit(&inputs, &targets, rows as usize, opts)?;
-            Ok(wit::FitReport { steps: steps as u32, final_loss: loss })
-        })
-    }
-
-    fn predict(&mut self, model: Resource<ModelHandle>, inputs: Vec<f32>, rows: u32) -> Result<Vec<f32>, String> {
-        self.timed(|s| {
-            let m = s.table.get(&model).map_err(|e| e.to_string())?;
-            m.predict(&inputs, rows as usize)
-        })
-    }
-
-    fn drop(&mut self, model: Resource<ModelHandle>) -> wasmtime::Result<()> {
-        let handle = self.table.delete(model)?;
-        self.models.live = self.models.live.saturating_sub(1);
-        self.models.parameters = self.models.parameters.saturating_sub(handle.parameters());
-        Ok(())
-    }
-}
-
-// Plugins built against 0.1 import `l2d2:plugin/host@0.1.0`: the same functions over the same
-// records, answered by the current implementation.
-impl bindings::v0_1::wit_host::Host for HostState {
-    fn log(&mut self, level: bindings::v0_1::wit_host::LogLevel, message: String) {
-        use bindings::v0_1::wit_host::LogLevel as Old;
-        let level = match level {
-            Old::Debug => wit_host::LogLevel::Debug,
-            Old::Info => wit_host::LogLevel::Info,
-            Old::Warn => wit_host::LogLevel::Warn,
-            Old::Error => wit_host::LogLevel::Error,
-        };
-        wit_host::Host::log(self, level, message)
-    }
-    fn cameras(&mut self) -> Vec<wit::CameraInfo> {
-        wit_host::Host::cameras(self)
-    }
-    fn project(&mut self, camera: String, point: wit::Vec3) -> Option<wit::Pixel> {
-        wit_host::Host::project(self, camera, point)
-    }
-    fn unproject(&mut self, camera: String, pixel: wit::Pixel, depth: f64) -> Result<wit::Vec3, String> {
-        wit_host::Host::unproject(self, camera, pixel, depth)
-    }
-    fn forward_kinematics(&mut self, joints: Vec<f64>) -> Result<wit::Pose, String> {
-        wit_host::Host::forward_kinematics(self, joints)
-    }
-    fn inverse_kinematics(&mut self, tcp: wit::Pose, seed: Vec<f64>) -> Result<Vec<f64>, String> {
-        wit_host::Host::inverse_kinematics(self, tcp, seed)
-    }
-}
-
-impl bindings::v0_1::wit_host::HostLearnedModel for HostState {
-    fn create(&mut self, spec: wit::ModelSpec, seed: u64) -> Result<Resource<ModelHandle>, String> {
-        wit_host::HostLearnedModel::create(self, spec, seed)
-    }
-    fn fit(
-        &mut self,
-        model: Resource<ModelHandle>,
-        inputs: Vec<f32>,
-        targets: Vec<f32>,
-        rows: u32,
-        options: wit::FitOptions,
-    ) -> Result<wit::FitReport, String> {
-        wit_host::HostLearnedModel::fit(self, model, inputs, targets, rows, options)
-    }
-    fn predict(&mut self, model: Resource<ModelHandle>, inputs: Vec<f32>, rows: u32) -> Result<Vec<f32>, String> {
-        wit_host::HostLearnedModel::predict(self, model, inputs, rows)
-    }
-    fn drop(&mut self, model: Resource<ModelHandle>) -> wasmtime::Result<()> {
-        wit_host::HostLearnedModel::drop(self, model)
-    }
-}
-
 /// A world the host can instantiate.
 pub(crate) trait WorldBinding: Sized + Send + 'static {
     /// Pre-instantiated component.
@@ -608,183 +395,6 @@ impl PluginHost {
     /// The limits in force.
     pub fn config(&self) -> &SandboxConfig {
         &self.shared.config
-    }
-
-    /// Compiles (or fetches from the cache) and checks a plugin's component: a component, of
-    /// the manifest's world, built for a supported interface version (which it returns).
-    pub(crate) fn component(&self, entry: &PluginEntry) -> Result<(Component, InterfaceVersion), PluginError> {
-        let name = &entry.manifest.name;
-        let max = self.shared.config.max_component_bytes;
-        if let Some(size) = entry.wasm_size()
-            && size > max as u64
-        {
-            return Err(PluginError::invalid(
-                name,
-                "load",
-                format!(
-                    "{} is {:.1} MiB; the engine compiles components of at most {:.1} MiB",
-                    entry.origin(),
-                    size as f64 / 1048576.0,
-                    max as f64 / 1048576.0
-                ),
-            ));
-        }
-        let bytes = entry.wasm_bytes()?;
-        if bytes.len() < 8 || &bytes[0..4] != b"\0asm" {
-            return Err(PluginError::invalid(name, "load", format!("{} is not a WebAssembly file", entry.origin())));
-        }
-        if bytes[4..8] == [1, 0, 0, 0] {
-            return Err(PluginError::invalid(
-                name,
-                "load",
-                format!(
-                    "{} is a core WebAssembly module, not a component: build it with `cargo build --target wasm32-wasip2` against l2d2-sdk",
-                    entry.origin()
-                ),
-            ));
-        }
-        let digest = Sha256::digest(&bytes[..]);
-        let mut h = std::collections::hash_map::DefaultHasher::new();
-        std::hash::Hash::hash(&self.shared.engine.precompile_compatibility_hash(), &mut h);
-        let key = format!("{}-{:016x}", hex(&digest), std::hash::Hasher::finish(&h));
-        if let Some(c) = self.shared.memo.lock().ok().and_then(|m| m.get(&key).cloned()) {
-            return Ok(c);
-        }
-        let component = self.compile_cached(&key, &bytes, name, &entry.origin())?;
-        let version = self.check_interface(&component, entry)?;
-        if let Ok(mut m) = self.shared.memo.lock() {
-            m.insert(key, (component.clone(), version));
-        }
-        Ok((component, version))
-    }
-
-    fn compile_cached(&self, key: &str, bytes: &[u8], name: &str, origin: &str) -> Result<Component, PluginError> {
-        let engine = &self.shared.engine;
-        let file = self.shared.config.cache_dir.as_ref().map(|d| d.join(format!("{key}.cwasm")));
-        if let Some(f) = &file
-            && f.exists()
-        {
-            // SAFETY: the file is ours: written by `serialize` below under a key that includes
-            // the sha256 of the source and the engine's compatibility hash; wasmtime also
-            // re-checks version and settings and fails cleanly on a mismatch.
-            match unsafe { Component::deserialize_file(engine, f) } {
-                Ok(c) => return Ok(c),
-                Err(e) => log::write(
-                    Level::Debug,
-                    "plugin-cache",
-                    &format!("ignoring stale cache entry {}: {e}", f.display()),
-                ),
-            }
-        }
-        let component = self.compile_bounded(bytes, name, origin)?;
-        if let Some(f) = &file {
-            match component.serialize() {
-                Ok(data) => {
-                    if let Err(e) = crate::files::write_atomic(f, &data) {
-                        log::write(Level::Debug, "plugin-cache", &format!("cannot write {}: {e}", f.display()));
-                    }
-                }
-                Err(e) => log::write(Level::Debug, "plugin-cache", &format!("cannot serialise {name}: {e}")),
-            }
-        }
-        Ok(component)
-    }
-
-    /// Compiles on a worker thread and gives up after the compile timeout, so a small file that
-    /// takes minutes to compile cannot hold a command (the abandoned compile finishes on its own
-    /// thread and is dropped).
-    fn compile_bounded(&self, bytes: &[u8], name: &str, origin: &str) -> Result<Component, PluginError> {
-        let engine = self.shared.engine.clone();
-        let owned = bytes.to_vec();
-        let (tx, rx) = std::sync::mpsc::channel();
-        std::thread::Builder::new()
-            .name(format!("l2d2-compile-{name}"))
-            .spawn(move || {
-                let _ = tx.send(Component::new(&engine, &owned));
-            })
-            .map_err(|e| host_error("compile", e))?;
-        let limit = self.shared.config.compile_timeout;
-        match rx.recv_timeout(limit) {
-            Ok(Ok(c)) => Ok(c),
-            Ok(Err(e)) => Err(PluginError::invalid(
-                name,
-                "load",
-                format!("{origin} is not a valid component: {}", e.root_cause()),
-            )),
-            Err(_) => Err(PluginError::new(
-                PluginErrorKind::Timeout,
-                name,
-                "load",
-                format!("{origin} did not compile within {:.1} s; the engine gives up on it", limit.as_secs_f64()),
-            )),
-        }
-    }
-
-    fn check_interface(&self, component: &Component, entry: &PluginEntry) -> Result<InterfaceVersion, PluginError> {
-        let name = &entry.manifest.name;
-        let ty = component.component_type();
-        let mut ours = Vec::new();
-        for (export, _) in ty.exports(&self.shared.engine) {
-            if let Some(rest) = export.strip_prefix("l2d2:plugin/") {
-                let (iface, version) = rest.split_once('@').unwrap_or((rest, ""));
-                ours.push((iface.to_string(), version.to_string()));
-            }
-        }
-        let Some((_, version)) = ours.first() else {
-            return Err(PluginError::invalid(
-                name,
-                "load",
-                format!("{} exports no l2d2:plugin interface: it was not built against l2d2-sdk", entry.origin()),
-            ));
-        };
-        let claimed = &entry.manifest.interface;
-        let Some(found) = InterfaceVersion::of(version) else {
-            let manifest_says = if InterfaceVersion::of(claimed) == InterfaceVersion::of(version) {
-                String::new()
-            } else {
-                format!(", although the field `interface` of its manifest says {claimed}")
-            };
-            return Err(PluginError::new(
-                PluginErrorKind::Incompatible,
-                name.as_str(),
-                "load",
-                format!(
-                    "{} was built for interface l2d2:plugin@{version}{manifest_says}; this engine loads {}: rebuild it against l2d2-sdk {}",
-                    entry.origin(),
-                    InterfaceVersion::supported_list(),
-                    super::manifest::INTERFACE_VERSION
-                ),
-            ));
-        };
-        if InterfaceVersion::of(claimed) != Some(found) {
-            return Err(PluginError::invalid(
-                name,
-                "load",
-                format!(
-                    "the field `interface` of the manifest of {} says {claimed}, but the component was built for l2d2:plugin@{version}: set `interface = \"{version}\"`",
-                    entry.origin()
-                ),
-            ));
-        }
-        let want = entry.manifest.kind.export_interface();
-        if !ours.iter().any(|(i, _)| i == want) {
-            let found: Vec<String> = ours.iter().map(|(i, v)| format!("l2d2:plugin/{i}@{v}")).collect();
-            return Err(PluginError::invalid(
-                name,
-                "load",
-                format!(
-                    "wrong world: the manifest says kind '{}', which exports l2d2:plugin/{want}, but the component exports {}",
-                    entry.manifest.kind.as_str(),
-                    found.join(", ")
-                ),
-            ));
-        }
-        Ok(found)
-    }
-
-    /// The interface version a plugin's component was built for (compiling it if needed).
-    pub(crate) fn version(&self, entry: &PluginEntry) -> Result<InterfaceVersion, PluginError> {
-        self.component(entry).map(|(_, v)| v)
     }
 
     /// Instantiates a plugin of world `W` in a fresh sandbox.
@@ -1002,10 +612,6 @@ fn panic_message(stderr: &str) -> String {
     let location = head.trim_start_matches("panicked at").trim().trim_end_matches(':');
     let msg: Vec<&str> = lines.take_while(|l| !l.starts_with("note:")).collect();
     format!("panicked at {location}: {}", msg.join(" ").trim())
-}
-
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// A clock that always reads zero: plugins get no time source unless granted `clock`.
