@@ -1,23 +1,129 @@
-//! Writing result files safely: every file is written to a temporary sibling and renamed into
-//! place, so an interrupted run never leaves a half-written file where a good one was.
+//! Reading inputs and writing results safely.
+//!
+//! What an output path means, decided once here for every command:
+//! - a regular file (or a path that does not exist yet): written to a temporary sibling and
+//!   renamed into place, so an interrupted run never leaves a half-written file where a good
+//!   one was;
+//! - a symbolic link: its target is written that way (the user's link stays a link);
+//! - `-`: standard output;
+//! - a device, pipe or socket (`/dev/null`, `/dev/stdout`, a FIFO): written straight to it, and
+//!   a failed write (`/dev/full`) is an error;
+//! - a folder: refused ("is a folder, not a file").
+//!
+//! A set of files that belong together (a report folder) is written into a staging folder and
+//! swapped in as a whole ([`OutputFolder`]). Temporaries left by killed runs are swept the next
+//! time this program writes into that folder.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-/// Writes `bytes` to `path` atomically (temporary file in the same folder, then rename),
-/// creating the parent folder if needed.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let parent = match path.parent() {
+/// Where an output path leads, once links are followed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum OutputTarget {
+    /// Standard output (`-`).
+    Stdout,
+    /// A device, pipe or socket: written straight to, never replaced.
+    Stream(PathBuf),
+    /// A regular file, existing or not: replaced atomically.
+    File(PathBuf),
+}
+
+/// True for the path `-`, which means standard output.
+pub fn is_stdout(path: &Path) -> bool {
+    path.as_os_str() == "-"
+}
+
+fn invalid(message: String) -> std::io::Error {
+    std::io::Error::new(std::io::ErrorKind::InvalidInput, message)
+}
+
+/// Resolves what writing to `path` means (see the module docs).
+pub fn output_target(path: &Path) -> std::io::Result<OutputTarget> {
+    if is_stdout(path) {
+        return Ok(OutputTarget::Stdout);
+    }
+    let mut current = path.to_path_buf();
+    // A chain of links longer than the kernel's own limit is a loop.
+    for _ in 0..40 {
+        let meta = match std::fs::symlink_metadata(&current) {
+            Ok(m) => m,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(OutputTarget::File(current)),
+            Err(e) => return Err(file_in_the_way(&current).unwrap_or(e)),
+        };
+        let kind = meta.file_type();
+        if kind.is_symlink() {
+            let link = std::fs::read_link(&current)?;
+            current = if link.is_absolute() { link } else { parent_of(&current).join(link) };
+            continue;
+        }
+        if kind.is_dir() {
+            return Err(invalid(format!("{} is a folder, not a file", current.display())));
+        }
+        if kind.is_file() {
+            return Ok(OutputTarget::File(current));
+        }
+        return Ok(OutputTarget::Stream(current));
+    }
+    Err(invalid(format!("{}: too many levels of symbolic links", path.display())))
+}
+
+fn parent_of(path: &Path) -> &Path {
+    match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
-    };
-    std::fs::create_dir_all(parent)?;
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
-    // Unique per writer: two threads of one process may write the same file at once (e.g. the
-    // component cache), and each must rename its own complete file into place.
+    }
+}
+
+/// Creates `dir` and its parents, saying which part of the path is in the way when one is a
+/// file (instead of the system's bare "File exists").
+pub fn create_folder(dir: &Path) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| file_in_the_way(dir).unwrap_or(e))
+}
+
+/// "F is a file, not a folder" when a file F stands where `path` needs a folder.
+fn file_in_the_way(path: &Path) -> Option<std::io::Error> {
+    let file = path.ancestors().find(|a| !a.as_os_str().is_empty() && a.is_file())?;
+    Some(invalid(format!("{} is a file, not a folder", file.display())))
+}
+
+/// Writes `bytes` to `path` as the module docs describe: atomically for a file (temporary
+/// sibling, then rename, creating the parent folder if needed), straight to a device, pipe or
+/// standard output.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    match output_target(path)? {
+        OutputTarget::Stdout => {
+            let mut out = std::io::stdout().lock();
+            out.write_all(bytes)?;
+            out.flush()
+        }
+        OutputTarget::Stream(device) => {
+            let mut f = std::fs::OpenOptions::new().write(true).open(&device)?;
+            f.write_all(bytes)?;
+            f.flush()
+        }
+        OutputTarget::File(file) => replace_file(&file, bytes),
+    }
+}
+
+/// The marker in the names of this program's temporary files: `.NAME.tmp-PID-N`.
+const TMP_MARKER: &str = ".tmp-";
+/// The marker in the names of staging folders: `.NAME.staging-PID-N`.
+const STAGING_MARKER: &str = ".staging-";
+
+/// A name unique to this writer: two threads of one process may write the same file at once
+/// (e.g. the component cache), and each must rename its own complete file into place.
+fn unique_suffix() -> String {
     static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let n = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let tmp = parent.join(format!(".{name}.tmp-{}-{n}", std::process::id()));
+    format!("{}-{n}", std::process::id())
+}
+
+fn replace_file(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let parent = parent_of(path);
+    create_folder(parent)?;
+    sweep_once(parent);
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let tmp = parent.join(format!(".{name}{TMP_MARKER}{}", unique_suffix()));
     let written = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
@@ -30,24 +136,254 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     })
 }
 
+/// The process id in a temporary's name after `marker`, if the name is one of ours.
+fn owner_pid(name: &str, marker: &str) -> Option<i32> {
+    if !name.starts_with('.') {
+        return None;
+    }
+    let rest = &name[name.rfind(marker)? + marker.len()..];
+    let (pid, n) = rest.split_once('-')?;
+    n.parse::<u64>().ok()?;
+    pid.parse().ok()
+}
+
+/// Whether a process with this id is running (a temporary of a live writer must stay).
+fn alive(pid: i32) -> bool {
+    if pid == std::process::id() as i32 {
+        return true;
+    }
+    #[cfg(unix)]
+    {
+        // SAFETY: signal 0 only checks that the process exists; nothing is sent.
+        let r = unsafe { libc::kill(pid, 0) };
+        r == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
+    }
+    #[cfg(not(unix))]
+    {
+        true
+    }
+}
+
+/// Removes the temporary files and staging folders that killed runs of this program left in
+/// `dir` (those of running processes stay). Returns how many entries were removed. A staging
+/// folder that holds files this program did not write is left alone, with a warning.
+pub fn sweep_stale_temporaries(dir: &Path) -> usize {
+    let Ok(entries) = std::fs::read_dir(dir) else { return 0 };
+    let mut removed = 0;
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let path = entry.path();
+        if let Some(pid) = owner_pid(&name, TMP_MARKER) {
+            if !alive(pid) && std::fs::remove_file(&path).is_ok() {
+                removed += 1;
+            }
+        } else if let Some(pid) = owner_pid(&name, STAGING_MARKER) {
+            if alive(pid) {
+                continue;
+            }
+            let foreign = std::fs::read_dir(&path)
+                .map(|d| d.flatten().any(|e| !is_report_entry(&e.file_name().to_string_lossy())))
+                .unwrap_or(false);
+            if foreign {
+                crate::log::write(
+                    crate::log::Level::Warn,
+                    "files",
+                    &format!(
+                        "{} is left over from an interrupted run and holds files of yours; \
+                     move them out and delete it",
+                        path.display()
+                    ),
+                );
+            } else if std::fs::remove_dir_all(&path).is_ok() {
+                removed += 1;
+            }
+        }
+    }
+    removed
+}
+
+/// Sweeps each folder at most once per process (the first write into it).
+fn sweep_once(dir: &Path) {
+    static SWEPT: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+    let Ok(mut swept) = SWEPT.lock() else { return };
+    if swept.iter().any(|d| d == dir) {
+        return;
+    }
+    swept.push(dir.to_path_buf());
+    drop(swept);
+    sweep_stale_temporaries(dir);
+}
+
+/// The entries a report folder's run writes; every other entry of the folder is the user's
+/// and survives a new run.
+pub const REPORT_ENTRIES: &[&str] =
+    &["report.json", "report.md", "success.png", "teaching_time.png", "partial.json", "checkpoints"];
+
+fn is_report_entry(name: &str) -> bool {
+    REPORT_ENTRIES.contains(&name) || owner_pid(name, TMP_MARKER).is_some()
+}
+
+/// A folder of files that belong together (a report, its charts and checkpoints), written
+/// into a fresh staging sibling and swapped in as a whole by [`OutputFolder::commit`], so a
+/// killed run leaves either the old set or the new one, never a mix. Dropped without a commit
+/// (a failed run), the staging folder is removed and the target is untouched; a target that
+/// did not exist is not created.
+#[derive(Debug)]
+pub struct OutputFolder {
+    target: PathBuf,
+    staging: PathBuf,
+    committed: bool,
+}
+
+impl OutputFolder {
+    /// Starts a new set for `target`: refuses a target that is a file, sweeps temporaries of
+    /// killed runs beside and inside it, and creates the staging folder.
+    pub fn begin(target: &Path) -> std::io::Result<Self> {
+        if let Ok(meta) = std::fs::metadata(target)
+            && !meta.is_dir()
+        {
+            return Err(invalid(format!("{} is a file, not a folder", target.display())));
+        }
+        let parent = parent_of(target);
+        create_folder(parent)?;
+        sweep_stale_temporaries(parent);
+        sweep_stale_temporaries(target);
+        let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+        let staging = parent.join(format!(".{name}{STAGING_MARKER}{}", unique_suffix()));
+        std::fs::create_dir(&staging)?;
+        Ok(Self { target: target.to_path_buf(), staging, committed: false })
+    }
+
+    /// The folder to write the new set into.
+    pub fn path(&self) -> &Path {
+        &self.staging
+    }
+
+    /// The folder the set ends in.
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// Swaps the staged set in. The user's own files in the target (anything not in
+    /// [`REPORT_ENTRIES`]) move into the new folder; the old run's files are deleted.
+    pub fn commit(mut self) -> std::io::Result<()> {
+        if std::fs::symlink_metadata(&self.target).is_err() {
+            std::fs::rename(&self.staging, &self.target)?;
+            self.committed = true;
+            return Ok(());
+        }
+        exchange(&self.staging, &self.target)?;
+        self.committed = true;
+        // `staging` now holds the old set: keep the user's files, drop the rest.
+        let old = self.staging.clone();
+        if let Ok(entries) = std::fs::read_dir(&old) {
+            for entry in entries.flatten() {
+                let name = entry.file_name();
+                if !is_report_entry(&name.to_string_lossy()) && !self.target.join(&name).exists() {
+                    std::fs::rename(entry.path(), self.target.join(&name))?;
+                }
+            }
+        }
+        std::fs::remove_dir_all(&old)
+    }
+}
+
+impl Drop for OutputFolder {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_dir_all(&self.staging);
+        }
+    }
+}
+
+/// Swaps two folders: atomically where the system can (Linux `RENAME_EXCHANGE`), else by two
+/// renames.
+fn exchange(a: &Path, b: &Path) -> std::io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        let ca = std::ffi::CString::new(a.as_os_str().as_bytes()).map_err(|e| invalid(e.to_string()))?;
+        let cb = std::ffi::CString::new(b.as_os_str().as_bytes()).map_err(|e| invalid(e.to_string()))?;
+        // SAFETY: both paths are valid NUL-terminated strings for the duration of the call.
+        let r =
+            unsafe { libc::renameat2(libc::AT_FDCWD, ca.as_ptr(), libc::AT_FDCWD, cb.as_ptr(), libc::RENAME_EXCHANGE) };
+        if r == 0 {
+            return Ok(());
+        }
+        let err = std::io::Error::last_os_error();
+        // Filesystems without RENAME_EXCHANGE answer EINVAL (or ENOSYS on old kernels).
+        if !matches!(err.raw_os_error(), Some(libc::EINVAL) | Some(libc::ENOSYS)) {
+            return Err(err);
+        }
+    }
+    let aside = a
+        .with_file_name(format!("{}.old", a.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()));
+    std::fs::rename(b, &aside)?;
+    std::fs::rename(a, b)?;
+    std::fs::rename(&aside, a)
+}
+
 /// The largest report file `read_capped` reads for merging (a partial report of a large sweep
 /// is tens of megabytes).
 pub const MAX_REPORT_BYTES: u64 = 512 << 20;
 
+/// The largest input file (scene, URDF, drawing, CSV, manifest) a command reads.
+pub const MAX_INPUT_BYTES: u64 = 64 << 20;
+
 /// Reads a UTF-8 file of at most `max` bytes, refusing a larger one (or an endless one such
-/// as /dev/zero) with a message instead of reading until memory runs out.
-pub fn read_capped(path: &Path, max: u64) -> Result<String, String> {
+/// as /dev/zero) with a message instead of reading until memory runs out, and a folder as a
+/// folder. A leading UTF-8 byte-order mark is dropped.
+pub fn read_capped(path: &Path, max: u64) -> std::io::Result<String> {
     use std::io::Read;
-    let f = std::fs::File::open(path).map_err(|e| e.to_string())?;
-    let mut bytes = Vec::new();
-    f.take(max + 1).read_to_end(&mut bytes).map_err(|e| e.to_string())?;
-    if bytes.len() as u64 > max {
-        return Err(format!("larger than {} MiB; is this the right file?", max >> 20));
+    let data = |m: String| std::io::Error::new(std::io::ErrorKind::InvalidData, m);
+    if path.is_dir() {
+        return Err(invalid("is a folder, not a file".into()));
     }
-    String::from_utf8(bytes).map_err(|_| "not UTF-8 text".to_string())
+    let f = std::fs::File::open(path)?;
+    let mut bytes = Vec::new();
+    f.take(max + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > max {
+        return Err(data(format!("larger than {} MiB; is this the right file?", max >> 20)));
+    }
+    let text = String::from_utf8(bytes)
+        .map_err(|e| data(format!("not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to())))?;
+    Ok(match text.strip_prefix('\u{feff}') {
+        Some(rest) => rest.to_string(),
+        None => text,
+    })
 }
 
-/// Encodes an RGB buffer as PNG and writes it atomically.
+/// [`read_capped`] with [`MAX_INPUT_BYTES`], for the inputs of every command.
+pub fn read_input(path: &Path) -> std::io::Result<String> {
+    read_capped(path, MAX_INPUT_BYTES)
+}
+
+/// A TOML error without the echoed source line (a one-line 200 KB file would be printed
+/// whole): the parser's message with the line and column.
+pub fn toml_error(text: &str, e: &toml::de::Error) -> String {
+    let message = e.message().trim().to_string();
+    let Some(span) = e.span() else { return message };
+    let start = span.start.min(text.len());
+    let before = &text[..start];
+    let line_no = before.matches('\n').count() + 1;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let line = text[line_start..].lines().next().unwrap_or("");
+    let column = text[line_start..start].chars().count();
+    // At most 60 characters of the line, around the error.
+    let chars: Vec<char> = line.chars().collect();
+    let from = column.saturating_sub(30).min(chars.len());
+    let to = (from + 60).min(chars.len());
+    let mut snippet: String = chars[from..to].iter().collect();
+    if from > 0 {
+        snippet.insert_str(0, "...");
+    }
+    if to < chars.len() {
+        snippet.push_str("...");
+    }
+    format!("line {line_no}, column {}: {message} (at `{}`)", column + 1, snippet.trim())
+}
+
+/// Encodes an RGB buffer as PNG and writes it (see [`write_atomic`]).
 pub fn write_png_rgb(path: &Path, width: u32, height: u32, rgb: &[u8]) -> std::io::Result<()> {
     let mut out = Vec::new();
     {
@@ -61,3 +397,6 @@ pub fn write_png_rgb(path: &Path, width: u32, height: u32, rgb: &[u8]) -> std::i
     }
     write_atomic(path, &out)
 }
+
+#[cfg(test)]
+mod tests;

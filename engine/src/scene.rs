@@ -48,6 +48,16 @@ pub enum SceneError {
         /// What was found.
         found: String,
     },
+    /// A camera asked for by name (on the command line) is not in the scene.
+    #[error("--camera: no camera '{found}' in scene {path} (expected {expected})")]
+    UnknownCamera {
+        /// The scene file.
+        path: String,
+        /// The name given.
+        found: String,
+        /// What would have been accepted.
+        expected: String,
+    },
     /// The robot description could not be loaded.
     #[error("scene file {path}: field `robot.urdf`: {source}")]
     Robot {
@@ -221,6 +231,21 @@ pub struct Scene {
     pub seed: u64,
 }
 
+/// The largest distance (m) a scene may name: a workcell larger than this is a typo (or a
+/// value in millimetres), and the camera analysis of such sizes loses all precision.
+pub const MAX_EXTENT_M: f64 = 100.0;
+
+/// The largest focal length (pixels) a scene may give: beyond it the field of view is a
+/// fraction of a degree and the projections lose precision.
+pub const MAX_FOCAL_PX: f64 = 1e6;
+
+/// The most camera candidates a scene may list or generate (each one costs `samples`
+/// projections in the camera analysis).
+pub const MAX_CANDIDATES: usize = 10_000;
+
+/// Names the camera selection reserves for itself.
+const RESERVED_CAMERA_NAMES: [&str; 2] = ["best", "pca-optimal"];
+
 struct Checker<'a> {
     path: &'a str,
 }
@@ -240,8 +265,21 @@ impl Checker<'_> {
     fn positive(&self, field: &str, v: f64) -> Result<(), SceneError> {
         if v.is_finite() && v > 0.0 { Ok(()) } else { Err(self.err(field, "a positive number", v)) }
     }
+    /// Coordinates in metres: finite and within [`MAX_EXTENT_M`] of the origin.
+    fn metres(&self, field: &str, v: &[f64]) -> Result<(), SceneError> {
+        self.finite(field, v)?;
+        if v.iter().any(|x| x.abs() > MAX_EXTENT_M) {
+            return Err(self.err(field, &format!("metres within {MAX_EXTENT_M} m of the origin"), format!("{v:?}")));
+        }
+        Ok(())
+    }
+    /// A size in metres: positive and at most [`MAX_EXTENT_M`].
+    fn size(&self, field: &str, v: f64) -> Result<(), SceneError> {
+        self.positive(field, v)?;
+        self.metres(field, &[v])
+    }
     fn pose(&self, field: &str, p: &PoseSpec) -> Result<Pose, SceneError> {
-        self.finite(&format!("{field}.xyz"), &p.xyz)?;
+        self.metres(&format!("{field}.xyz"), &p.xyz)?;
         self.finite(&format!("{field}.rpy"), &p.rpy)?;
         Ok(pose_from_xyz_rpy(p.xyz, p.rpy))
     }
@@ -251,7 +289,7 @@ impl Scene {
     /// Loads and validates a scene file.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
         let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: shown.clone(), source })?;
+        let text = crate::files::read_input(path).map_err(|source| SceneError::Io { path: shown.clone(), source })?;
         Self::from_str_at(&text, path)
     }
 
@@ -259,13 +297,19 @@ impl Scene {
     /// folder).
     pub fn from_str_at(text: &str, path: &Path) -> Result<Self, SceneError> {
         let shown = path.display().to_string();
-        let spec: SceneSpec =
-            toml::from_str(text).map_err(|e| SceneError::Parse { path: shown.clone(), message: e.to_string() })?;
+        let spec: SceneSpec = toml::from_str(text)
+            .map_err(|e| SceneError::Parse { path: shown.clone(), message: crate::files::toml_error(text, &e) })?;
         let ck = Checker { path: &shown };
 
         // Robot.
         let model = if spec.robot.urdf == "builtin:ur10" {
             RobotModel::from_urdf_str(crate::robot::model::UR10_URDF, &spec.robot.tip_link, "builtin:ur10")
+        } else if spec.robot.urdf.starts_with("builtin:") {
+            return Err(ck.err(
+                "robot.urdf",
+                "a URDF file or the built-in \"builtin:ur10\"",
+                format!("\"{}\"", spec.robot.urdf),
+            ));
         } else {
             let base = path.parent().unwrap_or(Path::new("."));
             RobotModel::from_urdf_file(&base.join(&spec.robot.urdf), &spec.robot.tip_link)
@@ -304,10 +348,10 @@ impl Scene {
             ("gripper.finger_width_m", g.finger_width_m),
             ("gripper.finger_thickness_m", g.finger_thickness_m),
         ] {
-            ck.positive(field, v)?;
+            ck.size(field, v)?;
         }
         for (i, v) in g.palm_size_m.iter().enumerate() {
-            ck.positive(&format!("gripper.palm_size_m[{i}]"), *v)?;
+            ck.size(&format!("gripper.palm_size_m[{i}]"), *v)?;
         }
         let gripper = GripperGeometry {
             max_opening_m: g.max_opening_m,
@@ -320,18 +364,18 @@ impl Scene {
 
         // Table, in world, moved to the base frame.
         let world_to_base = base_pose.inverse();
-        ck.finite("table.center", &spec.table.center)?;
+        ck.metres("table.center", &spec.table.center)?;
         ck.finite("table.rpy", &spec.table.rpy)?;
         for (i, v) in spec.table.size.iter().enumerate() {
-            ck.positive(&format!("table.size[{i}]"), *v)?;
+            ck.size(&format!("table.size[{i}]"), *v)?;
         }
         let table_pose = world_to_base * pose_from_xyz_rpy(spec.table.center, spec.table.rpy);
         let table_size = Vector3::from(spec.table.size);
         let table_top_z = (table_pose * Point3::new(0.0, 0.0, table_size.z / 2.0)).z;
 
         // Working region.
-        ck.finite("workspace.min", &spec.workspace.min)?;
-        ck.finite("workspace.max", &spec.workspace.max)?;
+        ck.metres("workspace.min", &spec.workspace.min)?;
+        ck.metres("workspace.max", &spec.workspace.max)?;
         for i in 0..3 {
             if spec.workspace.min[i] >= spec.workspace.max[i] {
                 return Err(ck.err(
@@ -361,8 +405,12 @@ impl Scene {
                 format!("{} x {}", c.width, c.height),
             ));
         }
-        ck.positive("camera.fx", c.fx)?;
-        ck.positive("camera.fy", c.fy)?;
+        for (field, f) in [("camera.fx", c.fx), ("camera.fy", c.fy)] {
+            ck.positive(field, f)?;
+            if f > MAX_FOCAL_PX {
+                return Err(ck.err(field, &format!("a focal length of at most {MAX_FOCAL_PX:e} pixels"), f));
+            }
+        }
         ck.finite("camera.cx", &[c.cx])?;
         ck.finite("camera.cy", &[c.cy])?;
         // Strictly inside: the PCA-optimal placement measures the field of view on both sides
@@ -379,14 +427,30 @@ impl Scene {
             return Err(ck.err("camera.samples", &format!("100 to {MAX_SAMPLES} samples of W"), c.samples));
         }
         let intrinsics = Intrinsics { fx: c.fx, fy: c.fy, cx: c.cx, cy: c.cy, width: c.width, height: c.height };
+        let generated = c.sphere.as_ref().map_or(0, |s| s.azimuths_deg.len().saturating_mul(s.elevations_deg.len()));
+        let count = c.candidates.len().saturating_add(generated);
+        if count > MAX_CANDIDATES {
+            return Err(ck.err(
+                "camera.candidates/camera.sphere",
+                &format!("at most {MAX_CANDIDATES} candidate cameras in all"),
+                format!("{} listed + {generated} generated", c.candidates.len()),
+            ));
+        }
         let mut candidates = Vec::new();
         for (i, cand) in c.candidates.iter().enumerate() {
             let field = format!("camera.candidates[{i}]");
-            ck.finite(&format!("{field}.eye"), &cand.eye)?;
-            ck.finite(&format!("{field}.target"), &cand.target)?;
+            ck.metres(&format!("{field}.eye"), &cand.eye)?;
+            ck.metres(&format!("{field}.target"), &cand.target)?;
             ck.finite(&format!("{field}.up"), &cand.up)?;
             if cand.name.trim().is_empty() {
                 return Err(ck.err(&format!("{field}.name"), "a non-empty name", "\"\""));
+            }
+            if RESERVED_CAMERA_NAMES.contains(&cand.name.as_str()) {
+                return Err(ck.err(
+                    &format!("{field}.name"),
+                    "a name other than \"best\" and \"pca-optimal\" (camera.select uses those)",
+                    &cand.name,
+                ));
             }
             if candidates.iter().any(|(n, _): &(String, Camera)| n == &cand.name) {
                 return Err(ck.err(&format!("{field}.name"), "a name no other candidate has", &cand.name));
@@ -404,7 +468,7 @@ impl Scene {
             candidates.push((cand.name.clone(), cam));
         }
         if let Some(s) = &c.sphere {
-            ck.positive("camera.sphere.radius_m", s.radius_m)?;
+            ck.size("camera.sphere.radius_m", s.radius_m)?;
             ck.finite("camera.sphere.azimuths_deg", &s.azimuths_deg)?;
             ck.finite("camera.sphere.elevations_deg", &s.elevations_deg)?;
             if s.azimuths_deg.is_empty() || s.elevations_deg.is_empty() {
@@ -425,7 +489,17 @@ impl Scene {
                             format!("azimuth {az}, elevation {el}"),
                         )
                     })?;
-                    candidates.push((format!("sphere-az{az:03.0}-el{el:02.0}"), cam));
+                    let name = format!("sphere-az{az:03.0}-el{el:02.0}");
+                    // Names round to whole degrees: two angles that round alike would make
+                    // candidates no one can tell apart by name.
+                    if candidates.iter().any(|(n, _)| n == &name) {
+                        return Err(ck.err(
+                            "camera.sphere",
+                            "azimuths and elevations that differ by whole degrees (candidate names round to degrees)",
+                            format!("a second candidate named {name} (azimuth {az}, elevation {el})"),
+                        ));
+                    }
+                    candidates.push((name, cam));
                 }
             }
         }
@@ -520,6 +594,66 @@ impl Scene {
         }
     }
 
+    /// Checks what every task needs from the scene before minutes are spent on it: an arm
+    /// that can set the gripper's position and orientation (6 or more joints), and a working
+    /// region W whose corners and centre it reaches with the gripper held as at home.
+    pub fn check_for_tasks(&self) -> Result<(), SceneError> {
+        let invalid = |field: &str, expected: &str, found: String| SceneError::Invalid {
+            path: self.path.display().to_string(),
+            field: field.into(),
+            expected: expected.into(),
+            found,
+        };
+        let dof = self.robot.model.dof();
+        if dof < 6 {
+            return Err(invalid(
+                "robot.urdf",
+                "an arm with at least 6 movable joints (tasks set the gripper's position and orientation)",
+                format!("{dof} movable joint(s) from {} to {}", self.robot.model.root, self.robot.model.tip),
+            ));
+        }
+        let home = self.robot.fk_tcp(&self.home);
+        let w = &self.workspace;
+        let mut points = vec![w.center()];
+        for i in 0..8 {
+            let pick = |bit: usize, lo: f64, hi: f64| if i & bit == 0 { lo } else { hi };
+            points.push(Point3::new(pick(1, w.min.x, w.max.x), pick(2, w.min.y, w.max.y), pick(4, w.min.z, w.max.z)));
+        }
+        for p in points {
+            let target = Pose::from_parts(nalgebra::Translation3::from(p.coords), home.rotation);
+            if let Err(e) = self.robot.ik_tcp(&target, &self.home) {
+                return Err(invalid(
+                    "workspace",
+                    "a working region the robot reaches everywhere with the gripper held as at home",
+                    format!("the point ({:.3}, {:.3}, {:.3}) m is out of reach: {e}", p.x, p.y, p.z),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The fraction of W (2,000 samples) that `camera` sees in its image.
+    pub fn coverage(&self, camera: &Camera) -> f64 {
+        let points = crate::camera::placement::sample_box(&self.workspace, 2000, self.seed);
+        let seen = points.iter().filter(|p| camera.project(p).pixel().is_some_and(|px| camera.in_image(&px))).count();
+        seen as f64 / points.len() as f64
+    }
+
+    /// Refuses a camera people would draw on that sees less than half of W: drawings on it
+    /// could not reach the rest, and its mapping would have no pairs to learn from there.
+    pub fn check_sees_workspace(&self, name: &str, camera: &Camera) -> Result<(), SceneError> {
+        let seen = self.coverage(camera);
+        if seen < 0.5 {
+            return Err(SceneError::Invalid {
+                path: self.path.display().to_string(),
+                field: "camera".into(),
+                expected: "a drawing camera that sees at least half of the working region W".into(),
+                found: format!("camera {name} sees {:.0}% of W", seen * 100.0),
+            });
+        }
+        Ok(())
+    }
+
     /// A candidate camera by name.
     pub fn candidate(&self, name: &str) -> Option<Camera> {
         self.candidates.iter().find(|(n, _)| n == name).map(|(_, c)| *c)
@@ -539,11 +673,16 @@ impl Scene {
         {
             return Ok(c.clone());
         }
-        Err(SceneError::Invalid {
+        let names: Vec<&str> = self.candidates.iter().take(12).map(|(n, _)| n.as_str()).collect();
+        let more = if self.candidates.len() > names.len() { ", ..." } else { "" };
+        Err(SceneError::UnknownCamera {
             path: self.path.display().to_string(),
-            field: "--camera".into(),
-            expected: format!("a candidate name, an index below {}, or pca-optimal", self.candidates.len()),
             found: key.into(),
+            expected: format!(
+                "a candidate name ({}{more}), an index below {}, or pca-optimal",
+                names.join(", "),
+                self.candidates.len()
+            ),
         })
     }
 }

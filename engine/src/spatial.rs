@@ -43,8 +43,13 @@ pub enum PoseMatrixError {
     NotARotation(f64, f64),
 }
 
+/// How far a matrix may be from orthonormal (Frobenius norm of R^T R - I, and |det - 1|) and
+/// still be read as a rotation: a rotation printed to 3 or more decimals (as `l2d2 fk` and
+/// most tools print) passes; a scaled or sheared matrix does not.
+pub const ROTATION_TOLERANCE: f64 = 1e-2;
+
 /// Reads a row-major 4 x 4 homogeneous matrix as a pose, checking that it is a rigid transform
-/// (orthonormal rotation to 1e-6, last row 0 0 0 1).
+/// (a rotation to [`ROTATION_TOLERANCE`], re-orthonormalised; last row 0 0 0 1).
 pub fn pose_from_rows(rows: &[[f64; 4]; 4]) -> Result<Pose, PoseMatrixError> {
     if rows.iter().flatten().any(|v| !v.is_finite()) {
         return Err(PoseMatrixError::NotFinite);
@@ -56,9 +61,11 @@ pub fn pose_from_rows(rows: &[[f64; 4]; 4]) -> Result<Pose, PoseMatrixError> {
     let r = Matrix3::from_fn(|i, j| rows[i][j]);
     let ortho_err = (r.transpose() * r - Matrix3::identity()).norm();
     let det = r.determinant();
-    if ortho_err > 1e-6 || (det - 1.0).abs() > 1e-6 {
+    if ortho_err > ROTATION_TOLERANCE || (det - 1.0).abs() > ROTATION_TOLERANCE {
         return Err(PoseMatrixError::NotARotation(ortho_err, det));
     }
+    // A rotation printed to a few decimals is not exactly orthonormal: use the nearest
+    // rotation (from_matrix iterates to it).
     let rotation = UnitQuaternion::from_matrix(&r);
     Ok(Isometry3::from_parts(Translation3::new(rows[0][3], rows[1][3], rows[2][3]), rotation))
 }

@@ -83,6 +83,9 @@ struct PlaceOut {
     candidates: Vec<CandidateOut>,
     best: Option<usize>,
     optimal_camera: OptimalOut,
+    /// The camera people draw on, as `camera.select` chooses it (what `render` and
+    /// `reproduce` use); null when that choice fails.
+    chosen: Option<String>,
 }
 
 pub fn run(cmd: CameraCommand) -> CliResult {
@@ -115,7 +118,12 @@ fn place(a: PlaceArgs) -> CliResult {
             .collect(),
         best: p.best,
         optimal_camera: OptimalOut { extrinsic: pose_to_rows(&p.optimal.t_cr), i_loss: p.optimal_i_loss },
+        chosen: None,
     };
+    let mut out = out;
+    // The camera the other commands draw on: camera.select decides, and it must see W.
+    let chosen = scene.drawing_camera().and_then(|(name, cam)| scene.check_sees_workspace(&name, &cam).map(|()| name));
+    out.chosen = chosen.as_ref().ok().cloned();
     if let Some(path) = &a.heatmap {
         let points = sample_box(&scene.workspace, scene.samples, scene.seed);
         let markers: Vec<Marker> = scene
@@ -128,7 +136,8 @@ fn place(a: PlaceArgs) -> CliResult {
             .map_err(CliError::domain)?;
     }
     if a.json {
-        return print_json(&out);
+        print_json(&out)?;
+        return chosen.map(|_| ()).map_err(CliError::from);
     }
     println!(
         "scene {} - working region W {:?} .. {:?} (m, robot base frame)",
@@ -154,9 +163,19 @@ fn place(a: PlaceArgs) -> CliResult {
         );
     }
     println!();
-    match out.best {
-        Some(b) => println!("chosen camera: {} (I_loss {:.4})", out.candidates[b].name, out.candidates[b].i_loss),
-        None => println!("no candidate keeps all of W in view"),
+    if out.best.is_none() {
+        println!("no candidate keeps all of W in view");
+    }
+    if let Some(name) = &out.chosen {
+        let how = match &scene.select {
+            crate::scene::CameraSelect::Best => "the best candidate".to_string(),
+            crate::scene::CameraSelect::PcaOptimal => "camera.select = \"pca-optimal\"".to_string(),
+            crate::scene::CameraSelect::Named(n) => format!("camera.select = \"{n}\""),
+        };
+        match out.candidates.iter().find(|c| &c.name == name) {
+            Some(c) => println!("chosen camera: {name} ({how}, I_loss {:.4})", c.i_loss),
+            None => println!("chosen camera: {name} ({how}, I_loss {:.4})", out.optimal_camera.i_loss),
+        }
     }
     let eye = p.optimal.eye();
     println!(
@@ -166,7 +185,7 @@ fn place(a: PlaceArgs) -> CliResult {
     if let Some(path) = &a.heatmap {
         println!("heat map written to {}", path.display());
     }
-    Ok(())
+    chosen.map(|_| ()).map_err(CliError::from)
 }
 
 #[derive(Serialize)]
@@ -180,7 +199,7 @@ struct ProjectOut {
 fn project(a: ProjectArgs) -> CliResult {
     let points = parse_points("--points", &a.points)?;
     let scene = Scene::load(&a.scene).map_err(CliError::domain)?;
-    let (name, cam) = scene.camera_by_name_or_index(a.camera.as_deref()).map_err(CliError::domain)?;
+    let (name, cam) = scene.camera_by_name_or_index(a.camera.as_deref())?;
     let mut out = ProjectOut { camera: name, pixels: vec![], depths: vec![], in_image: vec![] };
     for p in &points {
         match cam.project(p) {

@@ -50,7 +50,8 @@ pub fn run(cmd: DrawingCommand) -> CliResult {
             points: d.stroke.len(),
             rotation_keyframes: d.rotations.len(),
             gripper_events: d.gripper.len(),
-            length_px: d.stroke.windows(2).map(|w| w[0].distance(&w[1])).sum(),
+            // fold from +0.0: an empty f64 sum is -0.0, printed as "-0".
+            length_px: d.stroke.windows(2).map(|w| w[0].distance(&w[1])).fold(0.0, |a, b| a + b),
         });
     }
     if a.json {

@@ -105,6 +105,14 @@ pub fn ik(a: IkArgs) -> CliResult {
         Some(s) => parse_numbers("--near", s, Some(robot.model.dof()))?,
         None => vec![0.0; robot.model.dof()],
     };
+    for (j, q) in robot.model.joints.iter().zip(&seed) {
+        if !j.limits.contains(*q) {
+            return Err(CliError::usage(format!(
+                "--near: joint {} = {q} is outside its limits [{}, {}]",
+                j.name, j.limits.lower, j.limits.upper
+            )));
+        }
+    }
     let sols = robot.ik_tool0_all(&target, &seed).map_err(CliError::domain)?;
     let out = IkOut { solutions: sols.solutions, nearest: sols.nearest };
     if a.json {

@@ -69,7 +69,7 @@ struct Outcome {
 pub fn run(cmd: MappingCommand) -> CliResult {
     let MappingCommand::Train(a) = cmd;
     let scene = Scene::load_or_default(a.scene.as_deref()).map_err(CliError::domain)?;
-    let (name, camera) = scene.camera_by_name_or_index(a.camera.as_deref()).map_err(CliError::domain)?;
+    let (name, camera) = scene.camera_by_name_or_index(a.camera.as_deref())?;
     let mut cfg = MappingConfig::default();
     if let Some(n) = a.steps {
         if !(1..=1_000_000).contains(&n) {
@@ -86,6 +86,13 @@ pub fn run(cmd: MappingCommand) -> CliResult {
     let (data, train, held_out) = match &a.pairs {
         Some(path) => {
             let all = PixelPairs::load_csv(path).map_err(CliError::domain)?;
+            if let Some(why) = all.degeneracy() {
+                crate::log::write(
+                    crate::log::Level::Warn,
+                    "mapping",
+                    &format!("{}: {why}; f_phi will learn a constant from them", path.display()),
+                );
+            }
             if let Some(i) = all.pixels.iter().position(|p| !camera.in_image(p)) {
                 let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
                 return Err(CliError::domain(format!(
@@ -107,14 +114,17 @@ pub fn run(cmd: MappingCommand) -> CliResult {
             (path.display().to_string(), train, Some(held))
         }
         None => {
+            scene.check_sees_workspace(&name, &camera)?;
             ("sampled from W".to_string(), PixelPairs::synthetic(&camera, &scene.workspace, cfg.samples, a.seed), None)
         }
     };
+    // The output folder is checked before the training it would hold.
+    if let Some(dir) = &a.out {
+        crate::files::create_folder(dir).map_err(|e| CliError::domain(format!("--out: {e}")))?;
+    }
     let net = MappingNet::train(&train, &cfg, Some(&scene.workspace), a.seed).map_err(CliError::domain)?;
     let checkpoint = match &a.out {
         Some(dir) => {
-            std::fs::create_dir_all(dir)
-                .map_err(|e| CliError::domain(format!("cannot create {}: {e}", dir.display())))?;
             let path = dir.join("f-phi.bpk");
             net.save(&path).map_err(CliError::domain)?;
             Some(path.display().to_string())

@@ -40,6 +40,17 @@ impl CliError {
     }
 }
 
+impl From<crate::scene::SceneError> for CliError {
+    /// A camera name given on the command line that the scene lacks is bad usage (exit 2);
+    /// everything else about a scene is a domain failure (exit 1).
+    fn from(e: crate::scene::SceneError) -> Self {
+        match e {
+            crate::scene::SceneError::UnknownCamera { .. } => Self::usage(e.to_string()),
+            other => Self::domain(other),
+        }
+    }
+}
+
 impl From<anyhow::Error> for CliError {
     fn from(e: anyhow::Error) -> Self {
         Self::domain(format!("{e:#}"))

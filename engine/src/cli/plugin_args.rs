@@ -62,8 +62,26 @@ impl PluginArgs {
         })
     }
 
-    /// Discovers the plugins.
+    /// Checks that a plugin name given with `option` exists (exit 2 when it does not, like any
+    /// bad name on the command line).
+    pub fn require(
+        plugins: &Plugins,
+        kind: crate::plugin::PluginKind,
+        name: &str,
+        option: &str,
+    ) -> Result<(), CliError> {
+        plugins.registry.find(kind, name).map(|_| ()).map_err(|e| CliError::usage(format!("{option}: {}", e.message)))
+    }
+
+    /// Discovers the plugins. A `--native-segmenter` path that is not a file is refused here,
+    /// for every command, before any work.
     pub fn plugins(&self) -> Result<Plugins, CliError> {
+        for lib in &self.native {
+            if !lib.is_file() {
+                let why = if lib.exists() { "is not a file" } else { "does not exist" };
+                return Err(CliError::domain(format!("--native-segmenter: {} {why}", lib.display())));
+            }
+        }
         let p = Plugins::new(&self.options()?).map_err(CliError::domain)?;
         for problem in &p.registry.problems {
             crate::log::write(crate::log::Level::Warn, "plugins", &problem.to_string());

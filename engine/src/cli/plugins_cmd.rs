@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use super::plugin_args::PluginArgs;
 use super::{CliError, CliResult, print_json};
-use crate::plugin::{LoadedPlugin, PluginEntry, PluginError, PluginSource, Plugins};
+use crate::plugin::{LoadedPlugin, PluginEntry, PluginError, PluginKind, PluginSource, Plugins};
 use crate::scene::Scene;
 
 #[derive(Debug, Subcommand)]
@@ -89,6 +89,17 @@ fn list(a: ListArgs, pa: &PluginArgs) -> CliResult {
             description: e.manifest.description.clone(),
         })
         .collect();
+    let mut rows = rows;
+    for (path, name) in plugins.native_segmenters().map_err(CliError::domain)? {
+        rows.push(ListRow {
+            name,
+            kind: PluginKind::Segmenter.as_str().into(),
+            version: "-".into(),
+            interface: format!("native v{}", crate::plugin::native::NATIVE_ABI_VERSION),
+            source: path.display().to_string(),
+            description: "trusted native library (unsandboxed)".into(),
+        });
+    }
     if a.json {
         return print_json(&rows);
     }
@@ -129,20 +140,26 @@ struct ErrorBody<'a> {
 
 fn check(a: CheckArgs, pa: &PluginArgs) -> CliResult {
     let scene = Scene::load_or_default(a.scene.as_deref()).map_err(CliError::domain)?;
+    scene.check_for_tasks()?;
     let plugins = pa.plugins()?;
-    let entry = if a.path.is_file() || a.path.extension().is_some() || a.path.components().count() > 1 {
+    let entry = if a.path.is_dir() {
+        return Err(CliError::domain(format!(
+            "{} is a folder; give the plugin's .wasm file (its NAME.toml manifest beside it) or a plugin's name",
+            a.path.display()
+        )));
+    } else if a.path.exists() || a.path.extension().is_some() || a.path.components().count() > 1 {
         PluginEntry::from_file(&a.path)
     } else {
         let name = a.path.display().to_string();
         let found: Vec<&PluginEntry> = plugins.registry.entries().iter().filter(|e| e.manifest.name == name).collect();
         match found.as_slice() {
             [one] => Ok((*one).clone()),
-            [] => Err(PluginError::new(
-                crate::plugin::PluginErrorKind::NotFound,
-                name.as_str(),
-                "load",
-                format!("no file {name} and no plugin named '{name}' (see `l2d2 plugins list`)"),
-            )),
+            // A name on the command line that names nothing is bad usage (exit 2).
+            [] => {
+                return Err(CliError::usage(format!(
+                    "no file {name} and no plugin named '{name}' (see `l2d2 plugins list`)"
+                )));
+            }
             _ => Err(PluginError::invalid(
                 &name,
                 "load",

@@ -48,8 +48,9 @@ fn merge_cmd(a: MergeArgs) -> CliResult {
         partials.push((file.display().to_string(), report));
     }
     let outcome = merge(partials).map_err(|e| CliError::domain(e.to_string()))?;
-    std::fs::create_dir_all(&a.out).map_err(|e| CliError::domain(format!("cannot create {}: {e}", a.out.display())))?;
-    let report = crate::eval::report::write(&outcome, &a.out).map_err(CliError::domain)?;
+    let set = crate::files::OutputFolder::begin(&a.out).map_err(|e| CliError::domain(format!("--out: {e}")))?;
+    let report = crate::eval::report::write(&outcome, set.path()).map_err(CliError::domain)?;
+    set.commit().map_err(|e| CliError::domain(format!("writing {}: {e}", a.out.display())))?;
     if a.json {
         return print_json(&report);
     }

@@ -112,15 +112,18 @@ fn shard_ticks(cfg: &ExperimentConfig, shard: Shard) -> u64 {
 pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     let mut scene = Scene::load_or_default(a.scene.as_deref()).map_err(CliError::domain)?;
     if let Some(c) = &a.camera {
-        if scene.candidate(c).is_none() {
-            let names: Vec<&str> = scene.candidates.iter().map(|(n, _)| n.as_str()).collect();
-            return Err(CliError::usage(format!(
-                "--camera: no candidate named '{c}' (candidates: {})",
-                names.join(", ")
-            )));
-        }
-        scene.select = crate::scene::CameraSelect::Named(c.clone());
+        // The same names as every other command: a candidate's name or index, or pca-optimal.
+        let (name, _) = scene.camera_by_name_or_index(Some(c))?;
+        scene.select = if name == "pca-optimal" {
+            crate::scene::CameraSelect::PcaOptimal
+        } else {
+            crate::scene::CameraSelect::Named(name)
+        };
     }
+    // What the experiment needs from the scene, checked before minutes are spent on it.
+    scene.check_for_tasks()?;
+    let (camera_name, drawing_camera) = scene.drawing_camera()?;
+    scene.check_sees_workspace(&camera_name, &drawing_camera)?;
     let mut cfg = match a.experiment {
         Experiment::ShortHorizon if a.quick => ExperimentConfig::quick(),
         Experiment::ShortHorizon => ExperimentConfig::short_horizon(),
@@ -175,23 +178,25 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
         return Err(CliError::usage(format!("--threads must be within 1..=64, found {}", a.threads)));
     }
     cfg.threads = a.threads;
-    if a.checkpoints {
-        cfg.checkpoints = Some(a.out.join("checkpoints"));
-    }
     cfg.seed = a.seed;
     if a.master_seeds == 0 || a.master_seeds > 100 {
         return Err(CliError::usage(format!("--master-seeds must be within 1..=100, found {}", a.master_seeds)));
     }
     cfg.master_seeds = a.master_seeds;
     let shard = a.shard.as_deref().map(Shard::parse).transpose().map_err(CliError::usage)?;
-    let cfg = cfg.labelled();
     let opts = pa.options()?;
     // Every task name resolves before any work: a typo must not cost a whole experiment.
     let registry = crate::plugin::Registry::discover(&opts.discovery).map_err(CliError::domain)?;
     for t in &cfg.tasks {
         registry.find(crate::plugin::PluginKind::Task, t).map_err(|e| CliError::usage(format!("--tasks: {e}")))?;
     }
-    std::fs::create_dir_all(&a.out).map_err(|e| CliError::domain(format!("cannot create {}: {e}", a.out.display())))?;
+    // The report set is written into a staging folder and swapped in whole at the end: a
+    // failed or killed run leaves the previous report as it was.
+    let set = crate::files::OutputFolder::begin(&a.out).map_err(|e| CliError::domain(format!("--out: {e}")))?;
+    if a.checkpoints {
+        cfg.checkpoints = Some(set.path().join("checkpoints"));
+    }
+    let cfg = cfg.labelled();
     let started = std::time::Instant::now();
     if let Some(shard) = shard {
         let label = format!("{} (shard {}/{})", cfg.experiment, shard.index, shard.count);
@@ -216,7 +221,8 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
         };
         let path = a.out.join("partial.json");
         let bytes = serde_json::to_vec(&partial).map_err(|e| CliError::domain(e.to_string()))?;
-        crate::files::write_atomic(&path, &bytes)
+        crate::files::write_atomic(&set.path().join("partial.json"), &bytes)
+            .and_then(|()| set.commit())
             .map_err(|e| CliError::domain(format!("writing {}: {e}", path.display())))?;
         if a.json {
             return print_json(&serde_json::json!({"partial": path, "shard": shard, "jobs": partial.jobs.len()}));
@@ -234,7 +240,8 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     let bar = super::progress(ticks(&cfg), &format!("{} ({} seeds)", cfg.experiment, cfg.train_seeds), a.json);
     let outcome = run(&scene, &opts, &cfg, &|| bar.inc(1)).map_err(CliError::domain)?;
     bar.finish_and_clear();
-    let report = crate::eval::report::write(&outcome, &a.out).map_err(CliError::domain)?;
+    let report = crate::eval::report::write(&outcome, set.path()).map_err(CliError::domain)?;
+    set.commit().map_err(|e| CliError::domain(format!("writing {}: {e}", a.out.display())))?;
     if a.json {
         return print_json(&report);
     }

@@ -21,24 +21,25 @@ pub fn parse_seeds(text: &str) -> Result<Vec<u64>, CliError> {
     let bad = || CliError::usage(format!("--seeds: expected N, A..B, A..=B or a,b,c; found '{text}'"));
     let num = |s: &str| s.trim().parse::<u64>().map_err(|_| bad());
     const MAX: u64 = 100_000;
-    let too_many = |n: u64| CliError::usage(format!("--seeds: '{text}' gives {n} seeds; expected 1 to {MAX}"));
+    // u128: the count of 0..=u64::MAX does not fit a u64.
+    let too_many = |n: u128| CliError::usage(format!("--seeds: '{text}' gives {n} seeds; expected 1 to {MAX}"));
     let seeds: Vec<u64> = if let Some((a, b)) = text.split_once("..=") {
         let (a, b) = (num(a)?, num(b)?);
         if b < a || b - a >= MAX {
-            return Err(too_many(if b < a { 0 } else { b - a + 1 }));
+            return Err(too_many(if b < a { 0 } else { u128::from(b - a) + 1 }));
         }
         (a..=b).collect()
     } else if let Some((a, b)) = text.split_once("..") {
         let (a, b) = (num(a)?, num(b)?);
         if b.saturating_sub(a) > MAX {
-            return Err(too_many(b - a));
+            return Err(too_many(u128::from(b - a)));
         }
         (a..b).collect()
     } else {
         text.split(',').map(num).collect::<Result<_, _>>()?
     };
     if seeds.is_empty() || seeds.len() as u64 > MAX {
-        return Err(too_many(seeds.len() as u64));
+        return Err(too_many(seeds.len() as u128));
     }
     Ok(seeds)
 }
@@ -124,8 +125,10 @@ pub struct RenderArgs {
 
 pub fn render(a: RenderArgs, pa: &PluginArgs) -> CliResult {
     let scene = Scene::load_or_default(a.scene.as_deref()).map_err(CliError::domain)?;
+    scene.check_for_tasks()?;
     let plugins = pa.plugins()?;
-    let (_, mut camera) = scene.camera_by_name_or_index(a.camera.as_deref()).map_err(CliError::domain)?;
+    PluginArgs::require(&plugins, crate::plugin::PluginKind::Task, &a.task, "--task")?;
+    let (_, mut camera) = scene.camera_by_name_or_index(a.camera.as_deref())?;
     if let Some(w) = a.width {
         if !(16..=8192).contains(&w) {
             return Err(CliError::usage(format!("--width must be within 16..=8192, found {w}")));
@@ -181,7 +184,20 @@ pub fn render(a: RenderArgs, pa: &PluginArgs) -> CliResult {
     }
     crate::files::write_png_rgb(&a.output, canvas.width, canvas.height, &canvas.rgb_bytes())
         .map_err(|e| CliError::domain(format!("writing {}: {e}", a.output.display())))?;
-    println!("wrote {} ({} x {}, task {}, seed {})", a.output.display(), canvas.width, canvas.height, a.task, a.seed);
+    let note = format!(
+        "wrote {} ({} x {}, task {}, seed {})",
+        a.output.display(),
+        canvas.width,
+        canvas.height,
+        a.task,
+        a.seed
+    );
+    // With `-o -` the image itself is on stdout.
+    if crate::files::is_stdout(&a.output) {
+        eprintln!("{note}")
+    } else {
+        println!("{note}")
+    }
     Ok(())
 }
 
@@ -273,7 +289,9 @@ struct ExpertReport {
 pub fn expert(a: ExpertArgs, pa: &PluginArgs) -> CliResult {
     let seeds = parse_seeds(&a.seeds)?;
     let scene = Scene::load_or_default(a.scene.as_deref()).map_err(CliError::domain)?;
+    scene.check_for_tasks()?;
     let plugins = pa.plugins()?;
+    PluginArgs::require(&plugins, crate::plugin::PluginKind::Task, &a.task, "--task")?;
     let mut env = Env::new(&scene, &plugins, &a.task).map_err(CliError::domain)?;
     let bar = super::progress(seeds.len() as u64, &format!("expert {}", a.task), a.json);
     let mut runs = Vec::new();

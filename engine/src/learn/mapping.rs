@@ -85,20 +85,27 @@ impl PixelPairs {
     /// Recorded pairs from a CSV file with rows `u,v,x,y,z` (pixels, metres; a header line
     /// and `#` comments are skipped).
     pub fn load_csv(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        let text = crate::files::read_input(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
         let mut out = Self::default();
+        // Any line ending: \n, \r\n or a lone \r (old Mac exports).
+        let text = text.replace("\r\n", "\n").replace('\r', "\n");
         for (i, line) in text.lines().enumerate() {
             let line = line.trim();
+            let shown: String = if line.chars().count() > 80 {
+                format!("{}...", line.chars().take(80).collect::<String>())
+            } else {
+                line.to_string()
+            };
             if line.is_empty() || line.starts_with('#') || line.starts_with('u') {
                 continue;
             }
             let v: Vec<f64> =
                 line.split(',').map(|x| x.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| {
-                    format!("{}:{}: expected five numbers u,v,x,y,z, found '{line}'", path.display(), i + 1)
+                    format!("{}:{}: expected five numbers u,v,x,y,z, found '{shown}'", path.display(), i + 1)
                 })?;
             if v.len() != 5 || v.iter().any(|x| !x.is_finite()) {
                 return Err(format!(
-                    "{}:{}: expected five finite numbers u,v,x,y,z, found '{line}'",
+                    "{}:{}: expected five finite numbers u,v,x,y,z, found '{shown}'",
                     path.display(),
                     i + 1
                 ));
@@ -110,6 +117,24 @@ impl PixelPairs {
             return Err(format!("{}: no (pixel, position) rows", path.display()));
         }
         Ok(out)
+    }
+
+    /// Why these pairs cannot teach a mapping, if they cannot: every pixel the same, or every
+    /// position the same (a tracker that lost its marker), so a net fit on them learns a
+    /// constant.
+    pub fn degeneracy(&self) -> Option<String> {
+        let n = self.len();
+        if n < 2 {
+            return Some(format!("only {n} pair"));
+        }
+        let pixels_same = self.pixels.iter().all(|p| p.distance(&self.pixels[0]) < 1e-9);
+        let positions_same = self.positions.iter().all(|p| (p - self.positions[0]).norm() < 1e-9);
+        match (pixels_same, positions_same) {
+            (true, true) => Some(format!("all {n} rows are identical")),
+            (true, false) => Some(format!("all {n} rows have the identical pixel")),
+            (false, true) => Some(format!("all {n} rows have the identical position")),
+            (false, false) => None,
+        }
     }
 
     /// Splits off every `k`-th pair (k >= 2) as a held-out set: (the rest, held out).
@@ -322,7 +347,7 @@ impl MappingNet {
     /// Loads a net saved by [`MappingNet::save`].
     pub fn load(path: &Path) -> Result<Self, String> {
         let meta = path.with_extension("mapping.json");
-        let text = std::fs::read_to_string(&meta).map_err(|e| format!("reading {}: {e}", meta.display()))?;
+        let text = crate::files::read_input(&meta).map_err(|e| format!("reading {}: {e}", meta.display()))?;
         let mut net: MappingNet = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", meta.display()))?;
         let w = MlpWeights::load(path)?;
         let bad = |e: String| format!("{}: {e}", meta.display());

@@ -242,7 +242,7 @@ impl MlpWeights {
     /// Loads weights saved by [`MlpWeights::save`].
     pub fn load(path: &Path) -> Result<Self, String> {
         let cfg_path = path.with_extension("json");
-        let text = std::fs::read_to_string(&cfg_path).map_err(|e| format!("reading {}: {e}", cfg_path.display()))?;
+        let text = crate::files::read_input(&cfg_path).map_err(|e| format!("reading {}: {e}", cfg_path.display()))?;
         let config: MlpConfig = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", cfg_path.display()))?;
         config.validate().map_err(|e| format!("{}: {e}", cfg_path.display()))?;
         let device = super::inference_device();

@@ -219,7 +219,7 @@ impl Policy {
     /// Loads a policy saved by [`Policy::save`].
     pub fn load(path: &Path) -> Result<Self, String> {
         let meta = path.with_extension("policy.json");
-        let text = std::fs::read_to_string(&meta).map_err(|e| format!("reading {}: {e}", meta.display()))?;
+        let text = crate::files::read_input(&meta).map_err(|e| format!("reading {}: {e}", meta.display()))?;
         let mut p: Policy = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", meta.display()))?;
         let w = MlpWeights::load(path)?;
         let bad = |e: String| format!("{}: {e}", meta.display());

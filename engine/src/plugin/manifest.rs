@@ -179,7 +179,8 @@ impl Manifest {
     /// Parses and validates manifest text; `origin` names the file in errors.
     pub fn parse(text: &str, origin: &str) -> Result<Self, PluginError> {
         let bad = |msg: String| PluginError::invalid(origin, "manifest", msg);
-        let f: ManifestFile = toml::from_str(text).map_err(|e| bad(format!("{origin}: {e}")))?;
+        let f: ManifestFile =
+            toml::from_str(text).map_err(|e| bad(format!("{origin}: {}", crate::files::toml_error(text, &e))))?;
         if !valid_name(&f.name) {
             return Err(bad(format!(
                 "{origin}: field `name`: expected lowercase letters, digits and dashes, found \"{}\"",

@@ -222,6 +222,15 @@ impl Plugins {
         Ok(Self { registry, host, grants: opts.grants.clone(), native: opts.native_segmenters.clone() })
     }
 
+    /// Loads every `--native-segmenter` library and returns each one's path and name, so a
+    /// missing or broken library is reported when plugins are listed, not when first used.
+    pub fn native_segmenters(&self) -> Result<Vec<(PathBuf, String)>, PluginError> {
+        self.native
+            .iter()
+            .map(|p| native::NativeSegmenter::load(p).map(|s| (p.clone(), s.name().to_string())))
+            .collect()
+    }
+
     /// The host (its limits).
     pub fn host(&self) -> &PluginHost {
         &self.host

@@ -39,13 +39,28 @@ pub struct PluginEntry {
 }
 
 impl PluginEntry {
-    /// The component bytes.
-    pub fn wasm_bytes(&self) -> Result<Cow<'static, [u8]>, PluginError> {
+    /// The component bytes, refusing more than `max` (a device such as /dev/zero has no size
+    /// to check beforehand).
+    pub fn wasm_bytes(&self, max: usize) -> Result<Cow<'static, [u8]>, PluginError> {
+        use std::io::Read;
         match &self.wasm {
             WasmSource::Static(b) => Ok(Cow::Borrowed(b)),
-            WasmSource::File(p) => std::fs::read(p).map(Cow::Owned).map_err(|e| {
-                PluginError::invalid(&self.manifest.name, "load", format!("cannot read {}: {e}", p.display()))
-            }),
+            WasmSource::File(p) => {
+                let fail = |m: String| PluginError::invalid(&self.manifest.name, "load", m);
+                let f = std::fs::File::open(p).map_err(|e| fail(format!("cannot read {}: {e}", p.display())))?;
+                let mut bytes = Vec::new();
+                f.take(max as u64 + 1)
+                    .read_to_end(&mut bytes)
+                    .map_err(|e| fail(format!("cannot read {}: {e}", p.display())))?;
+                if bytes.len() > max {
+                    return Err(fail(format!(
+                        "{} is larger than {:.1} MiB, the most the engine compiles",
+                        p.display(),
+                        max as f64 / 1048576.0
+                    )));
+                }
+                Ok(Cow::Owned(bytes))
+            }
         }
     }
 
@@ -53,7 +68,7 @@ impl PluginEntry {
     pub fn wasm_size(&self) -> Option<u64> {
         match &self.wasm {
             WasmSource::Static(b) => Some(b.len() as u64),
-            WasmSource::File(p) => std::fs::metadata(p).ok().map(|m| m.len()),
+            WasmSource::File(p) => std::fs::metadata(p).ok().filter(|m| m.is_file()).map(|m| m.len()),
         }
     }
 
@@ -86,7 +101,7 @@ impl PluginEntry {
                 format!("{shown} has no manifest: put {} beside it", wasm.with_extension("toml").display()),
             )
         })?;
-        let text = std::fs::read_to_string(&manifest_path).map_err(|e| {
+        let text = crate::files::read_input(&manifest_path).map_err(|e| {
             PluginError::invalid(&shown, "manifest", format!("cannot read {}: {e}", manifest_path.display()))
         })?;
         let manifest = Manifest::parse(&text, &manifest_path.display().to_string())?;

@@ -173,9 +173,14 @@ impl UrGeometry {
                 continue;
             }
             let q5a = c5.clamp(-1.0, 1.0).acos();
-            for q5 in [q5a, -q5a] {
+            // At the wrist singularity (joints 4 and 6 aligned) joint 6 is free: it takes the
+            // seed's value and joints 2-4 absorb the rest, so a seed that solves the pose is
+            // found again. The two signs of q5 then coincide: one branch, not two.
+            let singular = q5a.sin().abs() < WRIST_SINGULAR_SIN;
+            let q5s: &[f64] = if singular { if c5 > 0.0 { &[0.0] } else { &[PI] } } else { &[q5a, -q5a] };
+            for &q5 in q5s {
                 let s5 = q5.sin();
-                let q6 = if s5.abs() < 1e-10 {
+                let q6 = if singular {
                     q6_free
                 } else {
                     let y = (-r[(0, 1)] * sn1 + r[(1, 1)] * cs1) / s5;
@@ -212,8 +217,28 @@ impl UrGeometry {
         if out.is_empty() {
             return Err(IkError::Unreachable(reason));
         }
-        Ok(out)
+        Ok(dedup_solutions(out))
     }
+}
+
+/// |sin q5| below which the wrist counts as singular. A pose computed by forward kinematics
+/// at q5 = 0 carries round-off of about 1e-16 in cos q5, which acos turns into |sin q5| up to
+/// about 5e-8; dividing the wrist terms by that amplifies noise into an arbitrary q6 and,
+/// through the wrist offset d5, an arbitrary (often unreachable) elbow. 1e-6 is well above
+/// the noise, and snapping such a q5 to 0 moves the tip by less than 1e-7 m, which the
+/// Newton polish removes.
+pub const WRIST_SINGULAR_SIN: f64 = 1e-6;
+
+/// Drops solutions equal (angles wrapped, within 1e-9 rad) to an earlier one.
+pub fn dedup_solutions<Q: AsRef<[f64]>>(solutions: Vec<Q>) -> Vec<Q> {
+    let mut kept: Vec<Q> = Vec::with_capacity(solutions.len());
+    for s in solutions {
+        let same = |k: &Q| k.as_ref().iter().zip(s.as_ref()).all(|(a, b)| wrap(a - b).abs() < 1e-9);
+        if !kept.iter().any(same) {
+            kept.push(s);
+        }
+    }
+    kept
 }
 
 /// Wraps an angle to (-pi, pi].

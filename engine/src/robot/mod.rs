@@ -110,7 +110,7 @@ impl Robot {
             }
         }
         match nearest {
-            Some((_, q)) => Ok(IkSolutions { solutions, nearest: q }),
+            Some((_, q)) => Ok(IkSolutions { solutions: ik::dedup_solutions(solutions), nearest: q }),
             None => {
                 let (i, value) = first_violation.unwrap_or((0, f64::NAN));
                 let lim = limits[i];

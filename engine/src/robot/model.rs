@@ -206,17 +206,65 @@ fn rodrigues(k: &Vector3<f64>, s: f64, c: f64) -> Matrix3<f64> {
     Matrix3::identity() + kx * s + kx * kx * (1.0 - c)
 }
 
-fn convert_shape(g: &urdf_rs::Geometry) -> Option<LinkShape> {
-    match g {
-        urdf_rs::Geometry::Box { size } => Some(LinkShape::Box { size: size.0 }),
-        urdf_rs::Geometry::Cylinder { radius, length } => {
-            Some(LinkShape::Cylinder { radius: *radius, length: *length })
-        }
-        urdf_rs::Geometry::Capsule { radius, length } => Some(LinkShape::Capsule { radius: *radius, length: *length }),
-        urdf_rs::Geometry::Sphere { radius } => Some(LinkShape::Sphere { radius: *radius }),
-        // Meshes are not loaded: the engine only uses primitive collision geometry.
-        urdf_rs::Geometry::Mesh { .. } => None,
+/// The largest length (m) a robot description may use: no arm this engine simulates is
+/// larger, and beyond it a typo (a value in millimetres) is far more likely than a robot.
+pub const MAX_URDF_LENGTH_M: f64 = 50.0;
+
+/// Checks one length of a URDF: finite, positive where it is a size, within
+/// [`MAX_URDF_LENGTH_M`].
+fn check_length(what: &str, value: f64, size: bool) -> Result<(), String> {
+    if !value.is_finite() {
+        return Err(format!("{what} is {value}, expected a finite number"));
     }
+    if size && value <= 0.0 {
+        return Err(format!("{what} is {value}, expected a positive size in metres"));
+    }
+    if value.abs() > MAX_URDF_LENGTH_M {
+        return Err(format!("{what} is {value} m, more than the {MAX_URDF_LENGTH_M} m a robot arm can measure"));
+    }
+    Ok(())
+}
+
+/// Checks a pose (`xyz` in metres, `rpy` in radians) of a URDF element.
+fn check_origin(what: &str, o: &urdf_rs::Pose) -> Result<(), String> {
+    for (axis, v) in ["x", "y", "z"].iter().zip(o.xyz.0) {
+        check_length(&format!("{what} origin {axis}"), v, false)?;
+    }
+    for (axis, v) in ["roll", "pitch", "yaw"].iter().zip(o.rpy.0) {
+        if !v.is_finite() {
+            return Err(format!("{what} origin {axis} is {v}, expected a finite angle"));
+        }
+    }
+    Ok(())
+}
+
+/// A collision shape, checked (`what` names the link for errors); meshes are skipped: the
+/// engine only uses primitive collision geometry.
+fn convert_shape(g: &urdf_rs::Geometry, what: &str) -> Result<Option<LinkShape>, String> {
+    let shape = match g {
+        urdf_rs::Geometry::Box { size } => {
+            for (axis, v) in ["x", "y", "z"].iter().zip(size.0) {
+                check_length(&format!("{what} box size {axis}"), v, true)?;
+            }
+            LinkShape::Box { size: size.0 }
+        }
+        urdf_rs::Geometry::Cylinder { radius, length } => {
+            check_length(&format!("{what} cylinder radius"), *radius, true)?;
+            check_length(&format!("{what} cylinder length"), *length, true)?;
+            LinkShape::Cylinder { radius: *radius, length: *length }
+        }
+        urdf_rs::Geometry::Capsule { radius, length } => {
+            check_length(&format!("{what} capsule radius"), *radius, true)?;
+            check_length(&format!("{what} capsule length"), *length, true)?;
+            LinkShape::Capsule { radius: *radius, length: *length }
+        }
+        urdf_rs::Geometry::Sphere { radius } => {
+            check_length(&format!("{what} sphere radius"), *radius, true)?;
+            LinkShape::Sphere { radius: *radius }
+        }
+        urdf_rs::Geometry::Mesh { .. } => return Ok(None),
+    };
+    Ok(Some(shape))
 }
 
 impl RobotModel {
@@ -228,7 +276,7 @@ impl RobotModel {
 
     /// Reads a URDF file and builds the chain from its root link to `tip`.
     pub fn from_urdf_file(path: &Path, tip: &str) -> Result<Self, ModelError> {
-        let text = std::fs::read_to_string(path)
+        let text = crate::files::read_input(path)
             .map_err(|source| ModelError::Io { path: path.display().to_string(), source })?;
         Self::from_urdf_str(&text, tip, &path.display().to_string())
     }
@@ -277,31 +325,29 @@ impl RobotModel {
         let mut joints = Vec::new();
         let mut links = Vec::new();
         let mut pending = Pose::identity(); // fixed transforms since the last movable joint
-        let link_shapes = |name: &str| -> Vec<(Pose, LinkShape)> {
-            urdf.links
-                .iter()
-                .find(|l| l.name == name)
-                .map(|l| {
-                    l.collision
-                        .iter()
-                        .filter_map(|c| {
-                            convert_shape(&c.geometry).map(|s| (pose_from_xyz_rpy(c.origin.xyz.0, c.origin.rpy.0), s))
-                        })
-                        .collect()
-                })
-                .unwrap_or_default()
+        // Every geometric quantity is checked here, once, so no command meets a negative
+        // radius later (parry3d asserts on them).
+        let link_shapes = |name: &str| -> Result<Vec<(Pose, LinkShape)>, ModelError> {
+            let Some(l) = urdf.links.iter().find(|l| l.name == name) else { return Ok(Vec::new()) };
+            let mut shapes = Vec::new();
+            for (k, c) in l.collision.iter().enumerate() {
+                let what = format!("link '{name}' collision {k}");
+                check_origin(&what, &c.origin).map_err(structure)?;
+                if let Some(s) = convert_shape(&c.geometry, &what).map_err(structure)? {
+                    shapes.push((pose_from_xyz_rpy(c.origin.xyz.0, c.origin.rpy.0), s));
+                }
+            }
+            Ok(shapes)
         };
         links.push(ChainLink {
             name: root.clone(),
             after_joint: None,
             offset: Pose::identity(),
-            shapes: root_link.map(|_| link_shapes(&root)).unwrap_or_default(),
+            shapes: if root_link.is_some() { link_shapes(&root)? } else { Vec::new() },
         });
         for j in &path {
+            check_origin(&format!("joint '{}'", j.name), &j.origin).map_err(structure)?;
             let origin = pose_from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
-            if j.origin.xyz.0.iter().chain(j.origin.rpy.0.iter()).any(|v| !v.is_finite()) {
-                return Err(structure(format!("joint '{}' has a non-finite origin", j.name)));
-            }
             let kind = match j.joint_type {
                 urdf_rs::JointType::Fixed => None,
                 urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => Some(JointKind::Revolute),
@@ -320,7 +366,7 @@ impl RobotModel {
                         name: j.child.link.clone(),
                         after_joint: joints.len().checked_sub(1),
                         offset: pending,
-                        shapes: link_shapes(&j.child.link),
+                        shapes: link_shapes(&j.child.link)?,
                     });
                 }
                 Some(kind) => {
@@ -332,10 +378,14 @@ impl RobotModel {
                     let continuous = matches!(j.joint_type, urdf_rs::JointType::Continuous);
                     let (lower, upper) =
                         if continuous { (f64::NEG_INFINITY, f64::INFINITY) } else { (j.limit.lower, j.limit.upper) };
-                    if lower.partial_cmp(&upper) == Some(std::cmp::Ordering::Greater)
-                        || lower.is_nan()
-                        || upper.is_nan()
-                    {
+                    let finite = lower.is_finite() && upper.is_finite();
+                    if lower.is_nan() || upper.is_nan() || !(continuous || finite) {
+                        return Err(structure(format!(
+                            "joint '{}' has limits lower {lower}, upper {upper}; expected finite numbers",
+                            j.name
+                        )));
+                    }
+                    if lower > upper {
                         return Err(structure(format!("joint '{}' has limits lower {lower} > upper {upper}", j.name)));
                     }
                     let velocity = if j.limit.velocity > 0.0 && j.limit.velocity.is_finite() {
@@ -359,7 +409,7 @@ impl RobotModel {
                         name: j.child.link.clone(),
                         after_joint: Some(joints.len() - 1),
                         offset: Pose::identity(),
-                        shapes: link_shapes(&j.child.link),
+                        shapes: link_shapes(&j.child.link)?,
                     });
                 }
             }

@@ -133,6 +133,61 @@ fn closed_form_ik_round_trips_ten_thousand_poses() {
 }
 
 #[test]
+fn ik_at_and_near_the_wrist_singularity_round_trips() {
+    // q5 = 0 or pi (joints 4 and 6 aligned) and a hair away from it: FK round-off there once
+    // made the closed form pick an arbitrary q6 and report reachable poses unreachable.
+    let robot = Robot::ur10();
+    let mut rng = Rng::new(7);
+    let mut cases = 0;
+    for q5 in [0.0, PI, -PI, 1e-12, 1e-9, 3e-8, 1e-7, 1e-6, 1e-5, PI - 1e-8, -1e-7] {
+        for _ in 0..120 {
+            let mut q = random_q(&mut rng);
+            q[4] = q5;
+            let target = robot.model.fk(&q);
+            let sols = robot.ik_tool0_all(&target, &q).unwrap_or_else(|e| panic!("q {q:?}: {e}"));
+            for s in sols.solutions.iter().chain(std::iter::once(&sols.nearest)) {
+                let (pe, re) = errors(&robot.model.fk(s), &target);
+                assert!(pe < 1e-9 && re < 1e-9, "q {q:?} sol {s:?}: {pe:e} m {re:e} rad");
+            }
+            // The seed solves the pose, so it is the nearest solution (to 1e-5: a random seed
+            // may also sit near the elbow singularity, where 1e-6 rad moves the tip by 1e-10 m).
+            let off = sols.nearest.iter().zip(&q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(off < 1e-5, "q5 {q5:e}: nearest {:?} is {off:e} from the seed {q:?}", sols.nearest);
+            // No solution is listed twice.
+            for (i, a) in sols.solutions.iter().enumerate() {
+                for b in &sols.solutions[..i] {
+                    let d = a.iter().zip(b).map(|(x, y)| ik::wrap(x - y).abs()).fold(0.0, f64::max);
+                    assert!(d > 1e-9, "q5 {q5:e}: {a:?} listed twice");
+                }
+            }
+            cases += 1;
+        }
+    }
+    assert_eq!(cases, 11 * 120);
+    // The upright configuration is singular and lists each distinct solution once.
+    let upright = robot.model.fk(&[0.0; 6]);
+    let sols = robot.ik_tool0_all(&upright, &[0.0; 6]).unwrap();
+    assert!(sols.solutions.len() <= 4, "{:?}", sols.solutions);
+}
+
+#[test]
+fn urdf_geometry_is_checked_when_loaded() {
+    let ur10 = crate::robot::model::UR10_URDF;
+    let first = ur10.find("<cylinder").expect("the UR10 has cylinders");
+    let end = first + ur10[first..].find("/>").unwrap();
+    for (bad, fragment) in [
+        ("<cylinder radius=\"-0.1\" length=\"0.2\"", "cylinder radius is -0.1"),
+        ("<cylinder radius=\"NaN\" length=\"0.2\"", "cylinder radius is NaN"),
+        ("<cylinder radius=\"0.1\" length=\"0\"", "cylinder length is 0"),
+        ("<cylinder radius=\"0.1\" length=\"900\"", "more than the 50 m"),
+    ] {
+        let text = format!("{}{bad}{}", &ur10[..first], &ur10[end..]);
+        let e = RobotModel::from_urdf_str(&text, "tool0", "bad.urdf").unwrap_err().to_string();
+        assert!(e.contains("bad.urdf") && e.contains(fragment) && e.contains("link '"), "{e}");
+    }
+}
+
+#[test]
 fn unreachable_and_bad_poses_give_reasons_not_nan() {
     let robot = Robot::ur10();
     let far = Pose::translation(3.0, 0.0, 0.5);

@@ -79,7 +79,8 @@ struct DrawingFile {
     format: String,
     version: u32,
     image: ImageRef,
-    stroke: Vec<[f64; 2]>,
+    // Read as lists of any length so a point with three numbers is reported by index.
+    stroke: Vec<Vec<f64>>,
     #[serde(default)]
     rotations: Vec<RotationKeyframe>,
     #[serde(default)]
@@ -195,6 +196,13 @@ impl Drawing {
                 message: format!("this engine reads version {VERSION}, found {}", f.version),
             });
         }
+        if let Some((i, p)) = f.stroke.iter().enumerate().find(|(_, p)| p.len() != 2) {
+            return Err(DrawingError::Invalid {
+                origin: origin.into(),
+                field: format!("stroke[{i}]"),
+                message: format!("expected a point [u, v] of 2 numbers, found {} numbers {p:?}", p.len()),
+            });
+        }
         let mut d = Self {
             image: f.image,
             stroke: f.stroke.iter().map(|p| Pixel::new(p[0], p[1])).collect(),
@@ -210,7 +218,7 @@ impl Drawing {
     /// Reads a drawing file.
     pub fn load(path: &Path) -> Result<Self, DrawingError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path)
+        let text = crate::files::read_input(path)
             .map_err(|e| DrawingError::Parse { origin: origin.clone(), message: e.to_string() })?;
         Self::from_json(&text, &origin)
     }
@@ -221,7 +229,7 @@ impl Drawing {
             format: FORMAT.into(),
             version: VERSION,
             image: self.image.clone(),
-            stroke: self.stroke.iter().map(|p| [p.u, p.v]).collect(),
+            stroke: self.stroke.iter().map(|p| vec![p.u, p.v]).collect(),
             rotations: self.rotations.clone(),
             gripper: self.gripper.clone(),
         };

@@ -64,8 +64,9 @@ fn camera_bad_input() {
     let r = l2d2(&["camera", "project", "--scene", &scene(), "--points", "0,0.62"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(r.stderr.contains("--points point 1: expected 3"), "{}", r.stderr);
+    // A bad name on the command line is usage (exit 2), in every command.
     let r = l2d2(&["camera", "project", "--scene", &scene(), "--camera", "moon", "--points", "0,0,0"]);
-    assert_eq!(r.code, 1);
+    assert_eq!(r.code, 2);
     assert!(r.stderr.contains("--camera") && r.stderr.contains("moon"), "{}", r.stderr);
     let r = l2d2(&["camera", "place", "--scene", "no/such/scene.toml"]);
     assert_eq!(r.code, 1);

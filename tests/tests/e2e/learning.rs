@@ -188,7 +188,7 @@ fn reproduce_refuses_bad_settings_before_any_work() {
         (vec!["--ensemble", "0"], "--ensemble must be within 1..=64, found 0"),
         (vec!["--train-seeds", "0"], "--train-seeds must be within 1..=100, found 0"),
         (vec!["--threads", "0"], "--threads must be within 1..=64, found 0"),
-        (vec!["--camera", "nowhere"], "no candidate named 'nowhere' (candidates: "),
+        (vec!["--camera", "nowhere"], "--camera: no camera 'nowhere' in scene"),
         (
             vec!["--methods", "teleop,nope"],
             "--methods: no method named 'nope' (methods: L2D2, Teleop, L2D2-D, Teleop-min, L2D2-S)",

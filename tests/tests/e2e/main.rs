@@ -1,5 +1,6 @@
 //! End-to-end tests: the `l2d2` binary as a user runs it.
 
+mod bad_inputs;
 mod camera;
 mod kinematics;
 mod learning;

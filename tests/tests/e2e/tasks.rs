@@ -52,7 +52,7 @@ fn render_writes_an_image_of_the_camera_size() {
     let blue = img.pixels().filter(|p| p[2] > 150 && p[0] < 80 && p[1] < 110).count();
     assert!(blue > 300, "{blue} blue pixels");
     let r = l2d2(&["render", "--task", "no-such-task", "-o", out.to_str().unwrap()]);
-    assert_eq!(r.code, 1);
+    assert_eq!(r.code, 2);
     assert!(r.stderr.contains("no task plugin named 'no-such-task'"), "{}", r.stderr);
 }
 

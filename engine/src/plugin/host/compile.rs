@@ -30,7 +30,7 @@ impl PluginHost {
                 ),
             ));
         }
-        let bytes = entry.wasm_bytes()?;
+        let bytes = entry.wasm_bytes(max)?;
         if bytes.len() < 8 || &bytes[0..4] != b"\0asm" {
             return Err(PluginError::invalid(name, "load", format!("{} is not a WebAssembly file", entry.origin())));
         }

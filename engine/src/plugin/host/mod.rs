@@ -752,7 +752,7 @@ pub mod probe {
 
     /// Compiles a plugin's component from scratch (no memory or disk cache).
     pub fn compile(host: &PluginHost, entry: &PluginEntry) -> Result<Compiled, PluginError> {
-        let bytes = entry.wasm_bytes()?;
+        let bytes = entry.wasm_bytes(host.shared.config.max_component_bytes)?;
         Component::new(&host.shared.engine, &bytes[..]).map(Compiled).map_err(|e| host_error("compile", e))
     }
 

@@ -1,0 +1,124 @@
+use super::*;
+
+fn temp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("l2d2-files-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn a_regular_file_is_replaced_and_no_temporary_stays() {
+    let d = temp("regular");
+    let f = d.join("a.txt");
+    write_atomic(&f, b"one").unwrap();
+    write_atomic(&f, b"two").unwrap();
+    assert_eq!(std::fs::read(&f).unwrap(), b"two");
+    assert_eq!(std::fs::read_dir(&d).unwrap().count(), 1);
+}
+
+#[cfg(unix)]
+#[test]
+fn a_symlink_stays_a_link_and_its_target_is_written() {
+    let d = temp("link");
+    let target = d.join("real.txt");
+    std::fs::write(&target, b"old").unwrap();
+    let link = d.join("link.txt");
+    std::os::unix::fs::symlink("real.txt", &link).unwrap();
+    write_atomic(&link, b"new").unwrap();
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+    assert_eq!(std::fs::read(&target).unwrap(), b"new");
+    // A dangling link creates its target.
+    let dangling = d.join("dangling.txt");
+    std::os::unix::fs::symlink(d.join("made.txt"), &dangling).unwrap();
+    write_atomic(&dangling, b"made").unwrap();
+    assert_eq!(std::fs::read(d.join("made.txt")).unwrap(), b"made");
+    assert!(std::fs::symlink_metadata(&dangling).unwrap().file_type().is_symlink());
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn devices_are_written_straight_and_a_full_one_is_an_error() {
+    use std::os::unix::fs::FileTypeExt;
+    write_atomic(Path::new("/dev/null"), b"gone").unwrap();
+    assert!(std::fs::metadata("/dev/null").unwrap().file_type().is_char_device());
+    let e = write_atomic(Path::new("/dev/full"), b"no room").unwrap_err();
+    assert_eq!(e.raw_os_error(), Some(libc::ENOSPC), "{e}");
+    assert!(std::fs::metadata("/dev/full").unwrap().file_type().is_char_device());
+    assert_eq!(output_target(Path::new("-")).unwrap(), OutputTarget::Stdout);
+}
+
+#[test]
+fn folders_and_files_in_the_way_are_named() {
+    let d = temp("way");
+    let e = write_atomic(&d, b"x").unwrap_err();
+    assert!(e.to_string().contains("is a folder, not a file"), "{e}");
+    let file = d.join("plain");
+    std::fs::write(&file, b"x").unwrap();
+    let e = write_atomic(&file.join("sub").join("out.png"), b"x").unwrap_err();
+    assert_eq!(e.to_string(), format!("{} is a file, not a folder", file.display()));
+    let e = OutputFolder::begin(&file).unwrap_err();
+    assert!(e.to_string().contains("is a file, not a folder"), "{e}");
+}
+
+#[test]
+fn stale_temporaries_of_dead_runs_are_swept_and_live_ones_kept() {
+    let d = temp("sweep");
+    // No process has an id this large (Linux caps ids at 2^22).
+    let dead = d.join(".report.json.tmp-999999999-3");
+    let live = d.join(format!(".report.md.tmp-{}-0", std::process::id()));
+    let user = d.join(".hidden.tmp-notes");
+    for f in [&dead, &live, &user] {
+        std::fs::write(f, b"x").unwrap();
+    }
+    std::fs::create_dir(d.join(".out.staging-999999999-0")).unwrap();
+    std::fs::write(d.join(".out.staging-999999999-0").join("report.json"), b"{}").unwrap();
+    assert_eq!(sweep_stale_temporaries(&d), 2);
+    assert!(!dead.exists() && live.exists() && user.exists());
+    assert!(!d.join(".out.staging-999999999-0").exists());
+}
+
+#[test]
+fn a_report_folder_is_replaced_as_a_whole_and_keeps_the_users_files() {
+    let d = temp("set");
+    let out = d.join("out");
+    std::fs::create_dir_all(out.join("checkpoints")).unwrap();
+    std::fs::write(out.join("report.json"), b"old").unwrap();
+    std::fs::write(out.join("report.md"), b"old").unwrap();
+    std::fs::write(out.join("checkpoints").join("p.bpk"), b"old").unwrap();
+    std::fs::write(out.join("notes.txt"), b"mine").unwrap();
+
+    // A failed run leaves the old set as it was, and nothing beside it.
+    {
+        let set = OutputFolder::begin(&out).unwrap();
+        write_atomic(&set.path().join("report.json"), b"half").unwrap();
+    }
+    assert_eq!(std::fs::read(out.join("report.json")).unwrap(), b"old");
+    assert_eq!(std::fs::read_dir(&d).unwrap().count(), 1);
+
+    let set = OutputFolder::begin(&out).unwrap();
+    write_atomic(&set.path().join("report.json"), b"new").unwrap();
+    set.commit().unwrap();
+    assert_eq!(std::fs::read(out.join("report.json")).unwrap(), b"new");
+    assert!(!out.join("report.md").exists(), "an old run's file survived into the new set");
+    assert!(!out.join("checkpoints").exists());
+    assert_eq!(std::fs::read(out.join("notes.txt")).unwrap(), b"mine");
+    assert_eq!(std::fs::read_dir(&d).unwrap().count(), 1);
+
+    // A failed first run creates no folder.
+    let fresh = d.join("fresh");
+    drop(OutputFolder::begin(&fresh).unwrap());
+    assert!(!fresh.exists());
+}
+
+#[test]
+fn inputs_are_capped_and_a_byte_order_mark_is_dropped() {
+    let d = temp("read");
+    let f = d.join("bom.csv");
+    std::fs::write(&f, "\u{feff}u,v\n").unwrap();
+    assert_eq!(read_capped(&f, 100).unwrap(), "u,v\n");
+    assert!(read_capped(&f, 3).unwrap_err().to_string().contains("larger than"));
+    assert_eq!(read_capped(&d, 100).unwrap_err().to_string(), "is a folder, not a file");
+    #[cfg(unix)]
+    assert!(read_capped(Path::new("/dev/zero"), 1 << 20).unwrap_err().to_string().contains("larger than 1 MiB"));
+}
