@@ -42,6 +42,14 @@ pub fn output_target(path: &Path) -> std::io::Result<OutputTarget> {
     if is_stdout(path) {
         return Ok(OutputTarget::Stdout);
     }
+    // Following links, a device or pipe is written where it is: /dev/stdout leads through
+    // /proc/self/fd/1 to a target such as "pipe:[1234]" that is no path at all.
+    if let Ok(meta) = std::fs::metadata(path)
+        && !meta.is_file()
+        && !meta.is_dir()
+    {
+        return Ok(OutputTarget::Stream(path.to_path_buf()));
+    }
     let mut current = path.to_path_buf();
     // A chain of links longer than the kernel's own limit is a loop.
     for _ in 0..40 {

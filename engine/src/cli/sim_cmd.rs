@@ -192,8 +192,12 @@ pub fn render(a: RenderArgs, pa: &PluginArgs) -> CliResult {
         a.task,
         a.seed
     );
-    // With `-o -` the image itself is on stdout.
-    if crate::files::is_stdout(&a.output) {
+    // Written to stdout (`-`, /dev/stdout) or a device, the image may be on stdout itself.
+    let streamed = matches!(
+        crate::files::output_target(&a.output),
+        Ok(crate::files::OutputTarget::Stdout | crate::files::OutputTarget::Stream(_))
+    );
+    if streamed {
         eprintln!("{note}")
     } else {
         println!("{note}")

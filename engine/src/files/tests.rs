@@ -46,6 +46,10 @@ fn devices_are_written_straight_and_a_full_one_is_an_error() {
     assert_eq!(e.raw_os_error(), Some(libc::ENOSPC), "{e}");
     assert!(std::fs::metadata("/dev/full").unwrap().file_type().is_char_device());
     assert_eq!(output_target(Path::new("-")).unwrap(), OutputTarget::Stdout);
+    // /dev/stdout is a link through /proc to the process's own output, whatever that is.
+    if let Ok(OutputTarget::File(f)) = output_target(Path::new("/dev/stdout")) {
+        assert!(f.is_file(), "stdout resolved to {}, which is not the file it writes", f.display());
+    }
 }
 
 #[test]
