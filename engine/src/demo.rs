@@ -123,6 +123,10 @@ pub struct RowOptions {
     pub perturbation_m: f64,
     /// Perturbed copies of each row.
     pub perturbed_copies: usize,
+    /// Grasp-offset copies of each row taken with the gripper closed.
+    pub grasp_copies: usize,
+    /// Largest grasp offset of those copies, m.
+    pub grasp_offset_m: f64,
     /// Seed of the perturbations.
     pub seed: u64,
 }
@@ -130,7 +134,7 @@ pub struct RowOptions {
 impl RowOptions {
     /// The paper's rows: the next state's difference, no perturbed copies.
     pub fn next_state() -> Self {
-        Self { lookahead: 1, perturbation_m: 0.0, perturbed_copies: 0, seed: 0 }
+        Self { lookahead: 1, perturbation_m: 0.0, perturbed_copies: 0, grasp_copies: 0, grasp_offset_m: 0.0, seed: 0 }
     }
 }
 
@@ -162,6 +166,13 @@ impl Rows {
     /// the TCP by Gaussian noise and aims the motion back at the same target (the teacher's
     /// correction, as in DART), while its gripper weight is 0: nobody demonstrated the
     /// gripper there, and labels smeared around a grasp point make the gripper close early.
+    /// Why grasp-offset copies: a grasp closes a little early or late, so the held object
+    /// hangs some way below the TCP instead of at it; a policy that only ever saw it at the
+    /// TCP judges the release by the TCP's height and, holding it lower, presses it onto the
+    /// surface and never lets go. Each row with the gripper closed gets copies whose TCP is
+    /// higher by up to `grasp_offset_m` over the same objects, with the same action and
+    /// gripper command: the whole carry as it would be with the object held that much lower,
+    /// so the release is read from where the object is.
     pub fn push(&mut self, d: &Demonstration, image: ImageSize, opts: &RowOptions) {
         let mut f = Vec::new();
         let mut memory = EpisodeMemory::default();
@@ -190,6 +201,14 @@ impl Rows {
                     back[j] -= e[j] as f32;
                 }
                 self.add(&f, &back, 0.0);
+            }
+            if a.closed {
+                for _ in 0..opts.grasp_copies {
+                    let up = nalgebra::Vector3::new(0.0, 0.0, rng.range(0.0, opts.grasp_offset_m));
+                    let held_lower = DemoState { tcp: a.tcp + up, ..a.clone() };
+                    features(&held_lower, &memory, image, &mut f);
+                    self.add(&f, &target, 1.0);
+                }
             }
         }
         if let Some(last) = d.states.last() {
@@ -242,6 +261,29 @@ mod tests {
     const IMAGE: ImageSize = ImageSize { width: 1080.0, height: 810.0 };
 
     #[test]
+    fn grasp_copies_hold_the_object_lower_under_the_tcp() {
+        let opts =
+            RowOptions { lookahead: 2, grasp_copies: 3, grasp_offset_m: 0.03, seed: 5, ..RowOptions::next_state() };
+        let plain = Rows::of(&[demo()], IMAGE, &RowOptions { grasp_copies: 0, ..opts });
+        let rows = Rows::of(&[demo()], IMAGE, &opts);
+        // States 6, 7 and 8 have the gripper closed (state 9 is the last): 3 copies each.
+        assert_eq!(rows.rows, plain.rows + 9);
+        let width = rows.inputs.len() / rows.rows;
+        let (row, copy) =
+            (|r: usize| &rows.inputs[r * width..(r + 1) * width], |r: usize| &rows.targets[r * 7..r * 7 + 7]);
+        // Row 6 is state 6; rows 7-9 its copies: TCP higher by 0-3 cm, same objects, same action.
+        for c in 7..10 {
+            let up = row(c)[2] - row(6)[2];
+            assert!((0.0..=0.03).contains(&up) && up > 0.0, "copy raised {up}");
+            assert_eq!(&row(c)[..2], &row(6)[..2]);
+            assert_eq!(&row(c)[10..13], &row(6)[10..13], "object positions stay");
+            assert!((row(c)[15] - (row(6)[15] - up)).abs() < 1e-6, "the object sits lower relative to the TCP");
+            assert_eq!(copy(c), copy(6));
+            assert_eq!(rows.gripper_weights[c], 1.0);
+        }
+    }
+
+    #[test]
     fn targets_look_ahead_and_stop_at_the_last_state() {
         let opts = RowOptions { lookahead: 3, ..RowOptions::next_state() };
         let r = Rows::of(&[demo()], IMAGE, &opts);
@@ -263,7 +305,8 @@ mod tests {
 
     #[test]
     fn perturbed_copies_aim_back_at_the_same_target_and_do_not_teach_the_gripper() {
-        let opts = RowOptions { lookahead: 2, perturbation_m: 0.01, perturbed_copies: 2, seed: 7 };
+        let opts =
+            RowOptions { lookahead: 2, perturbation_m: 0.01, perturbed_copies: 2, seed: 7, ..RowOptions::next_state() };
         let r = Rows::of(&[demo()], IMAGE, &opts);
         assert_eq!(r.rows, 9 * 3 + ZERO_ACTION_ROWS);
         let width = r.inputs.len() / r.rows;

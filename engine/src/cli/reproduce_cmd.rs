@@ -69,6 +69,10 @@ pub struct ReproduceArgs {
     /// turns them off).
     #[arg(long, value_name = "N")]
     perturbed_copies: Option<usize>,
+    /// Grasp-offset copies of each training row with the gripper closed: the carry as if the
+    /// object hung up to 3 cm lower under the TCP (default 0; 2 lifts a stacking task).
+    #[arg(long, value_name = "N")]
+    grasp_copies: Option<usize>,
     /// Standard deviation of those perturbations, m (default 0.008).
     #[arg(long, value_name = "M")]
     perturbation: Option<f64>,
@@ -167,6 +171,9 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     }
     if let Some(n) = a.perturbed_copies {
         cfg.policy.perturbed_copies = n;
+    }
+    if let Some(n) = a.grasp_copies {
+        cfg.policy.grasp_copies = n;
     }
     if let Some(m) = a.perturbation {
         cfg.policy.perturbation_m = m;

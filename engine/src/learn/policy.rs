@@ -39,6 +39,12 @@ pub struct PolicyConfig {
     /// Perturbed copies of each training row.
     #[serde(default)]
     pub perturbed_copies: usize,
+    /// Grasp-offset copies of each row with the gripper closed (see [`Rows::push`]).
+    #[serde(default)]
+    pub grasp_copies: usize,
+    /// Largest grasp offset of those copies, m.
+    #[serde(default)]
+    pub grasp_offset_m: f64,
 }
 
 fn one() -> usize {
@@ -57,6 +63,10 @@ impl Default for PolicyConfig {
             lookahead: 5,
             perturbation_m: 0.008,
             perturbed_copies: 2,
+            // Off by default: measured, they help a stacking task but not the built-in five
+            // (README, "The learner").
+            grasp_copies: 0,
+            grasp_offset_m: 0.03,
         }
     }
 }
@@ -101,6 +111,8 @@ impl PolicyConfig {
             lookahead: self.lookahead.max(1),
             perturbation_m: self.perturbation_m,
             perturbed_copies: self.perturbed_copies,
+            grasp_copies: self.grasp_copies,
+            grasp_offset_m: self.grasp_offset_m,
             seed,
         }
     }
@@ -112,6 +124,12 @@ impl PolicyConfig {
         }
         if !(0.0..=0.1).contains(&self.perturbation_m) {
             return Err(format!("policy perturbation must be within 0..=0.1 m, found {}", self.perturbation_m));
+        }
+        if self.grasp_copies > 16 || !(0.0..=0.1).contains(&self.grasp_offset_m) {
+            return Err(format!(
+                "policy grasp copies must be at most 16 and their offset within 0..=0.1 m, found {} and {}",
+                self.grasp_copies, self.grasp_offset_m
+            ));
         }
         if self.perturbed_copies > 16 {
             return Err(format!("policy perturbed copies must be at most 16, found {}", self.perturbed_copies));
