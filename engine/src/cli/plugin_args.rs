@@ -31,6 +31,10 @@ pub struct PluginArgs {
     /// Memory cap of one plugin instance, MiB.
     #[arg(long, value_name = "MIB", default_value_t = 64, global = true)]
     pub plugin_memory_mib: usize,
+    /// Memory cap of all plugin instances together, MiB (a task that lists many rules cannot
+    /// make the engine hold one cap per rule).
+    #[arg(long, value_name = "MIB", default_value_t = 512, global = true)]
+    pub plugin_total_memory_mib: usize,
     /// Time one plugin instance may spend in all its calls together, seconds (a plugin that
     /// stays just under the per-call deadline cannot make a command run for hours).
     #[arg(long, value_name = "S", default_value_t = 600, global = true)]
@@ -46,6 +50,12 @@ impl PluginArgs {
         if self.plugin_memory_mib == 0 || self.plugin_memory_mib > 4096 {
             return Err(CliError::usage("--plugin-memory-mib must be within 1..=4096"));
         }
+        if self.plugin_total_memory_mib < self.plugin_memory_mib || self.plugin_total_memory_mib > 65536 {
+            return Err(CliError::usage(format!(
+                "--plugin-total-memory-mib must be within --plugin-memory-mib ({})..=65536, found {}",
+                self.plugin_memory_mib, self.plugin_total_memory_mib
+            )));
+        }
         if self.plugin_budget_s == 0 || self.plugin_budget_s > 1_000_000 {
             return Err(CliError::usage("--plugin-budget-s must be within 1..=1000000"));
         }
@@ -55,6 +65,7 @@ impl PluginArgs {
             sandbox: Some(SandboxConfig {
                 timeout: Duration::from_millis(self.plugin_timeout_ms),
                 memory_bytes: self.plugin_memory_mib << 20,
+                total_memory_bytes: self.plugin_total_memory_mib << 20,
                 instance_budget: Duration::from_secs(self.plugin_budget_s),
                 ..SandboxConfig::default()
             }),

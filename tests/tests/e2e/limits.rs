@@ -178,3 +178,41 @@ fn a_granted_folder_must_be_a_real_folder_inside_the_plugins_own() {
     std::fs::create_dir(dir.join("weights")).unwrap();
     assert!(load().is_ok());
 }
+
+#[test]
+fn all_plugin_instances_together_stay_within_the_hosts_memory_cap() {
+    let dir = temp_dir("memory-pool");
+    install_fixture(&dir, "alloc-unbounded");
+    // Each instance may grow to 64 MiB, all of them together to 40 MiB.
+    let sandbox = l2d2::plugin::SandboxConfig {
+        memory_bytes: 64 << 20,
+        total_memory_bytes: 40 << 20,
+        ..l2d2::plugin::SandboxConfig::default()
+    };
+    let plugins = Plugins::new(&PluginsOptions {
+        discovery: DiscoveryOptions { dirs: vec![dir.clone()], use_env: false, overrides: vec![] },
+        grants: Grants::default(),
+        sandbox: Some(sandbox),
+        native_segmenters: vec![],
+    })
+    .unwrap();
+    let scene = Scene::builtin_default();
+    let ctx = Arc::new(l2d2::plugin::HostContext::of_scene(&scene));
+    let cell = scene.workcell();
+    // An honest instance stays loaded while the hostile ones run.
+    let honest = plugins.task("lift", ctx.clone()).unwrap();
+    let before = plugins.host().memory_in_use();
+    assert!(before > 0 && before < 8 << 20, "one small instance holds {before} bytes");
+    for round in 0..3 {
+        let mut hog = plugins.task("fixture-alloc-unbounded", ctx.clone()).unwrap();
+        let e = hog.sample_scene(1, &cell).unwrap_err();
+        assert_eq!(e.kind, PluginErrorKind::OutOfMemory, "round {round}: {e}");
+        assert!(e.message.contains("all plugin instances together held"), "round {round}: {e}");
+        assert!(plugins.host().memory_in_use() <= 40 << 20);
+        drop(hog);
+        // What the hog held is back in the pool, so the next round meets the same limit.
+        assert_eq!(plugins.host().memory_in_use(), before, "round {round}");
+    }
+    drop(honest);
+    assert_eq!(plugins.host().memory_in_use(), 0);
+}

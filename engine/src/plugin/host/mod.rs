@@ -33,6 +33,9 @@ pub struct SandboxConfig {
     pub timeout: Duration,
     /// Largest linear memory of one instance.
     pub memory_bytes: usize,
+    /// Largest linear memory of all live instances of this host together: a task that lists
+    /// 16 rules, each within its own cap, cannot make the engine hold 16 caps' worth.
+    pub total_memory_bytes: usize,
     /// Fuel per call, for deterministic limits in tests (`None`: no fuel metering).
     pub fuel: Option<u64>,
     /// Bytes of stdout, of stderr and of `log` lines kept per call (the rest is dropped and counted).
@@ -53,6 +56,7 @@ impl Default for SandboxConfig {
         Self {
             timeout: Duration::from_millis(1500),
             memory_bytes: 64 << 20,
+            total_memory_bytes: 512 << 20,
             fuel: None,
             output_cap_bytes: 64 << 10,
             cache_dir: default_cache_dir(),
@@ -128,25 +132,57 @@ impl Grants {
     }
 }
 
-/// Tracks memory growth against the cap and remembers a refusal, so the trap that follows is
-/// reported as out-of-memory.
+/// A refused memory growth: how large the instance asked to be, and, when the cap of all
+/// instances together refused it, how much they held then.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Refusal {
+    desired: usize,
+    pool_in_use: Option<usize>,
+}
+
+/// Tracks memory growth against the instance's cap and the host's cap for all instances
+/// together, and remembers a refusal, so the trap that follows is reported as out-of-memory.
+/// What the instance holds goes back to the pool when its store is dropped.
 #[derive(Debug)]
 pub(crate) struct MemoryLimiter {
     max_bytes: usize,
-    pub(crate) refused: Option<usize>,
+    pool: Arc<std::sync::atomic::AtomicUsize>,
+    pool_max: usize,
+    held: usize,
+    pub(crate) refused: Option<Refusal>,
 }
 
 impl ResourceLimiter for MemoryLimiter {
-    fn memory_growing(&mut self, _current: usize, desired: usize, _maximum: Option<usize>) -> wasmtime::Result<bool> {
+    fn memory_growing(&mut self, current: usize, desired: usize, _maximum: Option<usize>) -> wasmtime::Result<bool> {
+        use std::sync::atomic::Ordering;
         if desired > self.max_bytes {
-            self.refused = Some(desired);
+            self.refused = Some(Refusal { desired, pool_in_use: None });
             return Ok(false);
         }
-        Ok(true)
+        let more = desired.saturating_sub(current);
+        let grown = self.pool.fetch_update(Ordering::SeqCst, Ordering::SeqCst, |used| {
+            (used.saturating_add(more) <= self.pool_max).then_some(used + more)
+        });
+        match grown {
+            Ok(_) => {
+                self.held += more;
+                Ok(true)
+            }
+            Err(used) => {
+                self.refused = Some(Refusal { desired, pool_in_use: Some(used) });
+                Ok(false)
+            }
+        }
     }
 
     fn table_growing(&mut self, _current: usize, desired: usize, _maximum: Option<usize>) -> wasmtime::Result<bool> {
         Ok(desired <= 1_000_000)
+    }
+}
+
+impl Drop for MemoryLimiter {
+    fn drop(&mut self) {
+        self.pool.fetch_sub(self.held, std::sync::atomic::Ordering::SeqCst);
     }
 }
 
@@ -308,6 +344,8 @@ struct Shared {
     linkers: HashMap<PluginKind, Linker<HostState>>,
     config: SandboxConfig,
     memo: Mutex<HashMap<String, (Component, InterfaceVersion)>>,
+    /// Linear memory all live instances hold, bytes (see `SandboxConfig::total_memory_bytes`).
+    memory_pool: Arc<std::sync::atomic::AtomicUsize>,
 }
 
 /// The plugin host. Cheap to clone; one per process is enough.
@@ -389,7 +427,20 @@ impl PluginHost {
                 }
             })
             .map_err(|e| host_error("start", e))?;
-        Ok(Self { shared: Arc::new(Shared { engine, linkers, config, memo: Mutex::new(HashMap::new()) }) })
+        Ok(Self {
+            shared: Arc::new(Shared {
+                engine,
+                linkers,
+                config,
+                memo: Mutex::new(HashMap::new()),
+                memory_pool: Arc::new(std::sync::atomic::AtomicUsize::new(0)),
+            }),
+        })
+    }
+
+    /// Linear memory all live plugin instances of this host hold together, bytes.
+    pub fn memory_in_use(&self) -> usize {
+        self.shared.memory_pool.load(std::sync::atomic::Ordering::SeqCst)
     }
 
     /// The limits in force.
@@ -486,7 +537,13 @@ impl PluginHost {
         let state = HostState {
             wasi: b.build(),
             table: ResourceTable::new(),
-            limiter: MemoryLimiter { max_bytes: cfg.memory_bytes, refused: None },
+            limiter: MemoryLimiter {
+                max_bytes: cfg.memory_bytes,
+                pool: self.shared.memory_pool.clone(),
+                pool_max: cfg.total_memory_bytes,
+                held: 0,
+                refused: None,
+            },
             stdout,
             stderr,
             last_stderr: String::new(),
@@ -530,16 +587,21 @@ impl PluginHost {
         if stderr.contains("panicked at") {
             return PluginError::new(PluginErrorKind::Panic, plugin, call, panic_message(&stderr));
         }
-        if let Some(bytes) = refused {
+        if let Some(r) = refused {
+            let mib = |b: usize| b as f64 / 1048576.0;
+            let why = match r.pool_in_use {
+                None => format!("over the {:.1} MiB cap of one instance", mib(self.shared.config.memory_bytes)),
+                Some(used) => format!(
+                    "while all plugin instances together held {:.1} MiB of the {:.1} MiB they may hold",
+                    mib(used),
+                    mib(self.shared.config.total_memory_bytes)
+                ),
+            };
             return PluginError::new(
                 PluginErrorKind::OutOfMemory,
                 plugin,
                 call,
-                format!(
-                    "tried to grow its memory to {:.1} MiB, over the {:.1} MiB cap",
-                    bytes as f64 / 1048576.0,
-                    self.shared.config.memory_bytes as f64 / 1048576.0
-                ),
+                format!("tried to grow its memory to {:.1} MiB, {why}", mib(r.desired)),
             );
         }
         match err.downcast_ref::<Trap>() {
