@@ -273,6 +273,67 @@ fn tests_markdown(r: &Report, s: &mut String) {
     let _ = writeln!(s);
 }
 
+/// The tasks the paper's short-horizon experiment ran, with its finding for L2D2 against
+/// each other method.
+fn paper_finding(task: &str, method: &str) -> Option<&'static str> {
+    match (task, method) {
+        ("lift" | "push", "Teleop") => Some("as good"),
+        ("lift" | "push", "L2D2-D") => Some("better"),
+        ("lift", "Teleop-min") => Some("better"),
+        ("push", "Teleop-min") => Some("as good or better"),
+        _ => None,
+    }
+}
+
+/// L2D2 against every other method on every task, with the paper's finding where the paper
+/// ran that task; written for whatever tasks and methods the run had.
+fn comparison_markdown(r: &Report, s: &mut String) {
+    let c = &r.config;
+    let _ = writeln!(s, "## What the paper found, and what this run shows\n");
+    let with_l2d2: Vec<&String> =
+        c.tasks.iter().filter(|t| r.results.iter().any(|x| &x.task == *t && x.method == "L2D2")).collect();
+    if with_l2d2.is_empty() {
+        let methods: Vec<&str> = c.methods.iter().map(|m| m.label()).collect();
+        let _ = writeln!(
+            s,
+            "This run has no L2D2 rows (methods: {}), so there is no comparison with the paper's method; the table above \
+             is the result.\n",
+            methods.join(", ")
+        );
+        return;
+    }
+    let in_paper = with_l2d2.iter().any(|t| paper_finding(t, "Teleop").is_some());
+    let _ = writeln!(
+        s,
+        "{}Here (p < 0.05 counts as a difference; over master seeds with Holm's correction when there are two or more, \
+         else Welch's t-test over rollouts):\n",
+        if in_paper {
+            "The paper ran Lift and Push: it found L2D2 as good as Teleop on both, better than L2D2-D on both, and better \
+             than Teleop-min on Lift. "
+        } else {
+            "The paper did not run these tasks, so there is no published figure to hold them against. "
+        }
+    );
+    for task in with_l2d2 {
+        let get = |m: &str| r.results.iter().find(|x| &x.task == task && x.method == m);
+        let Some(base) = get("L2D2") else { continue };
+        for row in r.results.iter().filter(|x| &x.task == task && x.method != "L2D2") {
+            let paper = match paper_finding(task, &row.method) {
+                Some(p) => format!(" (paper: L2D2 {p})"),
+                None => String::new(),
+            };
+            let _ = writeln!(
+                s,
+                "- {task}: L2D2 {:.2} vs {} {:.2}: {}{paper}.",
+                base.success_mean,
+                row.method,
+                row.success_mean,
+                verdict(row, base)
+            );
+        }
+    }
+}
+
 /// `report.md`.
 pub fn markdown(r: &Report) -> String {
     let mut s = String::new();
@@ -323,32 +384,7 @@ pub fn markdown(r: &Report) -> String {
     }
     let _ = writeln!(s, "\n![success](success.png)\n\n![teaching time](teaching_time.png)\n");
     tests_markdown(r, &mut s);
-    let _ = writeln!(s, "## What the paper found, and what this run shows\n");
-    let _ = writeln!(
-        s,
-        "The paper found L2D2 as good as Teleop on both tasks, better than L2D2-D on both, and better than Teleop-min on \
-         Lift. Here (p < 0.05 counts as a difference; over master seeds with Holm's correction when there are two or \
-         more, else Welch's t-test over rollouts):\n"
-    );
-    for task in &c.tasks {
-        let get = |m: &str| r.results.iter().find(|x| &x.task == task && x.method == m);
-        let Some(base) = get("L2D2") else { continue };
-        for (m, paper) in [
-            ("Teleop", "as good"),
-            ("L2D2-D", "better"),
-            ("Teleop-min", if task == "lift" { "better" } else { "as good or better" }),
-        ] {
-            if let Some(row) = get(m) {
-                let _ = writeln!(
-                    s,
-                    "- {task}: L2D2 {:.2} vs {m} {:.2}: {} (paper: L2D2 {paper}).",
-                    base.success_mean,
-                    row.success_mean,
-                    verdict(row, base)
-                );
-            }
-        }
-    }
+    comparison_markdown(r, &mut s);
     let _ = writeln!(s, "\n## Why: what survives of the drawings\n");
     let _ = writeln!(
         s,
@@ -381,8 +417,8 @@ pub fn markdown(r: &Report) -> String {
          points of a drawing come back as the average position along the ray over W unless the mapping is grounded in the \
          task's states. Where a drawing's motion runs along the camera's rays (lifting, seen from a camera that looks down) \
          it barely shows in the image at all, and the reconstructed objects do not move as the plan would move them: the \
-         drawings then teach the policy the reach but not the lift or the push, and what the policy needs beyond that must \
-         come from the physical demonstrations.\n"
+         drawings then teach the policy the reach but not the motion along the rays (a lift, a push seen end-on), and what \
+         the policy needs beyond that must come from the physical demonstrations.\n"
     );
     let _ = writeln!(s, "\n## The 2D-to-3D mapping f_phi\n");
     let _ = writeln!(

@@ -178,6 +178,9 @@ fn master_seeds_are_independent_samples_and_the_report_tests_across_them() {
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("## Tests across master seeds"), "{md}");
     assert!(md.contains("Teleop vs Teleop-min"), "{md}");
+    // The prose follows the run: no L2D2 here, so no claim about the paper's method.
+    assert!(md.contains("This run has no L2D2 rows (methods: Teleop, Teleop-min)"), "{md}");
+    assert!(!md.contains("(paper: L2D2"), "{md}");
 }
 
 #[test]
