@@ -9,6 +9,7 @@
 //! [`camera`] for projection and placement, [`sim::Env`] for the simulator, [`plugin::Plugins`]
 //! for tasks and rules, and [`eval::experiment`] for the paper's experiments.
 
+pub mod aggregate;
 pub mod camera;
 pub mod cli;
 pub mod demo;

@@ -8,6 +8,7 @@ use std::sync::Arc;
 use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 
+use crate::aggregate::Aggregator;
 use crate::camera::{Camera, Pixel};
 use crate::demo::{Demonstration, ImageSize, Rows};
 use crate::error::EngineError;
@@ -18,7 +19,7 @@ use crate::perception::{Perception, PerceptionMode};
 use crate::plugin::{PluginError, Plugins};
 use crate::render::Renderer;
 use crate::scene::Scene;
-use crate::sketch::{Aggregator, Drawing, Smoothing};
+use crate::sketch::{Drawing, Smoothing};
 use crate::teacher::{PhysicalDemo, TimeModel, demonstration_from_recording};
 use crate::world::{ObjectSpec, ObjectState};
 
@@ -238,7 +239,7 @@ impl Context<'_> {
             .iter()
             .map(|d| {
                 agg.aggregate(&d.drawing, &d.object_pixels, &d.untracked).map_err(|e| match e {
-                    crate::sketch::AggregateError::Rule(p) => EngineError::Plugin(p),
+                    crate::aggregate::AggregateError::Rule(p) => EngineError::Plugin(p),
                     other => EngineError::Aggregation(other.to_string()),
                 })
             })

@@ -7,13 +7,14 @@ use std::sync::Arc;
 
 use nalgebra::{Point3, Vector3};
 
+use crate::aggregate::Aggregator;
 use crate::camera::Pixel;
 use crate::demo::{DemoState, Demonstration, ImageSize, ObjectFeature, RowOptions, Rows, Source, ZERO_ACTION_ROWS};
 use crate::learn::mapping::{MapScratch, MappingConfig, MappingNet, PixelPairs};
 use crate::learn::policy::{Policy, PolicyConfig, PolicyScratch};
 use crate::plugin::{Plugins, PluginsOptions};
 use crate::scene::Scene;
-use crate::sketch::{Aggregator, Drawing, GripperEvent, ImageRef, Smoothing};
+use crate::sketch::{Drawing, GripperEvent, ImageRef, Smoothing};
 use crate::spatial::Aabb;
 use crate::world::GripperAction;
 

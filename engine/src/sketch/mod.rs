@@ -1,10 +1,9 @@
 //! Drawings: the format people (and simulated teachers) produce, its validation, resampling
-//! and smoothing, and the aggregation of drawings into demonstrations (paper Algorithm 2).
+//! and smoothing. A leaf: turning drawings into demonstrations (paper Algorithm 2) is
+//! [`crate::aggregate`]'s job.
 
-pub mod aggregate;
 pub mod drawing;
 pub mod stroke;
 
-pub use aggregate::{AggregateError, Aggregator};
 pub use drawing::{Drawing, DrawingError, GripperEvent, ImageRef, RotationKeyframe};
 pub use stroke::{Resampled, Smoothing, resample, savitzky_golay};

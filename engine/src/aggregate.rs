@@ -5,13 +5,12 @@
 
 use nalgebra::Point3;
 
-use super::drawing::Drawing;
-use super::stroke::{Resampled, Smoothing, resample, savitzky_golay};
 use crate::camera::{Camera, Pixel};
 use crate::demo::{DemoState, Demonstration, ObjectFeature, Source};
 use crate::learn::mapping::{MapScratch, MappingNet};
 use crate::learn::stage::{StageCorrection, StrokeContext};
 use crate::plugin::PluginError;
+use crate::sketch::{Drawing, Resampled, Smoothing, resample, savitzky_golay};
 use crate::spatial::{Pose, rotation_from_sliders};
 use crate::world::{ObjectSpec, ObjectState, RobotState, Workcell};
 
