@@ -74,3 +74,47 @@ pub fn install_fixture(dir: &Path, name: &str) -> PathBuf {
     std::fs::copy(manifest, dir.join(format!("{name}.toml"))).expect("copy manifest");
     wasm
 }
+
+/// What one run of the binary cost the machine: its peak resident memory and wall time.
+#[derive(Debug, Clone, Copy)]
+pub struct Cost {
+    /// Peak resident set of the process, MiB (from the kernel's rusage of the child).
+    pub peak_mib: f64,
+    /// Wall time of the run.
+    pub wall: std::time::Duration,
+}
+
+/// Runs the binary like [`run_bin`] and measures its peak memory and time.
+#[cfg(target_os = "linux")]
+// The child is reaped by wait4 (which reports its rusage), not by `Child::wait`.
+#[allow(clippy::zombie_processes)]
+pub fn run_bin_measured(bin: &str, args: &[&str]) -> (Run, Cost) {
+    use std::io::Read;
+    let started = std::time::Instant::now();
+    let mut child = Command::new(bin)
+        .args(args)
+        .env_remove("L2D2_PLUGIN_PATH")
+        .env("L2D2_CACHE_DIR", std::env::temp_dir().join("l2d2-test-cache"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot run {bin}: {e}"));
+    let drain = |mut r: Box<dyn Read + Send>| {
+        std::thread::spawn(move || {
+            let mut v = Vec::new();
+            let _ = r.read_to_end(&mut v);
+            String::from_utf8_lossy(&v).into_owned()
+        })
+    };
+    let out = drain(Box::new(child.stdout.take().expect("stdout")));
+    let err = drain(Box::new(child.stderr.take().expect("stderr")));
+    let mut status = 0;
+    // SAFETY: an all-zero rusage is a valid value for the kernel to fill.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: waits for our own child (its pid) and writes into the two locals.
+    let r = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
+    assert!(r > 0, "wait4 failed: {}", std::io::Error::last_os_error());
+    let code = if libc::WIFEXITED(status) { libc::WEXITSTATUS(status) } else { -1 };
+    let run = Run { code, stdout: out.join().unwrap_or_default(), stderr: err.join().unwrap_or_default() };
+    (run, Cost { peak_mib: usage.ru_maxrss as f64 / 1024.0, wall: started.elapsed() })
+}

@@ -9,9 +9,14 @@ mod plugins;
 mod sdk;
 mod tasks;
 
-pub use l2d2_tests::{Run, install_fixture, root, run_bin, scene, temp_dir};
+pub use l2d2_tests::{Cost, Run, install_fixture, root, run_bin, scene, temp_dir};
 
 /// Runs the binary under test.
 pub fn l2d2(args: &[&str]) -> Run {
     run_bin(env!("CARGO_BIN_EXE_l2d2-under-test"), args)
+}
+
+/// Runs the binary under test and measures its peak memory and time.
+pub fn l2d2_measured(args: &[&str]) -> (Run, Cost) {
+    l2d2_tests::run_bin_measured(env!("CARGO_BIN_EXE_l2d2-under-test"), args)
 }

@@ -65,9 +65,16 @@ fn list_shows_the_builtin_plugins() {
 #[test]
 fn every_fixture_fails_with_its_own_named_error() {
     let dir = temp_dir("fixtures-cli");
+    let mut costs = Vec::new();
     for (name, kind, call) in FIXTURES {
         let wasm = install_fixture(&dir, name);
-        let r = l2d2(&["plugins", "check", wasm.to_str().unwrap(), "--json", "--plugin-timeout-ms", "400"]);
+        let (r, cost) =
+            crate::l2d2_measured(&["plugins", "check", wasm.to_str().unwrap(), "--json", "--plugin-timeout-ms", "400"]);
+        costs.push(format!("{name} {:.0} MiB {:.1} s", cost.peak_mib, cost.wall.as_secs_f64()));
+        // The engine's memory and time stay bounded whatever the plugin does: the engine itself
+        // (about 15 MiB here) plus the 64 MiB instance cap; the 400 ms deadline.
+        assert!(cost.peak_mib < 64.0 + 96.0, "{name}: the engine peaked at {:.0} MiB", cost.peak_mib);
+        assert!(cost.wall < Duration::from_secs(30), "{name}: {:?}", cost.wall);
         assert_eq!(r.code, 1, "{name}: {}", r.stdout);
         let j = r.json();
         assert_eq!(j["error"]["kind"], kind, "{name}: {}", r.stdout);
@@ -75,6 +82,7 @@ fn every_fixture_fails_with_its_own_named_error() {
         assert!(j["error"]["plugin"].as_str().unwrap().contains(name), "{name}: {}", r.stdout);
         assert!(!r.stderr.contains("panicked at engine"), "the engine itself must not panic: {}", r.stderr);
     }
+    eprintln!("engine cost per hostile fixture: {}", costs.join("; "));
     // The messages say what happened.
     let msg = |name: &str| {
         let r = l2d2(&[
