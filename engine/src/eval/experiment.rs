@@ -293,7 +293,12 @@ pub fn teach(
 }
 
 /// Trains f_phi for `camera` (task-agnostic D_map from W).
-pub fn train_mapping(scene: &Scene, camera: &Camera, cfg: &MappingConfig, seed: u64) -> Result<MappingNet, String> {
+pub fn train_mapping(
+    scene: &Scene,
+    camera: &Camera,
+    cfg: &MappingConfig,
+    seed: u64,
+) -> Result<MappingNet, crate::learn::LearnError> {
     let pairs = PixelPairs::synthetic(camera, &scene.workspace, cfg.samples, seed);
     MappingNet::train(&pairs, cfg, Some(&scene.workspace), seed)
 }
@@ -425,9 +430,9 @@ fn run_job(
             };
             write(dir.clone(), std::fs::create_dir_all(dir).map_err(|e| e.to_string()))?;
             let policy = dir.join(format!("{stem}-policy.bpk"));
-            write(policy.clone(), trained.policy.save(&policy))?;
+            write(policy.clone(), trained.policy.save(&policy).map_err(String::from))?;
             let mapping = dir.join(format!("{stem}-mapping.bpk"));
-            write(mapping.clone(), trained.mapping.save(&mapping))?;
+            write(mapping.clone(), trained.mapping.save(&mapping).map_err(String::from))?;
         }
         let mut evaluate = |mode: PerceptionMode| -> Result<Vec<RolloutOutcome>, PluginError> {
             (0..cfg.eval_configs)

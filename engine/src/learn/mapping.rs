@@ -3,6 +3,7 @@
 //! projected through the placed camera, Eq. 2-3) or on recorded (pixel, position) pairs, and
 //! fine-tuned on the positions of physical demonstrations (Eq. 10).
 
+use super::error::LearnError;
 use std::path::Path;
 
 use nalgebra::Point3;
@@ -84,8 +85,13 @@ impl PixelPairs {
 
     /// Recorded pairs from a CSV file with rows `u,v,x,y,z` (pixels, metres; a header line
     /// and `#` comments are skipped).
-    pub fn load_csv(path: &Path) -> Result<Self, String> {
-        let text = crate::files::read_input(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    pub fn load_csv(path: &Path) -> Result<Self, LearnError> {
+        let input = |line: Option<usize>, message: String| LearnError::Input {
+            path: path.display().to_string(),
+            line,
+            message,
+        };
+        let text = crate::files::read_input(path).map_err(|e| input(None, format!("cannot read it: {e}")))?;
         let mut out = Self::default();
         // Any line ending: \n, \r\n or a lone \r (old Mac exports).
         let text = text.replace("\r\n", "\n").replace('\r', "\n");
@@ -99,22 +105,19 @@ impl PixelPairs {
             if line.is_empty() || line.starts_with('#') || line.starts_with('u') {
                 continue;
             }
-            let v: Vec<f64> =
-                line.split(',').map(|x| x.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| {
-                    format!("{}:{}: expected five numbers u,v,x,y,z, found '{shown}'", path.display(), i + 1)
-                })?;
+            let v: Vec<f64> = line
+                .split(',')
+                .map(|x| x.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| input(Some(i + 1), format!("expected five numbers u,v,x,y,z, found '{shown}'")))?;
             if v.len() != 5 || v.iter().any(|x| !x.is_finite()) {
-                return Err(format!(
-                    "{}:{}: expected five finite numbers u,v,x,y,z, found '{shown}'",
-                    path.display(),
-                    i + 1
-                ));
+                return Err(input(Some(i + 1), format!("expected five finite numbers u,v,x,y,z, found '{shown}'")));
             }
             out.pixels.push(Pixel::new(v[0], v[1]));
             out.positions.push(Point3::new(v[2], v[3], v[4]));
         }
         if out.pixels.is_empty() {
-            return Err(format!("{}: no (pixel, position) rows", path.display()));
+            return Err(input(None, "no (pixel, position) rows".into()));
         }
         Ok(out)
     }
@@ -211,9 +214,14 @@ pub struct MappingNet {
 
 impl MappingNet {
     /// Trains f_phi on `pairs` (Algorithm 1, lines 8-12).
-    pub fn train(pairs: &PixelPairs, config: &MappingConfig, clamp: Option<&Aabb>, seed: u64) -> Result<Self, String> {
+    pub fn train(
+        pairs: &PixelPairs,
+        config: &MappingConfig,
+        clamp: Option<&Aabb>,
+        seed: u64,
+    ) -> Result<Self, LearnError> {
         if pairs.is_empty() {
-            return Err("no (pixel, position) pairs to train the mapping on".into());
+            return Err(LearnError::Data("no (pixel, position) pairs to train the mapping on".into()));
         }
         let (mut x, mut y) = pairs.rows();
         let x_norm = Standardizer::fit(&x, 2, &[]);
@@ -253,10 +261,10 @@ impl MappingNet {
 
     /// Fine-tunes on task-specific pairs from physical demonstrations (Eq. 10), keeping the
     /// standardisation of D_map.
-    pub fn fine_tune(&self, pairs: &PixelPairs, seed: u64) -> Result<Self, String> {
-        let Some(w) = &self.weights else { return Err("the mapping has no weights".into()) };
+    pub fn fine_tune(&self, pairs: &PixelPairs, seed: u64) -> Result<Self, LearnError> {
+        let Some(w) = &self.weights else { return Err(LearnError::Data("the mapping has no weights".into())) };
         if pairs.is_empty() {
-            return Err("no physical-demonstration pairs to fine-tune on".into());
+            return Err(LearnError::Data("no physical-demonstration pairs to fine-tune on".into()));
         }
         let (mut x, mut y) = pairs.rows();
         self.x_norm.apply(&mut x);
@@ -337,20 +345,21 @@ impl MappingNet {
 
     /// Saves the net (weights through burn's recorder at `path`, the rest beside it as
     /// `path.mapping.json`).
-    pub fn save(&self, path: &Path) -> Result<(), String> {
-        let w = self.weights.as_ref().ok_or("the mapping has no weights")?;
+    pub fn save(&self, path: &Path) -> Result<(), LearnError> {
+        let w = self.weights.as_ref().ok_or(LearnError::checkpoint(path, "the mapping has no weights"))?;
         w.save(path)?;
-        let json = serde_json::to_vec_pretty(self).map_err(|e| e.to_string())?;
-        crate::files::write_atomic(&path.with_extension("mapping.json"), &json).map_err(|e| e.to_string())
+        let json = serde_json::to_vec_pretty(self).map_err(|e| LearnError::checkpoint(path, e))?;
+        let meta = path.with_extension("mapping.json");
+        crate::files::write_atomic(&meta, &json).map_err(|e| LearnError::checkpoint(&meta, e))
     }
 
     /// Loads a net saved by [`MappingNet::save`].
-    pub fn load(path: &Path) -> Result<Self, String> {
+    pub fn load(path: &Path) -> Result<Self, LearnError> {
         let meta = path.with_extension("mapping.json");
-        let text = crate::files::read_input(&meta).map_err(|e| format!("reading {}: {e}", meta.display()))?;
-        let mut net: MappingNet = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", meta.display()))?;
+        let text = crate::files::read_input(&meta).map_err(|e| LearnError::checkpoint(&meta, e))?;
+        let mut net: MappingNet = serde_json::from_str(&text).map_err(|e| LearnError::checkpoint(&meta, e))?;
         let w = MlpWeights::load(path)?;
-        let bad = |e: String| format!("{}: {e}", meta.display());
+        let bad = |e: String| LearnError::checkpoint(&meta, e);
         if (w.config.inputs, w.config.outputs) != (2, 3) {
             return Err(bad(format!(
                 "a mapping net takes 2 inputs to 3 outputs, the weights take {} to {}",

@@ -1,6 +1,7 @@
 //! A batched ensemble of multi-layer perceptrons: K members trained as one burn model (weights
 //! `[K, in, out]`), and the same weights as plain Rust for fast inference in control loops.
 
+use super::error::LearnError;
 use std::path::Path;
 
 use burn::module::{Module, Param};
@@ -54,15 +55,15 @@ impl MlpConfig {
     }
 
     /// Checks that every width and the ensemble size are positive and modest.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), LearnError> {
         if self.ensemble == 0 || self.ensemble > 64 {
-            return Err(format!("ensemble must be 1..=64, found {}", self.ensemble));
+            return Err(LearnError::Config(format!("ensemble must be 1..=64, found {}", self.ensemble)));
         }
         if self.widths().iter().any(|w| *w == 0 || *w > 4096) {
-            return Err(format!("layer widths must be 1..=4096, found {:?}", self.widths()));
+            return Err(LearnError::Config(format!("layer widths must be 1..=4096, found {:?}", self.widths())));
         }
         if self.hidden.len() > 16 {
-            return Err(format!("at most 16 hidden layers, found {}", self.hidden.len()));
+            return Err(LearnError::Config(format!("at most 16 hidden layers, found {}", self.hidden.len())));
         }
         Ok(())
     }
@@ -227,27 +228,26 @@ impl MlpWeights {
 
     /// Saves the weights with burn's recorder (burnpack) at `path` (`.bpk`), and the shape beside
     /// it as `path.json`, written atomically.
-    pub fn save(&self, path: &Path) -> Result<(), String> {
+    pub fn save(&self, path: &Path) -> Result<(), LearnError> {
         let device = super::inference_device();
         let model = EnsembleMlp::from_weights(self, &device);
         let tmp = path.with_extension("bpk.tmp");
-        model.save_file(&tmp).map_err(|e| format!("saving {}: {e}", path.display()))?;
+        model.save_file(&tmp).map_err(|e| LearnError::checkpoint(path, e))?;
         let written = if tmp.exists() { tmp.clone() } else { tmp.with_extension("tmp.bpk") };
-        std::fs::rename(&written, path).map_err(|e| format!("saving {}: {e}", path.display()))?;
-        let json = serde_json::to_vec_pretty(&self.config).map_err(|e| e.to_string())?;
-        crate::files::write_atomic(&path.with_extension("json"), &json)
-            .map_err(|e| format!("saving {}: {e}", path.display()))
+        std::fs::rename(&written, path).map_err(|e| LearnError::checkpoint(path, e))?;
+        let json = serde_json::to_vec_pretty(&self.config).map_err(|e| LearnError::checkpoint(path, e))?;
+        crate::files::write_atomic(&path.with_extension("json"), &json).map_err(|e| LearnError::checkpoint(path, e))
     }
 
     /// Loads weights saved by [`MlpWeights::save`].
-    pub fn load(path: &Path) -> Result<Self, String> {
+    pub fn load(path: &Path) -> Result<Self, LearnError> {
         let cfg_path = path.with_extension("json");
-        let text = crate::files::read_input(&cfg_path).map_err(|e| format!("reading {}: {e}", cfg_path.display()))?;
-        let config: MlpConfig = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", cfg_path.display()))?;
-        config.validate().map_err(|e| format!("{}: {e}", cfg_path.display()))?;
+        let text = crate::files::read_input(&cfg_path).map_err(|e| LearnError::checkpoint(&cfg_path, e))?;
+        let config: MlpConfig = serde_json::from_str(&text).map_err(|e| LearnError::checkpoint(&cfg_path, e))?;
+        config.validate().map_err(|e| LearnError::checkpoint(&cfg_path, e))?;
         let device = super::inference_device();
         let shell = EnsembleMlp::from_weights(&MlpWeights::init(&config, 0), &device);
-        let model = shell.try_load_file(path).map_err(|e| format!("loading {}: {e}", path.display()))?;
+        let model = shell.try_load_file(path).map_err(|e| LearnError::checkpoint(path, e))?;
         Ok(model.to_weights(&config))
     }
 }

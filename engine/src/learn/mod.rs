@@ -3,6 +3,7 @@
 //! sequence transformer for plugins whose methods read trajectories as token sequences.
 
 pub mod device;
+pub mod error;
 pub mod mapping;
 pub mod mlp;
 pub mod normalize;
@@ -12,6 +13,7 @@ pub mod train;
 pub mod transformer;
 
 pub use device::{inference_device, training_device};
+pub use error::LearnError;
 pub use mlp::{Activation, MlpConfig, MlpWeights, Scratch};
 pub use normalize::Standardizer;
 pub use train::{Dataset, LossSpec, TrainOptions, TrainReport, train};

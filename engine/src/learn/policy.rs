@@ -4,6 +4,7 @@
 //! the gripper; inputs and outputs standardised. Trained in sequence for L2D2: theta' on the
 //! reconstructed drawings, then theta'' fine-tuned on the physical demonstrations.
 
+use super::error::LearnError;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -118,21 +119,30 @@ impl PolicyConfig {
     }
 
     /// Checks the settings a user can change.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), LearnError> {
         if self.lookahead == 0 || self.lookahead > 100 {
-            return Err(format!("policy lookahead must be within 1..=100 steps, found {}", self.lookahead));
+            return Err(LearnError::Config(format!(
+                "policy lookahead must be within 1..=100 steps, found {}",
+                self.lookahead
+            )));
         }
         if !(0.0..=0.1).contains(&self.perturbation_m) {
-            return Err(format!("policy perturbation must be within 0..=0.1 m, found {}", self.perturbation_m));
+            return Err(LearnError::Config(format!(
+                "policy perturbation must be within 0..=0.1 m, found {}",
+                self.perturbation_m
+            )));
         }
         if self.grasp_copies > 16 || !(0.0..=0.1).contains(&self.grasp_offset_m) {
-            return Err(format!(
+            return Err(LearnError::Config(format!(
                 "policy grasp copies must be at most 16 and their offset within 0..=0.1 m, found {} and {}",
                 self.grasp_copies, self.grasp_offset_m
-            ));
+            )));
         }
         if self.perturbed_copies > 16 {
-            return Err(format!("policy perturbed copies must be at most 16, found {}", self.perturbed_copies));
+            return Err(LearnError::Config(format!(
+                "policy perturbed copies must be at most 16, found {}",
+                self.perturbed_copies
+            )));
         }
         Ok(())
     }
@@ -145,9 +155,9 @@ impl Policy {
         config: &PolicyConfig,
         seed: u64,
         progress: impl FnMut(usize),
-    ) -> Result<(Self, TrainReport), String> {
+    ) -> Result<(Self, TrainReport), LearnError> {
         if rows.rows == 0 {
-            return Err("no demonstration rows to train the policy on".into());
+            return Err(LearnError::Data("no demonstration rows to train the policy on".into()));
         }
         config.validate()?;
         let inputs = rows.inputs.len() / rows.rows;
@@ -173,14 +183,14 @@ impl Policy {
         learning_rate: f64,
         seed: u64,
         progress: impl FnMut(usize),
-    ) -> Result<(Self, TrainReport), String> {
-        let w = self.weights.as_ref().ok_or("the policy has no weights")?;
+    ) -> Result<(Self, TrainReport), LearnError> {
+        let w = self.weights.as_ref().ok_or(LearnError::Data("the policy has no weights".into()))?;
         if rows.rows == 0 {
-            return Err("no demonstration rows to train the policy on".into());
+            return Err(LearnError::Data("no demonstration rows to train the policy on".into()));
         }
         let inputs = rows.inputs.len() / rows.rows;
         if inputs != w.config.inputs {
-            return Err(format!("rows have {inputs} inputs, the policy takes {}", w.config.inputs));
+            return Err(LearnError::Data(format!("rows have {inputs} inputs, the policy takes {}", w.config.inputs)));
         }
         let mut x = rows.inputs.clone();
         let mut y = rows.targets.clone();
@@ -228,19 +238,20 @@ impl Policy {
 
     /// Saves the policy (weights through burn's recorder at `path`, the rest as
     /// `path.policy.json`).
-    pub fn save(&self, path: &Path) -> Result<(), String> {
-        self.weights.as_ref().ok_or("the policy has no weights")?.save(path)?;
-        let json = serde_json::to_vec_pretty(self).map_err(|e| e.to_string())?;
-        crate::files::write_atomic(&path.with_extension("policy.json"), &json).map_err(|e| e.to_string())
+    pub fn save(&self, path: &Path) -> Result<(), LearnError> {
+        self.weights.as_ref().ok_or(LearnError::checkpoint(path, "the policy has no weights"))?.save(path)?;
+        let json = serde_json::to_vec_pretty(self).map_err(|e| LearnError::checkpoint(path, e))?;
+        let meta = path.with_extension("policy.json");
+        crate::files::write_atomic(&meta, &json).map_err(|e| LearnError::checkpoint(&meta, e))
     }
 
     /// Loads a policy saved by [`Policy::save`].
-    pub fn load(path: &Path) -> Result<Self, String> {
+    pub fn load(path: &Path) -> Result<Self, LearnError> {
         let meta = path.with_extension("policy.json");
-        let text = crate::files::read_input(&meta).map_err(|e| format!("reading {}: {e}", meta.display()))?;
-        let mut p: Policy = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", meta.display()))?;
+        let text = crate::files::read_input(&meta).map_err(|e| LearnError::checkpoint(&meta, e))?;
+        let mut p: Policy = serde_json::from_str(&text).map_err(|e| LearnError::checkpoint(&meta, e))?;
         let w = MlpWeights::load(path)?;
-        let bad = |e: String| format!("{}: {e}", meta.display());
+        let bad = |e: String| LearnError::checkpoint(&meta, e);
         if w.config.outputs != 7 {
             return Err(bad(format!("a policy has 7 outputs, the weights have {}", w.config.outputs)));
         }

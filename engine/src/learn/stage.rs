@@ -9,6 +9,7 @@
 //! from them and adds it to every stroke point. It uses nothing a person could not draw: no
 //! depth, no 3D path.
 
+use super::error::LearnError;
 use nalgebra::{Point3, Vector3};
 
 use super::{Activation, Dataset, LossSpec, MlpConfig, MlpWeights, Scratch, Standardizer, TrainOptions, train};
@@ -79,7 +80,7 @@ impl StageCorrection {
         mapping: &MappingNet,
         cfg: &StageCorrectionConfig,
         seed: u64,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, LearnError> {
         let (width, height) = (f64::from(camera.intrinsics.width), f64::from(camera.intrinsics.height));
         let mut x = Vec::new();
         let mut y = Vec::new();
@@ -116,7 +117,9 @@ impl StageCorrection {
         }
         let rows = y.len() / 3;
         if rows < 10 {
-            return Err(format!("stage correction: {rows} usable frames in the physical demonstrations (need 10)"));
+            return Err(LearnError::Data(format!(
+                "stage correction: {rows} usable frames in the physical demonstrations (need 10)"
+            )));
         }
         let x_norm = Standardizer::fit(&x, INPUTS, &[]);
         let y_norm = Standardizer::fit(&y, 3, &[]);

@@ -87,7 +87,8 @@ fn training_is_deterministic_and_checkpoints_round_trip() {
     a.save(&path).unwrap();
     let back = MlpWeights::load(&path).unwrap();
     assert_eq!(back, a);
-    assert!(MlpWeights::load(&dir.join("missing.bpk")).unwrap_err().contains("missing.json"));
+    let e = MlpWeights::load(&dir.join("missing.bpk")).unwrap_err();
+    assert!(matches!(&e, crate::learn::LearnError::Checkpoint { path, .. } if path.ends_with("missing.json")), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -1,6 +1,7 @@
 //! The training loop shared by every model: minibatch Adam on a batched ensemble, each member
 //! drawing its own shuffled minibatches, on standardised data.
 
+use super::error::LearnError;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
 use burn::tensor::activation::log_sigmoid;
@@ -69,30 +70,33 @@ pub fn train(
     loss: &LossSpec,
     opts: &TrainOptions,
     mut progress: impl FnMut(usize),
-) -> Result<(MlpWeights, TrainReport), String> {
+) -> Result<(MlpWeights, TrainReport), LearnError> {
     let cfg = &weights.config;
     let (ni, no, k) = (cfg.inputs, cfg.outputs, cfg.ensemble);
     if data.rows == 0 {
-        return Err("no training rows".into());
+        return Err(LearnError::Data("no training rows".into()));
     }
     if data.inputs.len() != data.rows * ni || data.targets.len() != data.rows * no {
-        return Err(format!(
+        return Err(LearnError::Data(format!(
             "data shape mismatch: {} rows need {} inputs and {} targets, got {} and {}",
             data.rows,
             data.rows * ni,
             data.rows * no,
             data.inputs.len(),
             data.targets.len()
-        ));
+        )));
     }
     if data.bce_weights.is_some_and(|w| w.len() != data.rows) {
-        return Err(format!("{} rows need {} cross-entropy weights", data.rows, data.rows));
+        return Err(LearnError::Data(format!("{} rows need {} cross-entropy weights", data.rows, data.rows)));
     }
     if data.inputs.iter().chain(data.targets).chain(data.bce_weights.unwrap_or(&[])).any(|v| !v.is_finite()) {
-        return Err("training data holds NaN or infinite values".into());
+        return Err(LearnError::Data("training data holds NaN or infinite values".into()));
     }
     if loss.mse_columns > no {
-        return Err(format!("loss has {} squared-error columns but the model has {no} outputs", loss.mse_columns));
+        return Err(LearnError::Config(format!(
+            "loss has {} squared-error columns but the model has {no} outputs",
+            loss.mse_columns
+        )));
     }
     let device = super::training_device();
     let mut model = EnsembleMlp::from_weights(weights, &device);

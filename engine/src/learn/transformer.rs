@@ -6,6 +6,7 @@
 //! A row is `max_length` tokens of `inputs` features; a token whose features are all exactly
 //! zero is padding (the first token of a row always counts, so every row has one).
 
+use super::error::LearnError;
 use burn::module::{Module, ModuleMapper, Param};
 use burn::nn::transformer::{TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput};
 use burn::nn::{Linear, LinearConfig};
@@ -35,9 +36,13 @@ pub struct TransformerConfig {
 
 impl TransformerConfig {
     /// Checks that the sizes are positive, modest and consistent.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), LearnError> {
         let check = |name: &str, v: usize, max: usize| {
-            if v == 0 || v > max { Err(format!("{name} must be 1..={max}, found {v}")) } else { Ok(()) }
+            if v == 0 || v > max {
+                Err(LearnError::Config(format!("{name} must be 1..={max}, found {v}")))
+            } else {
+                Ok(())
+            }
         };
         check("inputs", self.inputs, 4096)?;
         check("outputs", self.outputs, 4096)?;
@@ -46,7 +51,10 @@ impl TransformerConfig {
         check("layers", self.layers, 12)?;
         check("max-length", self.max_length, 1024)?;
         if !self.model_dim.is_multiple_of(self.heads) {
-            return Err(format!("model-dim {} is not a multiple of heads {}", self.model_dim, self.heads));
+            return Err(LearnError::Config(format!(
+                "model-dim {} is not a multiple of heads {}",
+                self.model_dim, self.heads
+            )));
         }
         Ok(())
     }
@@ -161,7 +169,7 @@ pub struct TransformerModel {
 
 impl TransformerModel {
     /// A fresh model, or why the config cannot be built.
-    pub fn new(config: TransformerConfig, seed: u64) -> Result<Self, String> {
+    pub fn new(config: TransformerConfig, seed: u64) -> Result<Self, LearnError> {
         config.validate()?;
         Ok(Self {
             model: SequenceTransformer::new(&config, seed, &super::training_device()),
@@ -186,19 +194,19 @@ impl TransformerModel {
         targets: &[f32],
         rows: usize,
         opts: &TrainOptions,
-    ) -> Result<TrainReport, String> {
+    ) -> Result<TrainReport, LearnError> {
         let (l, ni, no) = (self.config.max_length, self.config.inputs, self.config.outputs);
         if inputs.len() != rows * l * ni || targets.len() != rows * no {
-            return Err(format!(
+            return Err(LearnError::Data(format!(
                 "{rows} rows of {l} tokens x {ni} features and {no} targets need {} and {} numbers, got {} and {}",
                 rows * l * ni,
                 rows * no,
                 inputs.len(),
                 targets.len()
-            ));
+            )));
         }
         if rows == 0 {
-            return Err("no training rows".into());
+            return Err(LearnError::Data("no training rows".into()));
         }
         let pad = padding(inputs, l, ni);
         let real: Vec<f32> =
@@ -248,14 +256,14 @@ impl TransformerModel {
     }
 
     /// Predicts `rows` rows (in target units).
-    pub fn predict(&self, inputs: &[f32], rows: usize) -> Result<Vec<f32>, String> {
+    pub fn predict(&self, inputs: &[f32], rows: usize) -> Result<Vec<f32>, LearnError> {
         let (l, ni, no) = (self.config.max_length, self.config.inputs, self.config.outputs);
         if inputs.len() != rows * l * ni {
-            return Err(format!(
+            return Err(LearnError::Data(format!(
                 "inputs: {rows} rows of {l} tokens x {ni} features need {} numbers, got {}",
                 rows * l * ni,
                 inputs.len()
-            ));
+            )));
         }
         let pad = padding(inputs, l, ni);
         let x = self.standardised_tokens(inputs, &pad);
@@ -277,7 +285,7 @@ impl TransformerModel {
                 &device,
             );
             let y = model.forward(tx, tp).try_into_vec_as::<f32>();
-            out.extend(y.map_err(|e| format!("reading predictions: {e:?}"))?);
+            out.extend(y.map_err(|e| LearnError::Backend(format!("reading predictions: {e:?}")))?);
         }
         self.y_norm.invert(&mut out);
         Ok(out)
@@ -382,8 +390,10 @@ mod tests {
     #[test]
     fn bad_shapes_are_refused() {
         let bad = TransformerConfig { model_dim: 30, heads: 4, ..config() };
-        assert!(TransformerModel::new(bad, 0).unwrap_err().contains("multiple of heads"));
+        let e = TransformerModel::new(bad, 0).unwrap_err();
+        assert!(matches!(&e, LearnError::Config(m) if m.contains("multiple of heads")), "{e}");
         let m = TransformerModel::new(config(), 0).unwrap();
-        assert!(m.predict(&[0.0; 5], 1).unwrap_err().contains("need 12 numbers"));
+        let e = m.predict(&[0.0; 5], 1).unwrap_err();
+        assert!(matches!(&e, LearnError::Data(m) if m.contains("need 12 numbers")), "{e}");
     }
 }

@@ -275,7 +275,7 @@ impl Context<'_> {
 
     /// f_phi fine-tuned on the TCP positions of physical demonstrations (Eq. 10): each
     /// recorded TCP position paired with where it appears in the image.
-    pub fn grounded_mapping(&self, demos: &[PhysicalDemo]) -> Result<MappingNet, String> {
+    pub fn grounded_mapping(&self, demos: &[PhysicalDemo]) -> Result<MappingNet, crate::learn::LearnError> {
         let mut pairs = PixelPairs::default();
         for d in demos {
             for f in d.frames.iter().step_by(5) {
@@ -293,7 +293,7 @@ impl Context<'_> {
 
     /// Trains `method` on `data`.
     pub fn train(&self, method: Method, data: &TeachingData) -> Result<Trained, EngineError> {
-        let err = |m: String| EngineError::learning(format!("the {} policy", method.label()), m);
+        let err = |m: crate::learn::LearnError| EngineError::learning(format!("the {} policy", method.label()), m);
         let image = self.image();
         let few = &data.physical[..data.few.min(data.physical.len())];
         let drawing_time: f64 = data.drawings.iter().map(|d| self.time.drawing_s(&d.drawing)).sum();

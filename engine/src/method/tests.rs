@@ -242,13 +242,13 @@ fn behaviour_cloning_fits_a_small_dataset_and_checkpoints_round_trip() {
     let mut j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&meta).unwrap()).unwrap();
     j["y_norm"]["std"] = serde_json::json!([1.0, 1.0]);
     std::fs::write(&meta, j.to_string()).unwrap();
-    let err = MappingNet::load(&dir.join("mapping.bpk")).unwrap_err();
+    let err = MappingNet::load(&dir.join("mapping.bpk")).unwrap_err().to_string();
     assert!(err.contains("mapping.mapping.json") && err.contains("y_norm: expected 3"), "{err}");
     let meta = dir.join("policy.policy.json");
     let mut j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&meta).unwrap()).unwrap();
     j["x_norm"]["mean"] = serde_json::json!([]);
     std::fs::write(&meta, j.to_string()).unwrap();
-    let err = Policy::load(&dir.join("policy.bpk")).unwrap_err();
+    let err = Policy::load(&dir.join("policy.bpk")).unwrap_err().to_string();
     assert!(err.contains("x_norm: expected"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -297,8 +297,13 @@ fn recorded_pairs_load_from_csv_with_clear_errors() {
     let bad = dir.join("bad.csv");
     std::fs::write(&bad, "1,2,3\n").unwrap();
     let e = PixelPairs::load_csv(&bad).unwrap_err();
-    assert!(e.contains("bad.csv:1") && e.contains("five"), "{e}");
+    let e = e.to_string();
+    assert!(e.contains("bad.csv:1: expected five"), "{e}");
     std::fs::write(&bad, "1,2,3,4,x\n").unwrap();
-    assert!(PixelPairs::load_csv(&bad).unwrap_err().contains("bad.csv:1"));
+    let e = PixelPairs::load_csv(&bad).unwrap_err();
+    assert!(
+        matches!(&e, crate::learn::LearnError::Input { path, line: Some(1), .. } if path.ends_with("bad.csv")),
+        "{e}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

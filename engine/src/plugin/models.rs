@@ -208,7 +208,7 @@ impl ModelHandle {
                 y_norm.invert(&mut out);
                 Ok(out)
             }
-            Model::Transformer(t) => t.predict(inputs, rows),
+            Model::Transformer(t) => Ok(t.predict(inputs, rows)?),
         }
     }
 }
