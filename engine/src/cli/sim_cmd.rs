@@ -13,7 +13,7 @@ use crate::plugin::PluginKind;
 use crate::render::{Pose3d, Renderer, overlay};
 use crate::scene::Scene;
 use crate::sim::Env;
-use crate::sim::expert::{FollowerGains, KeyframeFollower, run_expert_env};
+use crate::sim::expert::{FollowerGains, KeyframeFollower, run_expert_env_observed};
 use crate::world::{GripperAction, ObjectSpec};
 
 /// Parses seeds: `N`, `A..B` (B excluded), `A..=B` or `a,b,c`.
@@ -227,6 +227,53 @@ pub struct ExpertArgs {
     /// episode's "score" ({"seed", "success", "segments"}).
     #[arg(long, value_name = "FILE")]
     trace: Option<PathBuf>,
+    /// Write a film strip of the first seed's episode to PNG: 8 frames evenly spaced from
+    /// the start to the end (left to right, then the second row), as the drawing camera sees
+    /// them, each 360 pixels wide.
+    #[arg(long, value_name = "PNG")]
+    strip: Option<PathBuf>,
+}
+
+/// Frames in a film strip, and their columns.
+const STRIP_FRAMES: usize = 8;
+const STRIP_COLUMNS: usize = 4;
+const STRIP_WIDTH: u32 = 360;
+
+/// A recorded state of the episode, enough to render it.
+struct StripFrame {
+    q: Vec<f64>,
+    gripper_opening: f64,
+    objects: Vec<crate::world::ObjectState>,
+}
+
+/// Renders the recorded frames (the strip's picks of them) into one PNG, tiles separated by
+/// a 4-pixel white gutter.
+fn write_strip(scene: &Scene, env: &Env, frames: &[StripFrame], path: &std::path::Path) -> CliResult {
+    let (_, camera) = scene.drawing_camera()?;
+    let camera = camera.with_width(STRIP_WIDTH);
+    let renderer = Renderer::new(scene, camera);
+    let specs = &env.info().objects;
+    let picks: Vec<&StripFrame> = (0..STRIP_FRAMES)
+        .filter_map(|k| frames.get(k * (frames.len().saturating_sub(1)) / (STRIP_FRAMES - 1)))
+        .collect();
+    let (w, h) = (camera.intrinsics.width as usize, camera.intrinsics.height as usize);
+    let gutter = 4;
+    let rows = picks.len().div_ceil(STRIP_COLUMNS);
+    let (sw, sh) = (STRIP_COLUMNS * w + (STRIP_COLUMNS - 1) * gutter, rows * h + (rows.saturating_sub(1)) * gutter);
+    let mut rgb = vec![255u8; sw * sh * 3];
+    for (i, f) in picks.iter().enumerate() {
+        let canvas =
+            renderer.render(&Pose3d { q: &f.q, gripper_opening: f.gripper_opening, specs, objects: &f.objects });
+        let (x0, y0) = ((i % STRIP_COLUMNS) * (w + gutter), (i / STRIP_COLUMNS) * (h + gutter));
+        for y in 0..h {
+            for x in 0..w {
+                let o = ((y0 + y) * sw + x0 + x) * 3;
+                rgb[o..o + 3].copy_from_slice(&canvas.color[y * w + x]);
+            }
+        }
+    }
+    crate::files::write_png_rgb(path, sw as u32, sh as u32, &rgb)
+        .map_err(|e| CliError::domain(format!("cannot write the strip {}: {e}", path.display())))
 }
 
 /// One object in a trace frame.
@@ -300,8 +347,20 @@ pub fn expert(a: ExpertArgs, pa: &PluginArgs) -> CliResult {
     let bar = super::progress(seeds.len() as u64, &format!("expert {}", a.task), a.json);
     let mut runs = Vec::new();
     let mut trace = String::new();
-    for &seed in &seeds {
-        let o = run_expert_env(&mut env, seed).map_err(CliError::domain)?;
+    let mut strip: Vec<StripFrame> = Vec::new();
+    for (k, &seed) in seeds.iter().enumerate() {
+        let record = a.strip.is_some() && k == 0;
+        let o = run_expert_env_observed(&mut env, seed, &mut |env| {
+            if record {
+                let s = env.sim.state();
+                strip.push(StripFrame {
+                    q: s.q.clone(),
+                    gripper_opening: s.gripper_opening,
+                    objects: s.objects.clone(),
+                });
+            }
+        })
+        .map_err(CliError::domain)?;
         let mut segments = serde_json::Map::new();
         for s in &o.scores {
             segments.insert(s.name.clone(), serde_json::json!(s.score));
@@ -314,6 +373,9 @@ pub fn expert(a: ExpertArgs, pa: &PluginArgs) -> CliResult {
         bar.inc(1);
     }
     bar.finish_and_clear();
+    if let Some(path) = &a.strip {
+        write_strip(&scene, &env, &strip, path)?;
+    }
     if let Some(path) = &a.trace {
         crate::files::write_atomic(path, trace.as_bytes())
             .map_err(|e| CliError { code: 1, message: format!("cannot write the trace {}: {e}", path.display()) })?;

@@ -121,7 +121,18 @@ pub struct ExpertOutcome {
 
 /// Runs the expert plan in an [`Env`] (the gym-like path) and scores it.
 pub fn run_expert_env(env: &mut Env, seed: u64) -> Result<ExpertOutcome, PluginError> {
+    run_expert_env_observed(env, seed, &mut |_| {})
+}
+
+/// [`run_expert_env`], calling `observe` with the environment after the reset and after
+/// every step (to record or render the episode).
+pub fn run_expert_env_observed(
+    env: &mut Env,
+    seed: u64,
+    observe: &mut dyn FnMut(&Env),
+) -> Result<ExpertOutcome, PluginError> {
     let obs = env.reset(seed)?;
+    observe(env);
     let cell = *env.sim.workcell();
     let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects)?;
     let keyframes = plan.len();
@@ -133,11 +144,13 @@ pub fn run_expert_env(env: &mut Env, seed: u64) -> Result<ExpertOutcome, PluginE
         let tcp = env.sim.robot_state().tcp;
         let a = follower.action(&tcp);
         env.advance(&a)?;
+        observe(env);
         steps += 1;
     }
     let hold = Action::hold(if env.sim.state().gripper_closed { GripperAction::Close } else { GripperAction::Open });
     for _ in 0..60 {
         env.advance(&hold)?;
+        observe(env);
     }
     Ok(ExpertOutcome { scores: env.score()?, keyframes, duration_s: steps as f64 * DT_S, finished: follower.done() })
 }

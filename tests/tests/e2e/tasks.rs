@@ -1,6 +1,6 @@
 //! The tasks through the command line: the expert solves every one, images render.
 
-use crate::l2d2;
+use crate::{l2d2, temp_dir};
 
 #[test]
 fn the_expert_solves_every_task() {
@@ -68,4 +68,27 @@ fn seed_ranges_are_checked_before_they_are_built() {
         assert_eq!(r.code, 2, "{seeds}: {}", r.stderr);
         assert!(r.stderr.contains(needle), "{seeds}: {}", r.stderr);
     }
+}
+
+#[test]
+fn expert_strip_shows_the_episode_from_start_to_end() {
+    let dir = temp_dir("strip");
+    let out = dir.join("strip.png");
+    let r = l2d2(&["expert", "--task", "pick-place", "--seeds", "2,3", "--strip", out.to_str().unwrap()]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let img = image::open(&out).unwrap().to_rgb8();
+    // 4 x 2 tiles of 360 x 270 with 4-pixel gutters.
+    assert_eq!((img.width(), img.height()), (4 * 360 + 3 * 4, 2 * 270 + 4));
+    let tile = |i: u32| {
+        let (x0, y0) = ((i % 4) * 364, (i / 4) * 274);
+        (0..270).flat_map(move |y| (0..360).map(move |x| (x0 + x, y0 + y))).collect::<Vec<_>>()
+    };
+    let differ = |a: u32, b: u32| {
+        tile(a).iter().zip(tile(b)).filter(|(p, q)| img.get_pixel(p.0, p.1) != img.get_pixel(q.0, q.1)).count()
+    };
+    // The arm moves between the first frame and the last, and between neighbours.
+    assert!(differ(0, 7) > 2000, "first and last frames differ in {} pixels", differ(0, 7));
+    assert!(differ(0, 1) > 500);
+    // The gutter is white.
+    assert_eq!(img.get_pixel(361, 100), &image::Rgb([255, 255, 255]));
 }
