@@ -223,12 +223,15 @@ pub struct Scene {
     pub intrinsics: Intrinsics,
     /// Candidate cameras, named, in file order (explicit candidates, then the sphere).
     pub candidates: Vec<(String, Camera)>,
-    /// How to choose the drawing camera.
-    pub select: CameraSelect,
+    /// How to choose the drawing camera (see [`Scene::select`], [`Scene::set_select`]).
+    select: CameraSelect,
     /// Samples of W for information loss.
     pub samples: usize,
     /// Seed for those samples.
     pub seed: u64,
+    /// The drawing camera, chosen once (Algorithm 1 costs a placement over every candidate)
+    /// and kept until the selection changes.
+    drawing: std::sync::OnceLock<(String, Camera)>,
 }
 
 /// The largest distance (m) a scene may name: a workcell larger than this is a typo (or a
@@ -538,6 +541,7 @@ impl Scene {
             select,
             samples: c.samples,
             seed: c.seed,
+            drawing: std::sync::OnceLock::new(),
         })
     }
 
@@ -578,6 +582,26 @@ impl Scene {
     /// The camera people draw on, chosen as `camera.select` says. Fails when `best` is asked
     /// and no candidate sees all of W.
     pub fn drawing_camera(&self) -> Result<(String, Camera), SceneError> {
+        if let Some(chosen) = self.drawing.get() {
+            return Ok(chosen.clone());
+        }
+        let chosen = self.choose_drawing_camera()?;
+        Ok(self.drawing.get_or_init(|| chosen).clone())
+    }
+
+    /// How the drawing camera is chosen.
+    pub fn select(&self) -> &CameraSelect {
+        &self.select
+    }
+
+    /// Chooses the drawing camera another way (e.g. `--camera`); the next
+    /// [`Scene::drawing_camera`] chooses anew.
+    pub fn set_select(&mut self, select: CameraSelect) {
+        self.select = select;
+        self.drawing = std::sync::OnceLock::new();
+    }
+
+    fn choose_drawing_camera(&self) -> Result<(String, Camera), SceneError> {
         match &self.select {
             CameraSelect::PcaOptimal => Ok(("pca-optimal".into(), self.placement().optimal)),
             CameraSelect::Named(n) => Ok(self.candidate(n).map(|c| (n.clone(), c)).expect("validated at load")),

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use super::scene::Scene;
+use super::scene::{CameraSelect, Scene};
 
 fn example() -> String {
     std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/scenes/ur10-table.toml")).unwrap()
@@ -46,4 +46,18 @@ fn bad_fields_are_named() {
         assert!(err.contains(field), "error for {field} does not name it: {err}");
         assert!(err.contains("test.toml"), "error does not name the file: {err}");
     }
+}
+
+#[test]
+fn the_drawing_camera_is_chosen_once_and_anew_when_the_selection_changes() {
+    let mut s = Scene::builtin_default();
+    let (name, cam) = s.drawing_camera().unwrap();
+    assert_eq!(name, "overhead");
+    assert_eq!(s.drawing_camera().unwrap(), (name.clone(), cam));
+    s.set_select(CameraSelect::Named("front".into()));
+    let (front, front_cam) = s.drawing_camera().unwrap();
+    assert_eq!(front, "front");
+    assert_eq!(Some(front_cam), s.candidate("front"));
+    s.set_select(CameraSelect::Best);
+    assert_eq!(s.drawing_camera().unwrap().0, "overhead");
 }

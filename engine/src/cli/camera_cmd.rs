@@ -167,7 +167,7 @@ fn place(a: PlaceArgs) -> CliResult {
         println!("no candidate keeps all of W in view");
     }
     if let Some(name) = &out.chosen {
-        let how = match &scene.select {
+        let how = match scene.select() {
             crate::scene::CameraSelect::Best => "the best candidate".to_string(),
             crate::scene::CameraSelect::PcaOptimal => "camera.select = \"pca-optimal\"".to_string(),
             crate::scene::CameraSelect::Named(n) => format!("camera.select = \"{n}\""),

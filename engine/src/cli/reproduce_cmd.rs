@@ -118,11 +118,11 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     if let Some(c) = &a.camera {
         // The same names as every other command: a candidate's name or index, or pca-optimal.
         let (name, _) = scene.camera_by_name_or_index(Some(c))?;
-        scene.select = if name == "pca-optimal" {
+        scene.set_select(if name == "pca-optimal" {
             crate::scene::CameraSelect::PcaOptimal
         } else {
             crate::scene::CameraSelect::Named(name)
-        };
+        });
     }
     // What the experiment needs from the scene, checked before minutes are spent on it.
     scene.check_for_tasks()?;
