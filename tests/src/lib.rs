@@ -75,6 +75,16 @@ pub fn install_fixture(dir: &Path, name: &str) -> PathBuf {
     wasm
 }
 
+/// Reads a child's output pipe to the end on a thread of its own (so a chatty child never
+/// blocks on a full pipe), as text.
+pub fn drain(mut r: impl std::io::Read + Send + 'static) -> std::thread::JoinHandle<String> {
+    std::thread::spawn(move || {
+        let mut v = Vec::new();
+        let _ = r.read_to_end(&mut v);
+        String::from_utf8_lossy(&v).into_owned()
+    })
+}
+
 /// What one run of the binary cost the machine: its peak resident memory and wall time.
 #[derive(Debug, Clone, Copy)]
 pub struct Cost {
@@ -89,7 +99,6 @@ pub struct Cost {
 // The child is reaped by wait4 (which reports its rusage), not by `Child::wait`.
 #[allow(clippy::zombie_processes)]
 pub fn run_bin_measured(bin: &str, args: &[&str]) -> (Run, Cost) {
-    use std::io::Read;
     let started = std::time::Instant::now();
     let mut child = Command::new(bin)
         .args(args)
@@ -99,15 +108,8 @@ pub fn run_bin_measured(bin: &str, args: &[&str]) -> (Run, Cost) {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap_or_else(|e| panic!("cannot run {bin}: {e}"));
-    let drain = |mut r: Box<dyn Read + Send>| {
-        std::thread::spawn(move || {
-            let mut v = Vec::new();
-            let _ = r.read_to_end(&mut v);
-            String::from_utf8_lossy(&v).into_owned()
-        })
-    };
-    let out = drain(Box::new(child.stdout.take().expect("stdout")));
-    let err = drain(Box::new(child.stderr.take().expect("stderr")));
+    let out = drain(child.stdout.take().expect("stdout"));
+    let err = drain(child.stderr.take().expect("stderr"));
     let mut status = 0;
     // SAFETY: an all-zero rusage is a valid value for the kernel to fill.
     let mut usage: libc::rusage = unsafe { std::mem::zeroed() };

@@ -2,7 +2,6 @@
 //! binary and must end with its expected exit code and a message naming what was wrong; none
 //! may panic (exit 101) or hang.
 
-use std::io::Read;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -54,15 +53,8 @@ fn run_with_timeout(args: &[String], timeout: Duration) -> Outcome {
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn the binary");
-    let drain = |mut r: Box<dyn Read + Send>| {
-        std::thread::spawn(move || {
-            let mut v = Vec::new();
-            let _ = r.read_to_end(&mut v);
-            String::from_utf8_lossy(&v).into_owned()
-        })
-    };
-    let out = drain(Box::new(child.stdout.take().expect("stdout")));
-    let err = drain(Box::new(child.stderr.take().expect("stderr")));
+    let out = l2d2_tests::drain(child.stdout.take().expect("stdout"));
+    let err = l2d2_tests::drain(child.stderr.take().expect("stderr"));
     let start = Instant::now();
     let (code, timed_out) = loop {
         if let Some(status) = child.try_wait().expect("wait") {
