@@ -523,18 +523,12 @@ pub fn run_jobs(
         all.into_iter().enumerate().filter(|(k, _)| shard.is_none_or(|s| s.has(*k))).collect();
     let queue = Mutex::new(mine.into_iter().rev().collect::<Vec<_>>());
     let results: Mutex<Vec<(usize, Result<JobOutcome, EngineError>)>> = Mutex::new(Vec::new());
+    // One registry and host for all workers: components compile once, and the host's memory
+    // cap for all plugin instances covers the whole run.
+    let plugins = Plugins::new(opts)?;
     std::thread::scope(|s| {
         for _ in 0..cfg.threads.max(1) {
             s.spawn(|| {
-                let plugins = match Plugins::new(opts) {
-                    Ok(p) => p,
-                    Err(e) => {
-                        if let Ok(mut r) = results.lock() {
-                            r.push((usize::MAX, Err(e.into())));
-                        }
-                        return;
-                    }
-                };
                 loop {
                     let next = queue.lock().ok().and_then(|mut q| q.pop());
                     let Some((k, (master, task, train_seed))) = next else { break };
