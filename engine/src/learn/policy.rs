@@ -64,7 +64,8 @@ impl Default for PolicyConfig {
             lookahead: 5,
             perturbation_m: 0.008,
             perturbed_copies: 2,
-            // Off by default: measured, they help a stacking task but not the built-in five
+            // Off by default until the reproduction is measured again with them: across 3
+            // master seeds they lift stack from 0.70 to 0.86 and leave set-table at 0.94
             // (README, "The learner").
             grasp_copies: 0,
             grasp_offset_m: 0.03,
