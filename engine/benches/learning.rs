@@ -58,14 +58,20 @@ fn benches(c: &mut Criterion) {
     });
     g.finish();
     let mut scratch = Scratch::default();
-    let input = vec![0.3f32; 16];
+    // 64 different inputs in turn, so the kernels meet a new pattern of zero activations
+    // each call, as rollout steps far apart would.
+    let (inputs, _) = data(64, 16, 1);
     let mut out = [0f32; 7];
+    let mut turn = inputs.chunks(16).cycle();
     c.bench_function("policy_forward_batch1", |b| {
-        b.iter(|| w.predict(black_box(&input), &mut out, None, &mut scratch))
+        b.iter(|| w.predict(black_box(turn.next().unwrap()), &mut out, None, &mut scratch))
     });
     let five = MlpWeights::init(&MlpConfig { ensemble: 5, ..policy.clone() }, 0);
     c.bench_function("policy_forward_batch1_ensemble5", |b| {
-        b.iter(|| five.predict(black_box(&input), &mut out, None, &mut scratch))
+        b.iter(|| five.predict(black_box(turn.next().unwrap()), &mut out, None, &mut scratch))
+    });
+    c.bench_function("policy_forward_batch1_ensemble5_f16", |b| {
+        b.iter(|| five.predict_f16(black_box(turn.next().unwrap()), &mut out, None, &mut scratch))
     });
 
     // One control step of a rollout in fast perception mode: perceive (project + noise),
@@ -87,7 +93,14 @@ fn benches(c: &mut Criterion) {
         color: [200, 30, 30],
         movable: true,
     }];
-    let objects = vec![ObjectState::resting(Pose::translation(0.1, 0.7, 0.025))];
+    // The cube moves 1 mm a step along a 25 cm line and back, as in a push, so consecutive
+    // steps see nearby states.
+    let path: Vec<Vec<ObjectState>> = (0..500)
+        .map(|k| {
+            let s = if k < 250 { k } else { 500 - k } as f64 * 0.001;
+            vec![ObjectState::resting(Pose::translation(-0.05 + s, 0.7, 0.025))]
+        })
+        .collect();
     let tcp = scene.robot.fk_tcp(&scene.home);
     let image = ImageSize { width: 1080.0, height: 810.0 };
     for k in [1usize, 5] {
@@ -105,9 +118,11 @@ fn benches(c: &mut Criterion) {
         let mut ps = PolicyScratch::default();
         let mut x = Vec::new();
         let cfg = RolloutConfig::default();
+        let mut along = path.iter().cycle();
         c.bench_function(&format!("rollout_policy_step_fast_perception_ensemble{k}"), |b| {
             b.iter(|| {
-                perception.observe(&scene.home, 0.085, &specs, &objects).unwrap();
+                let objects = along.next().unwrap();
+                perception.observe(&scene.home, 0.085, &specs, objects).unwrap();
                 let feats = perception.features(&mapping);
                 let rot = slider_angles(&tcp.rotation);
                 let s = DemoState {

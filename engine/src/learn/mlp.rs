@@ -3,12 +3,14 @@
 
 use super::error::LearnError;
 use std::path::Path;
+use std::sync::OnceLock;
 
 use burn::module::{Module, Param};
 use burn::prelude::*;
 use burn::tensor::activation;
 use serde::{Deserialize, Serialize};
 
+use super::inference::{dense, dense_half, to_half_rows};
 use crate::rng::Rng;
 
 /// Hidden-layer activation.
@@ -143,18 +145,35 @@ impl EnsembleMlp {
                 (w, b)
             })
             .collect();
-        MlpWeights { config: config.clone(), layers }
+        MlpWeights { config: config.clone(), layers, half: OnceLock::new() }
     }
 }
 
 /// Weights of all members as plain vectors: layer l holds `[K][in][out]` weights and `[K][out]`
 /// biases, row-major.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MlpWeights {
     /// The shape.
     pub config: MlpConfig,
     /// (weights, biases) per layer.
     pub layers: Vec<(Vec<f32>, Vec<f32>)>,
+    /// f16 copies of the weight matrices for [`MlpWeights::predict_f16`], made on first use.
+    #[serde(skip)]
+    half: OnceLock<Vec<HalfLayer>>,
+}
+
+/// One layer's weights rounded to f16, `[K][in][stride]` (rows padded with zeros).
+#[derive(Debug, Clone)]
+struct HalfLayer {
+    weights: Vec<u16>,
+    stride: usize,
+}
+
+impl PartialEq for MlpWeights {
+    /// The weights decide; the f16 copy is derived from them.
+    fn eq(&self, other: &Self) -> bool {
+        self.config == other.config && self.layers == other.layers
+    }
 }
 
 impl MlpWeights {
@@ -173,12 +192,26 @@ impl MlpWeights {
                 (weight, vec![0.0; k * o])
             })
             .collect();
-        Self { config: config.clone(), layers }
+        Self { config: config.clone(), layers, half: OnceLock::new() }
     }
 
     /// Evaluates every member on one input row; `out` gets `[K][outputs]`. `scratch` is
     /// reused between calls so the loop does not allocate.
     pub fn forward_members(&self, input: &[f32], out: &mut Vec<f32>, scratch: &mut (Vec<f32>, Vec<f32>)) {
+        self.forward_members_in(Precision::F32, input, out, scratch);
+    }
+
+    fn forward_members_in(
+        &self,
+        precision: Precision,
+        input: &[f32],
+        out: &mut Vec<f32>,
+        scratch: &mut (Vec<f32>, Vec<f32>),
+    ) {
+        let half = match precision {
+            Precision::F32 => None,
+            Precision::F16 => Some(self.half_layers()),
+        };
         let k = self.config.ensemble;
         let n_layers = self.layers.len();
         out.clear();
@@ -192,7 +225,14 @@ impl MlpWeights {
                 let ni = w.len() / (k * no);
                 b.clear();
                 b.extend_from_slice(&bias[m * no..(m + 1) * no]);
-                dense(a, &w[m * ni * no..(m + 1) * ni * no], b);
+                match half {
+                    None => dense(a, &w[m * ni * no..(m + 1) * ni * no], b),
+                    Some(h) => {
+                        let HalfLayer { weights, stride } = &h[l];
+                        let size = ni * stride;
+                        dense_half(a, &weights[m * size..(m + 1) * size], *stride, b);
+                    }
+                }
                 if l + 1 < n_layers {
                     match self.config.activation {
                         Activation::Relu => b.iter_mut().for_each(|v| *v = v.max(0.0)),
@@ -209,12 +249,46 @@ impl MlpWeights {
         }
     }
 
+    /// The f16 weight copies, rounded (to nearest, ties to even) on first use.
+    fn half_layers(&self) -> &[HalfLayer] {
+        self.half.get_or_init(|| {
+            let k = self.config.ensemble;
+            self.layers
+                .iter()
+                .map(|(w, bias)| {
+                    let no = bias.len() / k;
+                    let (weights, stride) = to_half_rows(w, w.len() / no, no);
+                    HalfLayer { weights, stride }
+                })
+                .collect()
+        })
+    }
+
     /// Ensemble mean of one input row into `mean`, and the members' standard deviation per
     /// output into `spread` (a confidence: large where members disagree).
     pub fn predict(&self, input: &[f32], mean: &mut [f32], spread: Option<&mut [f32]>, scratch: &mut Scratch) {
+        self.predict_in(Precision::F32, input, mean, spread, scratch);
+    }
+
+    /// [`MlpWeights::predict`] with the weights rounded to f16 (11 significant bits; the
+    /// activations and sums stay f32). Half the bytes to stream per call: the policy's rollout
+    /// step uses it, where the 5-net ensemble's 1 MiB of f32 weights made the step bound by
+    /// cache bandwidth.
+    pub fn predict_f16(&self, input: &[f32], mean: &mut [f32], spread: Option<&mut [f32]>, scratch: &mut Scratch) {
+        self.predict_in(Precision::F16, input, mean, spread, scratch);
+    }
+
+    fn predict_in(
+        &self,
+        precision: Precision,
+        input: &[f32],
+        mean: &mut [f32],
+        spread: Option<&mut [f32]>,
+        scratch: &mut Scratch,
+    ) {
         let o = self.config.outputs;
         let k = self.config.ensemble;
-        self.forward_members(input, &mut scratch.members, &mut scratch.buffers);
+        self.forward_members_in(precision, input, &mut scratch.members, &mut scratch.buffers);
         for (j, mj) in mean.iter_mut().enumerate().take(o) {
             *mj = (0..k).map(|m| scratch.members[m * o + j]).sum::<f32>() / k as f32;
         }
@@ -252,48 +326,11 @@ impl MlpWeights {
     }
 }
 
-/// `out += x W` for row-major `W` (`x.len()` rows of `out.len()`): the inner loop of plain
-/// inference. Uses AVX-512 or AVX2 where the processor has them; every path adds in the same
-/// order without fused multiply-add, so the results are bit-identical.
-fn dense(x: &[f32], w: &[f32], out: &mut [f32]) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx512f") {
-        // SAFETY: the processor supports AVX-512F (checked just above).
-        unsafe { dense_avx512(x, w, out) };
-        return;
-    }
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the processor supports AVX2 (checked just above).
-        unsafe { dense_avx2(x, w, out) };
-        return;
-    }
-    dense_portable(x, w, out);
-}
-
-#[inline(always)]
-fn dense_portable(x: &[f32], w: &[f32], out: &mut [f32]) {
-    let no = out.len();
-    for (i, &xi) in x.iter().enumerate() {
-        if xi == 0.0 {
-            continue;
-        }
-        for (acc, wv) in out.iter_mut().zip(&w[i * no..(i + 1) * no]) {
-            *acc += xi * wv;
-        }
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn dense_avx2(x: &[f32], w: &[f32], out: &mut [f32]) {
-    dense_portable(x, w, out);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn dense_avx512(x: &[f32], w: &[f32], out: &mut [f32]) {
-    dense_portable(x, w, out);
+/// Number format of the weights during plain inference.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Precision {
+    F32,
+    F16,
 }
 
 /// Reusable buffers for [`MlpWeights::predict`].

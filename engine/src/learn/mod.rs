@@ -4,6 +4,7 @@
 
 pub mod device;
 pub mod error;
+mod inference;
 pub mod mapping;
 pub mod mlp;
 pub mod normalize;

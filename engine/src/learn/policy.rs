@@ -64,10 +64,9 @@ impl Default for PolicyConfig {
             lookahead: 5,
             perturbation_m: 0.008,
             perturbed_copies: 2,
-            // Off by default until the reproduction is measured again with them: across 3
-            // master seeds they lift stack from 0.70 to 0.86 and leave set-table at 0.94
-            // (README, "The learner").
-            grasp_copies: 0,
+            // Across 3 master seeds they lift stack from 0.70 to 0.86 and leave the built-in
+            // tasks where they were (README, "The learner").
+            grasp_copies: 2,
             grasp_offset_m: 0.03,
         }
     }
@@ -219,14 +218,16 @@ impl Policy {
         Ok((Self { weights: Some(w2), ..self.clone() }, report))
     }
 
-    /// The action for one state's features.
+    /// The action for one state's features (the weights rounded to f16 for speed, see
+    /// [`MlpWeights::predict_f16`]).
     pub fn act(&self, features: &[f32], scratch: &mut PolicyScratch) -> PolicyAction {
         debug_assert_eq!(features.len(), self.x_norm.cols(), "features of the width the policy was trained on");
         let Some(w) = &self.weights else { return PolicyAction::default() };
         scratch.x.clear();
         scratch.x.extend_from_slice(features);
         self.x_norm.apply(&mut scratch.x);
-        w.predict(&scratch.x, &mut scratch.y, None, &mut scratch.mlp);
+        // f16 weights: the rollout step streams the whole ensemble every step.
+        w.predict_f16(&scratch.x, &mut scratch.y, None, &mut scratch.mlp);
         self.y_norm.invert(&mut scratch.y);
         let y = scratch.y;
         let per_step = 1.0 / self.config.lookahead.max(1) as f64;
