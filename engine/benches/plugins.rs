@@ -138,7 +138,7 @@ fn benches(c: &mut Criterion) {
     let scene = Scene::builtin_default();
     let cell = scene.workcell();
     let plugins = Plugins::new(&PluginsOptions::default()).unwrap();
-    let ctx = Arc::new(l2d2::plugin::HostContext::of_scene(&scene));
+    let ctx = Arc::new(l2d2::workbench::host_context(&scene));
     let mut wasm = plugins.dynamics("grasp-attach", ctx.clone()).unwrap();
     bench_rule(c, "wasm", wasm.as_mut(), &cell);
     let mut native = NativeGraspAttach { specs: vec![], states: vec![] };

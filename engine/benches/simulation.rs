@@ -7,15 +7,16 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use l2d2::plugin::{Plugins, PluginsOptions};
 use l2d2::render::{Pose3d, Renderer};
 use l2d2::scene::Scene;
+use l2d2::sim::Action;
 use l2d2::sim::expert::{FollowerGains, KeyframeFollower};
-use l2d2::sim::{Action, Env};
+use l2d2::workbench::Workbench;
 use l2d2::world::GripperAction;
 
 fn benches(c: &mut Criterion) {
-    let scene = Scene::builtin_default();
-    let plugins = Plugins::new(&PluginsOptions::default()).unwrap();
+    let bench = Workbench::new(Scene::builtin_default(), Plugins::new(&PluginsOptions::default()).unwrap());
     // set-table: two objects, two WASM rules (push-contact and grasp-attach) every step.
-    let mut env = Env::new(&scene, &plugins, "set-table").unwrap();
+    let mut env = bench.env("set-table").unwrap();
+    let scene = bench.scene();
     let obs = env.reset(3).unwrap();
     let cell = *env.sim.workcell();
     let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects).unwrap();
@@ -44,7 +45,7 @@ fn benches(c: &mut Criterion) {
     let (_, cam) = scene.drawing_camera().unwrap();
     let specs = env.info().objects.clone();
     let pose = Pose3d { q: &obs.q, gripper_opening: obs.robot.gripper_opening, specs: &specs, objects: &obs.objects };
-    let full = Renderer::new(&scene, cam);
+    let full = Renderer::new(scene, cam);
     let small = full.with_camera(cam.with_resolution(270, 202));
     let mut g = c.benchmark_group("render");
     g.sample_size(30);

@@ -17,6 +17,7 @@ pub mod error;
 pub mod eval;
 pub mod files;
 pub mod learn;
+pub mod learned_models;
 pub mod log;
 pub mod method;
 pub mod perception;
@@ -30,6 +31,7 @@ pub mod sim;
 pub mod sketch;
 pub mod spatial;
 pub mod teacher;
+pub mod workbench;
 pub mod world;
 
 pub use camera::{Camera, Intrinsics, Pixel};

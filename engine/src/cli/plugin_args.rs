@@ -100,3 +100,11 @@ impl PluginArgs {
         Ok(p)
     }
 }
+
+impl PluginArgs {
+    /// The command's composition root: `scene` with its drawing camera chosen once, the
+    /// discovered plugins and the one host context all plugin instances see.
+    pub fn workbench(&self, scene: crate::scene::Scene) -> Result<crate::workbench::Workbench, CliError> {
+        Ok(crate::workbench::Workbench::new(scene, self.plugins()?))
+    }
+}

@@ -1,15 +1,15 @@
 //! `l2d2 plugins list` and `l2d2 plugins check` (`plugins new` is in `plugins_new`).
 
 use std::path::PathBuf;
-use std::sync::Arc;
 
 use clap::{Args, Subcommand};
 use serde::Serialize;
 
 use super::plugin_args::PluginArgs;
 use super::{CliError, CliResult, print_json};
-use crate::plugin::{LoadedPlugin, PluginEntry, PluginError, PluginKind, PluginSource, Plugins};
+use crate::plugin::{LoadedPlugin, PluginEntry, PluginError, PluginKind, PluginSource};
 use crate::scene::Scene;
+use crate::workbench::Workbench;
 
 #[derive(Debug, Subcommand)]
 pub enum PluginsCommand {
@@ -141,7 +141,8 @@ struct ErrorBody<'a> {
 fn check(a: CheckArgs, pa: &PluginArgs) -> CliResult {
     let scene = Scene::load_or_default(a.scene.as_deref()).map_err(CliError::domain)?;
     scene.check_for_tasks()?;
-    let plugins = pa.plugins()?;
+    let bench = pa.workbench(scene)?;
+    let plugins = bench.plugins();
     let entry = if a.path.is_dir() {
         return Err(CliError::domain(format!(
             "{} is a folder; give the plugin's .wasm file (its NAME.toml manifest beside it) or a plugin's name",
@@ -167,7 +168,7 @@ fn check(a: CheckArgs, pa: &PluginArgs) -> CliResult {
             )),
         }
     };
-    match entry.and_then(|e| self_test(&plugins, &e, &scene)) {
+    match entry.and_then(|e| self_test(&bench, &e)) {
         Ok(ok) => {
             if !a.json {
                 println!("{} ({} plugin {}, interface {}): ok", ok.plugin, ok.kind, ok.version, ok.interface);
@@ -204,8 +205,8 @@ fn check(a: CheckArgs, pa: &PluginArgs) -> CliResult {
 }
 
 /// Loads a plugin and exercises it; the first failure is returned as it is.
-pub fn self_test(plugins: &Plugins, entry: &PluginEntry, scene: &Scene) -> Result<CheckOk, PluginError> {
-    let ctx = Arc::new(crate::plugin::HostContext::of_scene(scene));
+pub fn self_test(bench: &Workbench, entry: &PluginEntry) -> Result<CheckOk, PluginError> {
+    let (plugins, scene, ctx) = (bench.plugins(), bench.scene(), bench.host().clone());
     let m = entry.manifest.clone();
     let mut checks = vec![format!("manifest {} is valid; interface {} is supported", m.name, m.interface)];
     let mut warnings = Vec::new();
@@ -218,7 +219,7 @@ pub fn self_test(plugins: &Plugins, entry: &PluginEntry, scene: &Scene) -> Resul
                 info.segments.len(),
                 info.horizon_s
             ));
-            let mut env = crate::sim::Env::with_task(scene, plugins, t)?;
+            let mut env = bench.env_with(t)?;
             for seed in 0..EXPERT_SEEDS {
                 let outcome = crate::sim::expert::run_expert_env(&mut env, seed)?;
                 let success = crate::world::success(&outcome.scores);

@@ -70,7 +70,8 @@ pub struct ReproduceArgs {
     #[arg(long, value_name = "N")]
     perturbed_copies: Option<usize>,
     /// Grasp-offset copies of each training row with the gripper closed: the carry as if the
-    /// object hung up to 3 cm lower under the TCP (default 0; 2 lifts a stacking task).
+    /// object hung up to 3 cm lower under the TCP, so the release can be read from the object
+    /// (default 2; 0 turns them off).
     #[arg(long, value_name = "N")]
     grasp_copies: Option<usize>,
     /// Standard deviation of those perturbations, m (default 0.008).
@@ -191,11 +192,15 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     }
     cfg.master_seeds = a.master_seeds;
     let shard = a.shard.as_deref().map(Shard::parse).transpose().map_err(CliError::usage)?;
-    let opts = pa.options()?;
+    // One workbench for the whole run (every worker thread, every master seed).
+    let bench = pa.workbench(scene)?;
     // Every task name resolves before any work: a typo must not cost a whole experiment.
-    let registry = crate::plugin::Registry::discover(&opts.discovery).map_err(CliError::domain)?;
     for t in &cfg.tasks {
-        registry.find(crate::plugin::PluginKind::Task, t).map_err(|e| CliError::usage(format!("--tasks: {e}")))?;
+        bench
+            .plugins()
+            .registry
+            .find(crate::plugin::PluginKind::Task, t)
+            .map_err(|e| CliError::usage(format!("--tasks: {e}")))?;
     }
     // The report set is written into a staging folder and swapped in whole at the end: a
     // failed or killed run leaves the previous report as it was.
@@ -208,11 +213,11 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     if let Some(shard) = shard {
         let label = format!("{} (shard {}/{})", cfg.experiment, shard.index, shard.count);
         let bar = super::progress(shard_ticks(&cfg, shard), &label, a.json);
-        let (camera, done) = run_jobs(&scene, &opts, &cfg, Some(shard), &|| bar.inc(1)).map_err(CliError::domain)?;
+        let (camera, done) = run_jobs(&bench, &cfg, Some(shard), &|| bar.inc(1)).map_err(CliError::domain)?;
         // The mapping reports do not depend on the jobs: shard 0 carries them.
         let mapping = if shard.index == 0 {
-            let (_, cam) = scene.drawing_camera().map_err(CliError::domain)?;
-            Some(mapping_reports(&scene, &camera, &cam, &cfg.mapping, cfg.seed).map_err(CliError::domain)?)
+            let (_, cam) = bench.drawing_camera().map_err(CliError::domain)?;
+            Some(mapping_reports(bench.scene(), &camera, &cam, &cfg.mapping, cfg.seed).map_err(CliError::domain)?)
         } else {
             None
         };
@@ -245,7 +250,7 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
         return Ok(());
     }
     let bar = super::progress(ticks(&cfg), &format!("{} ({} seeds)", cfg.experiment, cfg.train_seeds), a.json);
-    let outcome = run(&scene, &opts, &cfg, &|| bar.inc(1)).map_err(CliError::domain)?;
+    let outcome = run(&bench, &cfg, &|| bar.inc(1)).map_err(CliError::domain)?;
     bar.finish_and_clear();
     let report = crate::eval::report::write(&outcome, set.path()).map_err(CliError::domain)?;
     set.commit().map_err(|e| CliError::domain(format!("writing {}: {e}", a.out.display())))?;

@@ -65,12 +65,10 @@ struct TaskRow {
 }
 
 pub fn tasks(a: TasksArgs, pa: &PluginArgs) -> CliResult {
-    let plugins = pa.plugins()?;
-    let scene = Scene::builtin_default();
-    let ctx = std::sync::Arc::new(crate::plugin::HostContext::of_scene(&scene));
+    let bench = pa.workbench(Scene::builtin_default())?;
     let mut rows = Vec::new();
-    for entry in plugins.registry.entries().iter().filter(|e| e.manifest.kind == PluginKind::Task) {
-        let task = plugins.task(&entry.manifest.name, ctx.clone()).map_err(CliError::domain)?;
+    for entry in bench.plugins().registry.entries().iter().filter(|e| e.manifest.kind == PluginKind::Task) {
+        let task = bench.task(&entry.manifest.name).map_err(CliError::domain)?;
         let i = task.info().clone();
         rows.push(TaskRow {
             name: i.name,
@@ -126,8 +124,9 @@ pub struct RenderArgs {
 pub fn render(a: RenderArgs, pa: &PluginArgs) -> CliResult {
     let scene = Scene::load_or_default(a.scene.as_deref()).map_err(CliError::domain)?;
     scene.check_for_tasks()?;
-    let plugins = pa.plugins()?;
-    PluginArgs::require(&plugins, crate::plugin::PluginKind::Task, &a.task, "--task")?;
+    let bench = pa.workbench(scene)?;
+    let scene = bench.scene();
+    PluginArgs::require(bench.plugins(), crate::plugin::PluginKind::Task, &a.task, "--task")?;
     let (_, mut camera) = scene.camera_by_name_or_index(a.camera.as_deref())?;
     if let Some(w) = a.width {
         if !(16..=8192).contains(&w) {
@@ -135,10 +134,10 @@ pub fn render(a: RenderArgs, pa: &PluginArgs) -> CliResult {
         }
         camera = camera.with_width(w);
     }
-    let mut env = Env::new(&scene, &plugins, &a.task).map_err(CliError::domain)?;
+    let mut env = bench.env(&a.task).map_err(CliError::domain)?;
     let obs = env.reset(a.seed).map_err(CliError::domain)?;
     let specs = env.info().objects.clone();
-    let renderer = Renderer::new(&scene, camera);
+    let renderer = Renderer::new(scene, camera);
     let mut canvas = renderer.render(&Pose3d {
         q: &obs.q,
         gripper_opening: obs.robot.gripper_opening,
@@ -341,9 +340,10 @@ pub fn expert(a: ExpertArgs, pa: &PluginArgs) -> CliResult {
     let seeds = parse_seeds(&a.seeds)?;
     let scene = Scene::load_or_default(a.scene.as_deref()).map_err(CliError::domain)?;
     scene.check_for_tasks()?;
-    let plugins = pa.plugins()?;
-    PluginArgs::require(&plugins, crate::plugin::PluginKind::Task, &a.task, "--task")?;
-    let mut env = Env::new(&scene, &plugins, &a.task).map_err(CliError::domain)?;
+    let bench = pa.workbench(scene)?;
+    let scene = bench.scene();
+    PluginArgs::require(bench.plugins(), crate::plugin::PluginKind::Task, &a.task, "--task")?;
+    let mut env = bench.env(&a.task).map_err(CliError::domain)?;
     let bar = super::progress(seeds.len() as u64, &format!("expert {}", a.task), a.json);
     let mut runs = Vec::new();
     let mut trace = String::new();
@@ -374,7 +374,7 @@ pub fn expert(a: ExpertArgs, pa: &PluginArgs) -> CliResult {
     }
     bar.finish_and_clear();
     if let Some(path) = &a.strip {
-        write_strip(&scene, &env, &strip, path)?;
+        write_strip(scene, &env, &strip, path)?;
     }
     if let Some(path) = &a.trace {
         crate::files::write_atomic(path, trace.as_bytes())

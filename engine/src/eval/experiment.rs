@@ -2,7 +2,7 @@
 //! Teleop and Teleop-min with the same demonstration budget, each policy evaluated on the same
 //! held-out configurations over several training seeds.
 
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
 
 use serde::{Deserialize, Serialize};
 
@@ -14,14 +14,14 @@ use crate::learn::mapping::{MappingConfig, MappingNet, MappingReport, PixelPairs
 use crate::learn::policy::PolicyConfig;
 use crate::method::{Context, DrawnScene, Intent, Method, ReconstructionDiagnostics, TeachingData};
 use crate::perception::{Perception, PerceptionMode, tracked_objects};
-use crate::plugin::{PluginError, Plugins, PluginsOptions};
+use crate::plugin::PluginError;
 use crate::render::{Pose3d, Renderer};
 use crate::rng::Rng;
 use crate::scene::Scene;
-use crate::sim::Env;
 use crate::sim::expert::run_expert_env;
 use crate::sketch::{ImageRef, Smoothing};
 use crate::teacher::{DrawerProfile, OperatorProfile, TimeModel, draw, teleoperate};
+use crate::workbench::Workbench;
 use crate::world::GripperAction;
 use nalgebra::Point3;
 
@@ -210,18 +210,17 @@ fn scene_seed(train_seed: u64, kind: u64, i: usize) -> u64 {
 /// Produces the teachers' data for one task and training seed: drawings on images of freshly
 /// sampled scenes, and tele-operated physical demonstrations.
 pub fn teach(
-    scene: &Scene,
-    plugins: &Plugins,
+    bench: &Workbench,
     task: &str,
-    camera: &Camera,
     cfg: &ExperimentConfig,
     train_seed: u64,
 ) -> Result<TeachingData, EngineError> {
-    let ctx = Arc::new(crate::plugin::HostContext::of_scene(scene));
-    let mut env = Env::new(scene, plugins, task)?;
+    let (_, camera) = bench.drawing_camera()?;
+    let camera = &camera;
+    let mut env = bench.env(task)?;
     let specs = env.info().objects.clone();
-    let renderer = Renderer::new(scene, *camera);
-    let mut segmenter = plugins.segmenter(&cfg.segmenter, ctx)?;
+    let renderer = Renderer::new(bench.scene(), *camera);
+    let mut segmenter = bench.segmenter(&cfg.segmenter)?;
     // Drawer and operator draw from streams of their own, so a run without the drawing
     // methods gets the same physical demonstrations as one with them.
     let mut rng = Rng::derive(cfg.seed ^ train_seed, &format!("teach-{task}"));
@@ -374,8 +373,7 @@ pub fn jobs(cfg: &ExperimentConfig) -> Vec<(u64, String, u64)> {
 
 /// What every job of a run shares.
 struct Shared<'a> {
-    scene: &'a Scene,
-    plugins: &'a Plugins,
+    bench: &'a Workbench,
     camera: &'a Camera,
     cfg: &'a ExperimentConfig,
 }
@@ -388,13 +386,14 @@ fn run_job(
     check_perception: bool,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Vec<JobMethod>, EngineError> {
-    let Shared { scene, plugins, camera, cfg } = *sh;
+    let Shared { bench, camera, cfg } = *sh;
+    let (scene, plugins) = (bench.scene(), bench.plugins());
     let seed = cfg.seed.wrapping_mul(1_000_003) ^ train_seed;
     let mapping =
         train_mapping(scene, camera, &cfg.mapping, seed).map_err(|e| EngineError::learning("the mapping", e))?;
-    let data = teach(scene, plugins, task, camera, cfg, train_seed)?;
+    let data = teach(bench, task, cfg, train_seed)?;
     tick();
-    let mut env = Env::new(scene, plugins, task)?;
+    let mut env = bench.env(task)?;
     let obs = env.reset(eval_seed(cfg.seed, 0))?;
     let specs = env.info().objects.clone();
     let rules = env.info().dynamics.clone();
@@ -402,6 +401,7 @@ fn run_job(
     let ctx = Context {
         scene,
         plugins,
+        host: bench.host(),
         rules: &rules,
         camera: *camera,
         specs: &specs,
@@ -417,8 +417,7 @@ fn run_job(
         seed,
     };
     let image = ImageSize { width: f64::from(camera.intrinsics.width), height: f64::from(camera.intrinsics.height) };
-    let host = Arc::new(crate::plugin::HostContext::of_scene(scene));
-    let mut segmenter = plugins.segmenter(&cfg.segmenter, host)?;
+    let mut segmenter = bench.segmenter(&cfg.segmenter)?;
     let renderer = Renderer::new(scene, *camera);
     let mut out = Vec::new();
     for &method in &cfg.methods {
@@ -490,15 +489,14 @@ pub fn ticks(cfg: &ExperimentConfig) -> u64 {
 
 /// Runs the experiment; `tick` is called as work completes (see [`ticks`]).
 pub fn run(
-    scene: &Scene,
-    opts: &PluginsOptions,
+    bench: &Workbench,
     cfg: &ExperimentConfig,
     tick: &(dyn Fn() + Sync),
 ) -> Result<ExperimentOutcome, EngineError> {
     let started = std::time::Instant::now();
-    let (camera, done) = run_jobs(scene, opts, cfg, None, tick)?;
-    let (_, cam) = scene.drawing_camera()?;
-    let mapping = mapping_reports(scene, &camera, &cam, &cfg.mapping, cfg.seed)?;
+    let (camera, done) = run_jobs(bench, cfg, None, tick)?;
+    let (_, cam) = bench.drawing_camera()?;
+    let mapping = mapping_reports(bench.scene(), &camera, &cam, &cfg.mapping, cfg.seed)?;
     let mut outcome = assemble(cfg, camera, done, mapping);
     outcome.wall_s = started.elapsed().as_secs_f64();
     Ok(outcome)
@@ -507,13 +505,12 @@ pub fn run(
 /// Runs the jobs of `shard` (all of them with `None`) on `cfg.threads` workers; returns the
 /// drawing camera's name and the jobs' outcomes in job order.
 pub fn run_jobs(
-    scene: &Scene,
-    opts: &PluginsOptions,
+    bench: &Workbench,
     cfg: &ExperimentConfig,
     shard: Option<Shard>,
     tick: &(dyn Fn() + Sync),
 ) -> Result<(String, Vec<JobOutcome>), EngineError> {
-    let (camera_name, camera) = scene.drawing_camera()?;
+    let (camera_name, camera) = bench.drawing_camera()?;
     let all = jobs(cfg);
     // Each master seed is the whole experiment again under its own seed.
     let per_master: Vec<ExperimentConfig> = (0..cfg.master_seeds.max(1) as u64)
@@ -523,9 +520,8 @@ pub fn run_jobs(
         all.into_iter().enumerate().filter(|(k, _)| shard.is_none_or(|s| s.has(*k))).collect();
     let queue = Mutex::new(mine.into_iter().rev().collect::<Vec<_>>());
     let results: Mutex<Vec<(usize, Result<JobOutcome, EngineError>)>> = Mutex::new(Vec::new());
-    // One registry and host for all workers: components compile once, and the host's memory
-    // cap for all plugin instances covers the whole run.
-    let plugins = Plugins::new(opts)?;
+    // One workbench (registry, sandbox host, host context) for all workers: components
+    // compile once, and the host's memory cap for all plugin instances covers the whole run.
     std::thread::scope(|s| {
         for _ in 0..cfg.threads.max(1) {
             s.spawn(|| {
@@ -534,7 +530,7 @@ pub fn run_jobs(
                     let Some((k, (master, task, train_seed))) = next else { break };
                     let check = cfg.perception_check && k == 0;
                     let Some(job_cfg) = per_master.iter().find(|c| c.seed == master) else { break };
-                    let shared = Shared { scene, plugins: &plugins, camera: &camera, cfg: job_cfg };
+                    let shared = Shared { bench, camera: &camera, cfg: job_cfg };
                     let r = run_job(&shared, &task, train_seed, check, tick).map(|methods| JobOutcome {
                         index: k,
                         master,
@@ -552,7 +548,7 @@ pub fn run_jobs(
     let mut done = results.into_inner().map_err(|e| EngineError::Worker(e.to_string()))?;
     done.sort_by_key(|(k, _)| *k);
     let outcomes = done.into_iter().map(|(_, r)| r).collect::<Result<Vec<_>, _>>()?;
-    Ok((camera_name, outcomes))
+    Ok((camera_name.to_string(), outcomes))
 }
 
 /// Builds the experiment's outcome from its jobs' outcomes (all of them, in job order: from

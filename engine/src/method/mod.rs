@@ -159,6 +159,8 @@ pub struct Context<'a> {
     pub scene: &'a Scene,
     /// Plugins (the task's rules, the segmenter).
     pub plugins: &'a Plugins,
+    /// The context every plugin instance sees (the command's one, from its workbench).
+    pub host: &'a Arc<crate::plugin::HostContext>,
     /// The task's rules, by name.
     pub rules: &'a [String],
     /// The drawing camera.
@@ -219,7 +221,7 @@ impl Context<'_> {
         m: &MappingNet,
         correction: Option<&StageCorrection>,
     ) -> Result<Vec<Demonstration>, EngineError> {
-        let ctx = Arc::new(crate::plugin::HostContext::of_scene(self.scene));
+        let ctx = self.host.clone();
         let mut rules = crate::sim::RuleChain::new(
             self.rules.iter().map(|r| self.plugins.dynamics(r, ctx.clone())).collect::<Result<Vec<_>, _>>()?,
         );
@@ -248,7 +250,7 @@ impl Context<'_> {
 
     /// Physical demonstrations as policy data, their objects perceived through `m`.
     pub fn physical(&self, demos: &[PhysicalDemo], m: &MappingNet) -> Result<Vec<Demonstration>, PluginError> {
-        let ctx = Arc::new(crate::plugin::HostContext::of_scene(self.scene));
+        let ctx = self.host.clone();
         let mut segmenter = match self.perception {
             PerceptionMode::Image { .. } => Some(self.plugins.segmenter(self.segmenter, ctx)?),
             PerceptionMode::Projected { .. } => None,

@@ -3,7 +3,7 @@
 //! object motion; behaviour cloning fits a small dataset; checkpoints round-trip; a seeded
 //! experiment repeats exactly.
 
-use std::sync::Arc;
+use crate::workbench::Workbench;
 
 use nalgebra::{Point3, Vector3};
 
@@ -95,14 +95,13 @@ fn fine_tuning_reduces_the_error_on_task_states() {
 #[test]
 fn aggregation_of_a_hand_made_drawing() {
     let s = scene();
-    let plugins = Plugins::new(&PluginsOptions::default()).unwrap();
+    let bench = Workbench::new(s.clone(), Plugins::new(&PluginsOptions::default()).unwrap());
     let cam = s.candidate("front-high").unwrap();
     let net = MappingNet::train(&PixelPairs::synthetic(&cam, &slab(), 6000, 11), &quick_mapping(), None, 11).unwrap();
     let cell = s.workcell();
-    let env = crate::sim::Env::new(&s, &plugins, "lift").unwrap();
+    let env = bench.env("lift").unwrap();
     let specs = env.info().objects.clone();
-    let ctx = Arc::new(crate::plugin::HostContext::of_scene(&s));
-    let mut rules = crate::sim::RuleChain::new(vec![plugins.dynamics("grasp-attach", ctx).unwrap()]);
+    let mut rules = crate::sim::RuleChain::new(vec![bench.dynamics("grasp-attach").unwrap()]);
     // A straight stroke on the slab from A to the cube at B, closing there, then on to C.
     let (a, b, c) = (Point3::new(-0.2, 0.6, 0.025), Point3::new(0.0, 0.7, 0.025), Point3::new(0.2, 0.8, 0.025));
     let (pa, pb, pc) =
@@ -266,7 +265,10 @@ fn a_seeded_experiment_repeats_exactly() {
     cfg.mapping.steps = 60;
     cfg.policy.steps = 60;
     cfg.threads = 1;
-    let run = || crate::eval::run(&s, &PluginsOptions::default(), &cfg, &|| {}).unwrap();
+    let run = || {
+        let bench = Workbench::new(s.clone(), Plugins::new(&PluginsOptions::default()).unwrap());
+        crate::eval::run(&bench, &cfg, &|| {}).unwrap()
+    };
     let (x, y) = (run(), run());
     let flat = |o: &crate::eval::ExperimentOutcome| {
         o.results

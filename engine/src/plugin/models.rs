@@ -1,11 +1,12 @@
-//! Engine-owned learned models that plugins create, fit and query through the
-//! `learned-model` host resource: the network lives and trains in the engine (burn), the
-//! plugin only passes numbers.
+//! Learned models that plugins create, fit and query through the `learned-model` host
+//! resource: the network lives and trains in the engine, the plugin only passes numbers.
+//!
+//! This module owns the contract and the limits; the networks come from a [`ModelBackend`]
+//! in the [`HostContext`](super::HostContext), which the composition root fills with the
+//! engine's learning layer (`crate::learned_models`). The plugin layer never names a network
+//! type, so it does not depend on the learning code.
 
-use crate::learn::{
-    Activation, Dataset, LossSpec, MlpConfig, MlpWeights, Scratch, Standardizer, TrainOptions, TransformerConfig,
-    TransformerModel, train,
-};
+use std::fmt::Debug;
 
 /// The most rows one `fit` or `predict` call may pass.
 pub const MAX_ROWS: usize = 1_000_000;
@@ -19,8 +20,9 @@ pub const MAX_PARAMETERS: usize = 16_000_000;
 pub const MAX_OUTPUT_NUMBERS: usize = 16_000_000;
 
 /// The most activation floats one training minibatch (or one `predict` chunk) may hold
-/// (256 MB). A model whose single row needs more is refused when it is created.
-pub const MAX_BATCH_ACTIVATIONS: usize = crate::learn::transformer::MAX_CHUNK_ACTIVATIONS;
+/// (256 MB). A model whose single row needs more is refused when it is created. The engine's
+/// backend chunks predictions to the same size.
+pub const MAX_BATCH_ACTIVATIONS: usize = 64_000_000;
 
 /// The most parameters all of one plugin instance's live models may have together (freed
 /// when a model is dropped or the instance goes).
@@ -35,158 +37,180 @@ pub const MAX_FIT_WORK: f64 = 1.0e12;
 /// Training work one plugin instance may spend over its life, in multiply-adds.
 pub const MAX_PLUGIN_FIT_WORK: f64 = 5.0e12;
 
-/// A model held for a plugin.
-#[derive(Debug)]
-pub struct ModelHandle {
-    model: Model,
-    seed: u64,
+/// Hidden-layer activation of an MLP a plugin asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelActivation {
+    /// max(0, x).
+    Relu,
+    /// tanh(x).
+    Tanh,
+    /// GELU.
+    Gelu,
 }
 
-#[derive(Debug)]
-enum Model {
-    Mlp(Box<MlpModel>),
-    Transformer(Box<TransformerModel>),
+/// An MLP ensemble: `ensemble` members of `inputs` -> `hidden`... -> `outputs`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MlpSpec {
+    /// Input width.
+    pub inputs: usize,
+    /// Hidden widths.
+    pub hidden: Vec<usize>,
+    /// Output width.
+    pub outputs: usize,
+    /// Hidden activation.
+    pub activation: ModelActivation,
+    /// Members (their predictions are averaged).
+    pub ensemble: usize,
 }
 
-/// An MLP ensemble with the standardisation of its data.
-#[derive(Debug)]
-struct MlpModel {
-    config: MlpConfig,
-    weights: MlpWeights,
-    x_norm: Standardizer,
-    y_norm: Standardizer,
+/// A sequence transformer encoder reading each row as `max_length` tokens of `inputs`
+/// features, pooled to `outputs`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TransformerSpec {
+    /// Features per token.
+    pub inputs: usize,
+    /// Outputs per row.
+    pub outputs: usize,
+    /// Model width.
+    pub model_dim: usize,
+    /// Attention heads.
+    pub heads: usize,
+    /// Encoder layers.
+    pub layers: usize,
+    /// Tokens per row.
+    pub max_length: usize,
 }
 
 /// What a plugin may ask for.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ModelRequest {
     /// An MLP ensemble.
-    Mlp(MlpConfig),
+    Mlp(MlpSpec),
     /// A sequence transformer encoder.
-    Transformer(TransformerConfig),
+    Transformer(TransformerSpec),
+}
+
+/// How one `fit` trains.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitSettings {
+    /// Gradient steps.
+    pub steps: usize,
+    /// Rows a step.
+    pub batch_size: usize,
+    /// Adam learning rate.
+    pub learning_rate: f64,
+    /// Minibatch seed.
+    pub seed: u64,
+}
+
+/// What a model will cost the engine, known before it exists.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelCost {
+    /// Trainable numbers.
+    pub parameters: usize,
+    /// Activation floats one training row keeps.
+    pub activations_per_row: usize,
+    /// Multiply-adds of one row's forward pass.
+    pub work_per_row: f64,
+    /// Numbers per input row and per output row.
+    pub row_shape: (usize, usize),
+}
+
+/// A live model, implemented by the engine's learning layer. The plugin layer has checked
+/// every argument against the limits and shapes before it calls.
+pub trait LearnedModel: Send + Debug {
+    /// Fits on `rows` rows (standardising inputs and targets); returns (steps, final loss).
+    fn fit(
+        &mut self,
+        inputs: &[f32],
+        targets: &[f32],
+        rows: usize,
+        settings: &FitSettings,
+    ) -> Result<(usize, f64), String>;
+    /// Predicts `rows` rows, in target units.
+    fn predict(&self, inputs: &[f32], rows: usize) -> Result<Vec<f32>, String>;
+}
+
+/// Makes models: the seam between the plugin layer and whatever trains networks.
+pub trait ModelBackend: Send + Sync + Debug {
+    /// Checks a request and says what it would cost, without allocating it.
+    fn cost(&self, request: &ModelRequest) -> Result<ModelCost, String>;
+    /// Creates the model with weights drawn from `seed`.
+    fn create(&self, request: &ModelRequest, seed: u64) -> Result<Box<dyn LearnedModel>, String>;
+}
+
+/// A model held for a plugin, with the limits applied around every call.
+#[derive(Debug)]
+pub struct ModelHandle {
+    model: Box<dyn LearnedModel>,
+    cost: ModelCost,
+    seed: u64,
 }
 
 impl ModelHandle {
-    /// Creates a model, or says why it cannot.
-    pub fn create(request: ModelRequest, seed: u64) -> Result<Self, String> {
-        let parameters = match &request {
-            ModelRequest::Mlp(c) => c.validate().map(|_| c.parameters())?,
-            ModelRequest::Transformer(c) => c.validate().map(|_| c.parameters())?,
-        };
-        if parameters > MAX_PARAMETERS {
-            return Err(format!("the model has {parameters} parameters; at most {MAX_PARAMETERS} are allowed"));
+    /// Creates a model through `backend`, or says why it cannot (before anything is allocated
+    /// when it is too large).
+    pub fn create(backend: &dyn ModelBackend, request: ModelRequest, seed: u64) -> Result<Self, String> {
+        let cost = backend.cost(&request)?;
+        if cost.parameters > MAX_PARAMETERS {
+            return Err(format!("the model has {} parameters; at most {MAX_PARAMETERS} are allowed", cost.parameters));
         }
-        let per_row = activations_per_row(&request);
-        if per_row > MAX_BATCH_ACTIVATIONS {
+        if cost.activations_per_row > MAX_BATCH_ACTIVATIONS {
             return Err(format!(
-                "one row of this model holds {per_row} activations in training, over the {MAX_BATCH_ACTIVATIONS} a batch may hold: use fewer heads, layers or tokens"
+                "one row of this model holds {} activations in training, over the {MAX_BATCH_ACTIVATIONS} a batch may hold: use fewer heads, layers or tokens",
+                cost.activations_per_row
             ));
         }
-        let model = match request {
-            ModelRequest::Mlp(config) => Model::Mlp(Box::new(MlpModel {
-                weights: MlpWeights::init(&config, seed),
-                x_norm: Standardizer::identity(config.inputs),
-                y_norm: Standardizer::identity(config.outputs),
-                config,
-            })),
-            ModelRequest::Transformer(config) => Model::Transformer(Box::new(TransformerModel::new(config, seed)?)),
-        };
-        Ok(Self { model, seed })
+        Ok(Self { model: backend.create(&request, seed)?, cost, seed })
     }
 
     /// Trainable numbers.
     pub fn parameters(&self) -> usize {
-        match &self.model {
-            Model::Mlp(m) => m.config.parameters(),
-            Model::Transformer(t) => t.config().parameters(),
-        }
+        self.cost.parameters
     }
 
     /// Multiply-adds `steps` of training at `batch` rows cost (forward and backward: three
-    /// passes over every parameter a row touches, and attention's scores for transformers).
+    /// forward passes' worth).
     pub fn fit_work(&self, steps: usize, batch: usize) -> f64 {
-        let per_row = match &self.model {
-            Model::Mlp(m) => m.config.parameters() as f64,
-            Model::Transformer(t) => {
-                let c = t.config();
-                let (l, d) = (c.max_length as f64, c.model_dim as f64);
-                c.parameters() as f64 * l + c.layers as f64 * 2.0 * l * l * d
-            }
-        };
-        3.0 * per_row * batch as f64 * steps as f64
+        3.0 * self.cost.work_per_row * batch as f64 * steps as f64
     }
 
-    /// Numbers per input row and per output row.
-    fn row_shape(&self) -> (usize, usize) {
-        match &self.model {
-            Model::Mlp(m) => (m.config.inputs, m.config.outputs),
-            Model::Transformer(t) => (t.config().row_len(), t.config().outputs),
-        }
-    }
-
-    /// Fits the model (standardising inputs and targets first); returns (steps, final loss).
+    /// Fits the model; returns (steps, final loss).
     pub fn fit(
         &mut self,
         inputs: &[f32],
         targets: &[f32],
         rows: usize,
-        opts: TrainOptions,
+        settings: FitSettings,
     ) -> Result<(usize, f64), String> {
-        let (ni, no) = self.row_shape();
+        let (ni, no) = self.cost.row_shape;
         check_rows(inputs, rows, ni, "inputs")?;
         check_rows(targets, rows, no, "targets")?;
-        if opts.steps == 0 || opts.steps > 200_000 {
-            return Err(format!("steps must be 1..=200000, found {}", opts.steps));
+        if settings.steps == 0 || settings.steps > 200_000 {
+            return Err(format!("steps must be 1..=200000, found {}", settings.steps));
         }
-        if !(opts.learning_rate.is_finite() && opts.learning_rate > 0.0 && opts.learning_rate < 1.0) {
-            return Err(format!("learning-rate must be in (0, 1), found {}", opts.learning_rate));
+        if !(settings.learning_rate.is_finite() && settings.learning_rate > 0.0 && settings.learning_rate < 1.0) {
+            return Err(format!("learning-rate must be in (0, 1), found {}", settings.learning_rate));
         }
-        let per_row = match &self.model {
-            Model::Mlp(m) => activations_per_row(&ModelRequest::Mlp(m.config.clone())),
-            Model::Transformer(t) => t.config().activations_per_row(),
-        };
-        let work = self.fit_work(opts.steps, opts.batch_size.min(rows));
+        let batch = settings.batch_size.min(rows);
+        let work = self.fit_work(settings.steps, batch);
         if work > MAX_FIT_WORK {
             return Err(format!(
-                "{} steps at batch {} are {work:.2e} multiply-adds of training; one fit may ask for at most {MAX_FIT_WORK:.0e}",
-                opts.steps,
-                opts.batch_size.min(rows)
+                "{} steps at batch {batch} are {work:.2e} multiply-adds of training; one fit may ask for at most {MAX_FIT_WORK:.0e}",
+                settings.steps
             ));
         }
-        let max_batch = (MAX_BATCH_ACTIVATIONS / per_row.max(1)).max(1);
-        if opts.batch_size.min(rows) > max_batch {
-            return Err(format!("batch-size {} is too large for this model: at most {max_batch}", opts.batch_size));
+        let max_batch = (MAX_BATCH_ACTIVATIONS / self.cost.activations_per_row.max(1)).max(1);
+        if batch > max_batch {
+            return Err(format!("batch-size {} is too large for this model: at most {max_batch}", settings.batch_size));
         }
-        let opts = TrainOptions { seed: opts.seed ^ self.seed, ..opts };
-        match &mut self.model {
-            Model::Mlp(m) => {
-                let MlpModel { config, weights, x_norm, y_norm } = &mut **m;
-                *x_norm = Standardizer::fit(inputs, ni, &[]);
-                *y_norm = Standardizer::fit(targets, no, &[]);
-                let mut x = inputs.to_vec();
-                let mut y = targets.to_vec();
-                x_norm.apply(&mut x);
-                y_norm.apply(&mut y);
-                let (w, report) = train(
-                    weights,
-                    &Dataset { inputs: &x, targets: &y, rows, bce_weights: None },
-                    &LossSpec::mse(config.outputs),
-                    &opts,
-                    |_| {},
-                )?;
-                *weights = w;
-                Ok((report.steps, report.final_loss))
-            }
-            Model::Transformer(t) => {
-                let report = t.fit(inputs, targets, rows, &opts)?;
-                Ok((report.steps, report.final_loss))
-            }
-        }
+        let settings = FitSettings { seed: settings.seed ^ self.seed, ..settings };
+        self.model.fit(inputs, targets, rows, &settings)
     }
 
     /// Predicts `rows` rows (ensemble mean for MLPs, in target units).
     pub fn predict(&self, inputs: &[f32], rows: usize) -> Result<Vec<f32>, String> {
-        let (ni, no) = self.row_shape();
+        let (ni, no) = self.cost.row_shape;
         check_rows(inputs, rows, ni, "inputs")?;
         if rows * no > MAX_OUTPUT_NUMBERS {
             return Err(format!(
@@ -194,30 +218,7 @@ impl ModelHandle {
                 rows * no
             ));
         }
-        match &self.model {
-            Model::Mlp(m) => {
-                let MlpModel { weights, x_norm, y_norm, .. } = &**m;
-                let mut out = vec![0f32; rows * no];
-                let mut scratch = Scratch::default();
-                let mut row = vec![0f32; ni];
-                for r in 0..rows {
-                    row.copy_from_slice(&inputs[r * ni..(r + 1) * ni]);
-                    x_norm.apply(&mut row);
-                    weights.predict(&row, &mut out[r * no..(r + 1) * no], None, &mut scratch);
-                }
-                y_norm.invert(&mut out);
-                Ok(out)
-            }
-            Model::Transformer(t) => Ok(t.predict(inputs, rows)?),
-        }
-    }
-}
-
-/// Activation floats one training row of a model keeps.
-fn activations_per_row(request: &ModelRequest) -> usize {
-    match request {
-        ModelRequest::Mlp(c) => c.ensemble * c.widths().iter().sum::<usize>(),
-        ModelRequest::Transformer(c) => c.activations_per_row(),
+        self.model.predict(inputs, rows)
     }
 }
 
@@ -235,13 +236,13 @@ fn check_rows(data: &[f32], rows: usize, cols: usize, what: &str) -> Result<(), 
     Ok(())
 }
 
-/// Maps the WIT activation to the engine's.
-pub fn activation(a: super::bindings::wit::Activation) -> Activation {
+/// Maps the WIT activation to the request's.
+pub fn activation(a: super::bindings::wit::Activation) -> ModelActivation {
     use super::bindings::wit::Activation as A;
     match a {
-        A::Relu => Activation::Relu,
-        A::Tanh => Activation::Tanh,
-        A::Gelu => Activation::Gelu,
+        A::Relu => ModelActivation::Relu,
+        A::Tanh => ModelActivation::Tanh,
+        A::Gelu => ModelActivation::Gelu,
     }
 }
 
@@ -249,68 +250,67 @@ pub fn activation(a: super::bindings::wit::Activation) -> Activation {
 mod tests {
     use super::*;
 
-    fn opts(steps: usize) -> TrainOptions {
-        TrainOptions { steps, batch_size: 64, learning_rate: 3e-3, seed: 1 }
+    /// A backend that counts what it was asked to make: the limits act before it allocates.
+    #[derive(Debug, Default)]
+    struct Counting {
+        created: std::sync::atomic::AtomicUsize,
     }
 
-    #[test]
-    fn both_kinds_fit_and_predict_in_target_units() {
-        // y = 100 * (a - b): targets far from unit scale, so standardisation must be undone.
-        let rows = 256;
-        let x: Vec<f32> = (0..rows * 2).map(|i| ((i * 37 % 101) as f32 / 101.0) - 0.5).collect();
-        let y: Vec<f32> = x.chunks(2).map(|r| 100.0 * (r[0] - r[1])).collect();
-        let mlp = ModelRequest::Mlp(MlpConfig {
-            inputs: 2,
-            hidden: vec![32, 32],
-            outputs: 1,
-            activation: Activation::Relu,
-            ensemble: 2,
-        });
-        // The transformer reads each row as two one-feature tokens.
-        let tf = ModelRequest::Transformer(TransformerConfig {
-            inputs: 1,
-            outputs: 1,
-            model_dim: 16,
-            heads: 2,
-            layers: 1,
-            max_length: 2,
-        });
-        for request in [mlp, tf] {
-            let mut m = ModelHandle::create(request.clone(), 3).unwrap();
-            let (steps, _) = m.fit(&x, &y, rows, opts(400)).unwrap();
-            assert_eq!(steps, 400);
-            let p = m.predict(&x, rows).unwrap();
-            let rmse = (p.iter().zip(&y).map(|(a, b)| (a - b).powi(2)).sum::<f32>() / rows as f32).sqrt();
-            assert!(rmse < 5.0, "{request:?}: rmse {rmse} on targets of spread ~40");
+    #[derive(Debug)]
+    struct Echo;
+
+    impl LearnedModel for Echo {
+        fn fit(&mut self, _: &[f32], _: &[f32], _: usize, s: &FitSettings) -> Result<(usize, f64), String> {
+            Ok((s.steps, 0.0))
+        }
+        fn predict(&self, inputs: &[f32], _: usize) -> Result<Vec<f32>, String> {
+            Ok(inputs.to_vec())
         }
     }
 
+    impl ModelBackend for Counting {
+        fn cost(&self, r: &ModelRequest) -> Result<ModelCost, String> {
+            let ModelRequest::Mlp(m) = r else { return Err("only MLPs here".into()) };
+            let parameters = m.inputs * m.outputs * m.ensemble;
+            Ok(ModelCost {
+                parameters,
+                // As if every hidden layer were as wide as asked (`hidden[0]` here).
+                activations_per_row: m.hidden.first().map_or(m.inputs, |h| *h) * m.ensemble,
+                work_per_row: parameters as f64,
+                row_shape: (m.inputs, m.outputs),
+            })
+        }
+        fn create(&self, _: &ModelRequest, _: u64) -> Result<Box<dyn LearnedModel>, String> {
+            self.created.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            Ok(Box::new(Echo))
+        }
+    }
+
+    fn mlp(inputs: usize, outputs: usize, ensemble: usize) -> ModelRequest {
+        ModelRequest::Mlp(MlpSpec { inputs, hidden: vec![], outputs, activation: ModelActivation::Relu, ensemble })
+    }
+
     #[test]
-    fn wrong_shapes_and_settings_are_named() {
-        let tf = TransformerConfig { inputs: 3, outputs: 2, model_dim: 8, heads: 2, layers: 1, max_length: 4 };
-        let mut m = ModelHandle::create(ModelRequest::Transformer(tf), 0).unwrap();
-        let err = m.predict(&[0.0; 11], 1).unwrap_err();
-        assert!(err.contains("inputs: 1 rows of 12 values need 12 numbers, got 11"), "{err}");
-        let err = m.fit(&[0.0; 12], &[0.0; 2], 1, opts(0)).unwrap_err();
-        assert!(err.contains("steps must be"), "{err}");
-        let err = m.fit(&[f32::NAN; 12], &[0.0; 2], 1, opts(5)).unwrap_err();
-        assert!(err.contains("NaN"), "{err}");
-        let bad = TransformerConfig { heads: 3, ..tf };
-        assert!(ModelHandle::create(ModelRequest::Transformer(bad), 0).unwrap_err().contains("multiple of heads"));
-        // Engine-side memory is bounded: the plugin's memory cap does not cover it.
-        let huge = MlpConfig {
-            inputs: 4096,
-            hidden: vec![4096; 16],
-            outputs: 4096,
-            activation: Activation::Relu,
-            ensemble: 64,
-        };
-        let err = ModelHandle::create(ModelRequest::Mlp(huge), 0).unwrap_err();
-        assert!(err.contains("at most 16000000 are allowed"), "{err}");
-        let long = TransformerConfig { inputs: 1, outputs: 1, model_dim: 64, heads: 8, layers: 4, max_length: 1024 };
-        let mut m = ModelHandle::create(ModelRequest::Transformer(long), 0).unwrap();
-        let rows = 64;
-        let err = m.fit(&vec![1.0; rows * 1024], &vec![0.0; rows], rows, TrainOptions { batch_size: 64, ..opts(1) });
-        assert!(err.unwrap_err().contains("batch-size 64 is too large for this model: at most 1"));
+    fn limits_act_before_the_backend_allocates() {
+        let b = Counting::default();
+        let err = ModelHandle::create(&b, mlp(4096, 4096, 2), 0).unwrap_err();
+        assert!(err.contains("33554432 parameters; at most 16000000"), "{err}");
+        let wide = ModelRequest::Mlp(MlpSpec {
+            inputs: 1,
+            hidden: vec![70_000_000],
+            outputs: 1,
+            activation: ModelActivation::Relu,
+            ensemble: 1,
+        });
+        let err = ModelHandle::create(&b, wide, 0).unwrap_err();
+        assert!(err.contains("activations in training"), "{err}");
+        assert_eq!(b.created.load(std::sync::atomic::Ordering::SeqCst), 0);
+        let mut m = ModelHandle::create(&b, mlp(3, 1, 1), 0).unwrap();
+        let fit = |steps, lr| FitSettings { steps, batch_size: 8, learning_rate: lr, seed: 0 };
+        assert!(m.fit(&[0.0; 6], &[0.0; 2], 2, fit(0, 1e-3)).unwrap_err().contains("steps must be"));
+        assert!(m.fit(&[0.0; 6], &[0.0; 2], 2, fit(5, 2.0)).unwrap_err().contains("learning-rate"));
+        assert!(m.fit(&[f32::NAN; 6], &[0.0; 2], 2, fit(5, 1e-3)).unwrap_err().contains("NaN"));
+        assert!(m.predict(&[0.0; 5], 2).unwrap_err().contains("2 rows of 3 values need 6 numbers, got 5"));
+        assert_eq!(m.fit(&[0.0; 6], &[0.0; 2], 2, fit(5, 1e-3)).unwrap(), (5, 0.0));
     }
 }

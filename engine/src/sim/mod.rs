@@ -15,7 +15,7 @@ use std::sync::Arc;
 
 use nalgebra::Vector3;
 
-use crate::plugin::{DynamicsRule, PluginError, Plugins, Task};
+use crate::plugin::{DynamicsRule, HostContext, PluginError, Plugins, Task};
 use crate::robot::{ControlScratch, Robot, VelocityControl};
 use crate::scene::{GripperGeometry, Scene};
 use crate::spatial::{Pose, Twist};
@@ -322,18 +322,22 @@ pub struct Env {
 }
 
 impl Env {
-    /// Loads the task and its rules from the plugins.
-    pub fn new(scene: &Scene, plugins: &Plugins, task: &str) -> Result<Self, PluginError> {
-        let ctx = Arc::new(crate::plugin::HostContext::of_scene(scene));
-        let task = plugins.task(task, ctx.clone())?;
-        Self::with_task(scene, plugins, task)
+    /// Loads the task and its rules from the plugins, each instance seeing `host` (the
+    /// command's one context, see [`crate::workbench::Workbench::env`]).
+    pub fn new(scene: &Scene, plugins: &Plugins, host: &Arc<HostContext>, task: &str) -> Result<Self, PluginError> {
+        let task = plugins.task(task, host.clone())?;
+        Self::with_task(scene, plugins, host, task)
     }
 
     /// With an already loaded task.
-    pub fn with_task(scene: &Scene, plugins: &Plugins, task: Box<dyn Task>) -> Result<Self, PluginError> {
-        let ctx = Arc::new(crate::plugin::HostContext::of_scene(scene));
+    pub fn with_task(
+        scene: &Scene,
+        plugins: &Plugins,
+        host: &Arc<HostContext>,
+        task: Box<dyn Task>,
+    ) -> Result<Self, PluginError> {
         let info = task.info().clone();
-        let rules = info.dynamics.iter().map(|r| plugins.dynamics(r, ctx.clone())).collect::<Result<Vec<_>, _>>()?;
+        let rules = info.dynamics.iter().map(|r| plugins.dynamics(r, host.clone())).collect::<Result<Vec<_>, _>>()?;
         Ok(Self {
             sim: Sim::new(scene, info.objects.clone(), rules),
             task,

@@ -19,6 +19,11 @@ fn scene() -> Scene {
     Scene::builtin_default()
 }
 
+/// The context a command's workbench would give plugins for `s`.
+fn host(s: &Scene) -> Arc<crate::plugin::HostContext> {
+    Arc::new(crate::workbench::host_context(s))
+}
+
 fn down() -> UnitQuaternion<f64> {
     UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0)
 }
@@ -40,7 +45,7 @@ fn drive(env: &mut Env, target: &Pose, gripper: GripperAction, seconds: f64) {
 }
 
 fn cube_env(p: &Plugins, s: &Scene, at: (f64, f64)) -> Env {
-    let mut env = Env::new(s, p, "lift").unwrap();
+    let mut env = Env::new(s, p, &host(s), "lift").unwrap();
     let z = s.table_top_z + 0.025;
     env.reset_with(vec![ObjectState::resting(Pose::translation(at.0, at.1, z))]).unwrap();
     env
@@ -83,7 +88,7 @@ fn released_objects_fall_to_the_table_or_into_the_bin() {
     assert!(!c.held);
     assert!((c.position().z - (s.table_top_z + 0.025)).abs() < 1e-6, "landed on the table at {}", c.position().z);
 
-    let mut pp = Env::new(&s, &p, "pick-place").unwrap();
+    let mut pp = Env::new(&s, &p, &host(&s), "pick-place").unwrap();
     let obs = pp.reset(0).unwrap();
     let bin = obs.objects[1].position();
     let block = obs.objects[0].position();
@@ -102,8 +107,8 @@ fn released_objects_fall_to_the_table_or_into_the_bin() {
 fn push_contact_pushes_without_tunnelling_at_full_speed() {
     let (p, s) = (plugins(), scene());
     let cell = s.workcell();
-    let info = Env::new(&s, &p, "push").unwrap().info().clone();
-    let mut rule = p.dynamics("push-contact", Arc::new(crate::plugin::HostContext::of_scene(&s))).unwrap();
+    let info = Env::new(&s, &p, &host(&s), "push").unwrap().info().clone();
+    let mut rule = p.dynamics("push-contact", host(&s)).unwrap();
     let bowl = ObjectState::resting(Pose::translation(0.0, 0.7, s.table_top_z + 0.03));
     let low = s.table_top_z + 0.025;
     let robot = |x: f64| RobotState { tcp: tcp_at(x, 0.7, low), gripper_opening: 0.0, gripper_closed: true };
@@ -127,7 +132,7 @@ fn push_contact_pushes_without_tunnelling_at_full_speed() {
 #[test]
 fn scoop_collects_when_turned_up_and_spills_when_tipped() {
     let (p, s) = (plugins(), scene());
-    let mut env = Env::new(&s, &p, "scoop").unwrap();
+    let mut env = Env::new(&s, &p, &host(&s), "scoop").unwrap();
     let o = run_expert_env(&mut env, 5).unwrap();
     assert!(success(&o.scores) > 0.999, "{:?}", o.scores);
     let spoon = env.sim.state().objects[0];
@@ -140,7 +145,7 @@ fn scoop_collects_when_turned_up_and_spills_when_tipped() {
     drive(&mut env, &tipped, GripperAction::Close, 3.0);
     assert!(env.sim.state().objects[0].fill < 0.05, "spilled: {}", env.sim.state().objects[0].fill);
     // A spoon dipped with its opening sideways collects nothing.
-    let mut env = Env::new(&s, &p, "scoop").unwrap();
+    let mut env = Env::new(&s, &p, &host(&s), "scoop").unwrap();
     let obs = env.reset(5).unwrap();
     let b = obs.objects[1].position();
     drive(&mut env, &tcp_at(b.x, b.y, s.table_top_z + 0.026 + 0.15), GripperAction::Close, 4.0);
@@ -151,7 +156,7 @@ fn scoop_collects_when_turned_up_and_spills_when_tipped() {
 fn same_seed_and_commands_give_bit_identical_trajectories() {
     let (p, s) = (plugins(), scene());
     let run = || {
-        let mut env = Env::new(&s, &p, "set-table").unwrap();
+        let mut env = Env::new(&s, &p, &host(&s), "set-table").unwrap();
         run_expert_env(&mut env, 7).unwrap();
         env.rollout().to_vec()
     };
@@ -211,7 +216,7 @@ fn frame(t: f64, tcp: Pose, closed: bool, objects: Vec<ObjectState>) -> Frame {
 fn scorers_give_the_paper_segments_on_hand_made_rollouts() {
     let (p, s) = (plugins(), scene());
     let cell = s.workcell();
-    let ctx = Arc::new(crate::plugin::HostContext::of_scene(&s));
+    let ctx = host(&s);
     let top = s.table_top_z;
     let far = tcp_at(0.3, 0.5, 0.4);
 
@@ -296,7 +301,7 @@ fn objects_appear_where_the_camera_projects_them_and_occluded_ones_are_hidden() 
     let (p, s) = (plugins(), scene());
     let (_, cam) = s.camera_by_name_or_index(Some("front")).unwrap();
     let renderer = Renderer::new(&s, cam);
-    let env = Env::new(&s, &p, "pick-place").unwrap();
+    let env = Env::new(&s, &p, &host(&s), "pick-place").unwrap();
     let specs = env.info().objects.clone();
     let top = s.table_top_z;
     // A block in the open, and a bin far away.

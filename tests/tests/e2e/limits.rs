@@ -50,8 +50,7 @@ fn learned_models_are_bounded_per_plugin_in_number_size_attention_and_training()
     })
     .unwrap();
     let scene = Scene::builtin_default();
-    let mut b =
-        plugins.baseline("fixture-model-hoarder", Arc::new(l2d2::plugin::HostContext::of_scene(&scene))).unwrap();
+    let mut b = plugins.baseline("fixture-model-hoarder", Arc::new(l2d2::workbench::host_context(&scene))).unwrap();
     let drawing = Drawing::new(
         ImageRef { id: "x".into(), width: 1080, height: 810 },
         vec![l2d2::Pixel::new(10.0, 10.0), l2d2::Pixel::new(20.0, 20.0)],
@@ -121,7 +120,7 @@ fn an_instance_has_a_time_budget_for_all_its_calls() {
     let plugins = plugins_with(&dir, sandbox, &[]);
     let scene = Scene::builtin_default();
     let cell = scene.workcell();
-    let mut t = plugins.task("fixture-loop-forever", Arc::new(l2d2::plugin::HostContext::of_scene(&scene))).unwrap();
+    let mut t = plugins.task("fixture-loop-forever", Arc::new(l2d2::workbench::host_context(&scene))).unwrap();
     let start = Instant::now();
     let mut messages = Vec::new();
     for seed in 0..8 {
@@ -143,7 +142,7 @@ fn components_too_large_or_too_slow_to_compile_are_refused() {
     let dir = temp_dir("compile");
     install_fixture(&dir, "wrong-length");
     let scene = Scene::builtin_default();
-    let ctx = Arc::new(l2d2::plugin::HostContext::of_scene(&scene));
+    let ctx = Arc::new(l2d2::workbench::host_context(&scene));
     let small = l2d2::plugin::SandboxConfig { max_component_bytes: 10_000, ..Default::default() };
     let e = plugins_with(&dir, small, &[]).task("fixture-wrong-length", ctx.clone()).err().unwrap();
     assert_eq!(e.kind, PluginErrorKind::Invalid);
@@ -165,7 +164,7 @@ fn a_granted_folder_must_be_a_real_folder_inside_the_plugins_own() {
         std::fs::read_to_string(&manifest).unwrap().replace("capabilities = []", "capabilities = [\"read:weights\"]");
     std::fs::write(&manifest, text).unwrap();
     let scene = Scene::builtin_default();
-    let ctx = Arc::new(l2d2::plugin::HostContext::of_scene(&scene));
+    let ctx = Arc::new(l2d2::workbench::host_context(&scene));
     let load =
         || plugins_with(&dir, Default::default(), &["fixture-wrong-length"]).task("fixture-wrong-length", ctx.clone());
     // A link to a folder elsewhere.
@@ -197,7 +196,7 @@ fn all_plugin_instances_together_stay_within_the_hosts_memory_cap() {
     })
     .unwrap();
     let scene = Scene::builtin_default();
-    let ctx = Arc::new(l2d2::plugin::HostContext::of_scene(&scene));
+    let ctx = Arc::new(l2d2::workbench::host_context(&scene));
     let cell = scene.workcell();
     // An honest instance stays loaded while the hostile ones run.
     let honest = plugins.task("lift", ctx.clone()).unwrap();

@@ -117,7 +117,7 @@ fn the_engine_carries_on_after_each_failure() {
     let plugins = Plugins::new(&options(&dir, sandbox)).unwrap();
     let scene = Scene::builtin_default();
     let cell = scene.workcell();
-    let ctx = Arc::new(l2d2::plugin::HostContext::of_scene(&scene));
+    let ctx = Arc::new(l2d2::workbench::host_context(&scene));
     for (name, kind, _) in FIXTURES.iter().filter(|f| f.2 == "sample-scene") {
         let mut t = plugins.task(&format!("fixture-{name}"), ctx.clone()).unwrap();
         let e = t.sample_scene(1, &cell).unwrap_err();
@@ -170,7 +170,7 @@ fn fuel_gives_a_deterministic_limit() {
         SandboxConfig { fuel: Some(50_000_000), timeout: Duration::from_secs(30), ..SandboxConfig::default() };
     let plugins = Plugins::new(&options(&dir, sandbox)).unwrap();
     let scene = Scene::builtin_default();
-    let mut t = plugins.task("fixture-loop-forever", Arc::new(l2d2::plugin::HostContext::of_scene(&scene))).unwrap();
+    let mut t = plugins.task("fixture-loop-forever", Arc::new(l2d2::workbench::host_context(&scene))).unwrap();
     let e = t.sample_scene(0, &scene.workcell()).unwrap_err();
     assert_eq!(e.kind, PluginErrorKind::Timeout);
     assert!(e.message.contains("fuel"), "{e}");
@@ -208,7 +208,7 @@ fn capabilities_need_an_explicit_grant() {
     let text = std::fs::read_to_string(&manifest).unwrap().replace("capabilities = []", "capabilities = [\"clock\"]");
     std::fs::write(&manifest, text).unwrap();
     let scene = Scene::builtin_default();
-    let ctx = Arc::new(l2d2::plugin::HostContext::of_scene(&scene));
+    let ctx = Arc::new(l2d2::workbench::host_context(&scene));
     let plugins = Plugins::new(&options(&dir, SandboxConfig::default())).unwrap();
     let e = plugins.task("fixture-wrong-length", ctx.clone()).err().expect("refused without a grant");
     assert_eq!(e.kind, PluginErrorKind::Invalid);
@@ -272,7 +272,7 @@ fn a_native_segmenter_loads_behind_the_same_trait() {
     assert!(cargo_build(&krate.join("Cargo.toml"), &target, &[]), "the native fixture builds");
     let lib = target.join("release/libl2d2_native_segmenter_fixture.so");
     let scene = Scene::builtin_default();
-    let ctx = Arc::new(l2d2::plugin::HostContext::of_scene(&scene));
+    let ctx = Arc::new(l2d2::workbench::host_context(&scene));
     let mut opts = options(&temp_dir("native"), SandboxConfig::default());
     opts.native_segmenters = vec![lib.clone()];
     let plugins = Plugins::new(&opts).unwrap();
@@ -315,8 +315,7 @@ pub fn baseline_fits_and_reconstructs(dir: &std::path::Path) {
     let plugins = Plugins::new(&options(dir, SandboxConfig::default())).unwrap();
     let scene = Scene::builtin_default();
     let (_, cam) = scene.drawing_camera().unwrap();
-    let mut b =
-        plugins.baseline("fixture-learned-baseline", Arc::new(l2d2::plugin::HostContext::of_scene(&scene))).unwrap();
+    let mut b = plugins.baseline("fixture-learned-baseline", Arc::new(l2d2::workbench::host_context(&scene))).unwrap();
     assert_eq!(b.info().inputs, vec![TeacherInput::Drawing, TeacherInput::GripperMarks]);
     // Reconstructing before fitting is refused by name.
     let line = |a: (f64, f64), c: (f64, f64)| -> (Drawing, Vec<RobotState>) {

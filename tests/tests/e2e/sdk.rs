@@ -94,9 +94,9 @@ fn plugins_built_against_sdk_0_1_still_load_and_run() {
     // The 0.1 segmenter finds what the 0.2 one finds.
     let plugins = plugins_in(&dir, &V0_1_OVERRIDES);
     let scene = Scene::builtin_default();
-    let mut old = plugins.segmenter("color", Arc::new(l2d2::plugin::HostContext::of_scene(&scene))).unwrap();
+    let mut old = plugins.segmenter("color", Arc::new(l2d2::workbench::host_context(&scene))).unwrap();
     let builtin = plugins_in(&temp_dir("v01-empty"), &[]);
-    let mut new = builtin.segmenter("color", Arc::new(l2d2::plugin::HostContext::of_scene(&scene))).unwrap();
+    let mut new = builtin.segmenter("color", Arc::new(l2d2::workbench::host_context(&scene))).unwrap();
     let (img, prompts, n) = l2d2::render::test_pattern(320, 240);
     let (a, b) = (old.segment(&img, &prompts).unwrap(), new.segment(&img, &prompts).unwrap());
     assert_eq!((a.len(), b.len()), (n, n));
@@ -175,8 +175,12 @@ fn a_rule_that_claims_an_object_keeps_it_where_the_rule_puts_it() {
     install_fixture(&dir, "claim-hover");
     let plugins = plugins_in(&dir, &[]);
     let scene = Scene::builtin_default();
-    let ctx = Arc::new(l2d2::plugin::HostContext::of_scene(&scene));
-    let specs = l2d2::sim::Env::new(&scene, &plugins, "lift").unwrap().info().objects.clone();
+    let ctx = Arc::new(l2d2::workbench::host_context(&scene));
+    let specs = l2d2::sim::Env::new(&scene, &plugins, &Arc::new(l2d2::workbench::host_context(&scene)), "lift")
+        .unwrap()
+        .info()
+        .objects
+        .clone();
     let top = scene.table_top_z;
     let start = ObjectState::resting(l2d2::Pose::translation(0.3, 0.9, top + 0.3));
     let hold = Action::hold(l2d2::world::GripperAction::Open);
@@ -282,9 +286,10 @@ fn plugins_of_every_interface_version_are_told_apart_by_the_registry() {
     let dir = v0_1_folder("v01-mixed", &V0_1);
     let plugins = plugins_in(&dir, &V0_1_OVERRIDES);
     let scene = Scene::builtin_default();
-    let mut env = l2d2::sim::Env::new(&scene, &plugins, "lift").unwrap();
+    let mut env =
+        l2d2::sim::Env::new(&scene, &plugins, &Arc::new(l2d2::workbench::host_context(&scene)), "lift").unwrap();
     let o = l2d2::sim::expert::run_expert_env(&mut env, 3).unwrap();
     assert_eq!(l2d2::world::success(&o.scores), 1.0);
-    let e = plugins.task("no-such-task", Arc::new(l2d2::plugin::HostContext::of_scene(&scene))).err().unwrap();
+    let e = plugins.task("no-such-task", Arc::new(l2d2::workbench::host_context(&scene))).err().unwrap();
     assert_eq!(e.kind, PluginErrorKind::NotFound);
 }

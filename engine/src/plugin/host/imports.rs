@@ -7,7 +7,10 @@ use super::HostState;
 use crate::camera::{Pixel, Projection};
 use crate::log::{self, Level};
 use crate::plugin::bindings::{self, wit, wit_host};
-use crate::plugin::models::{MAX_PLUGIN_FIT_WORK, MAX_PLUGIN_MODELS, MAX_PLUGIN_PARAMETERS, ModelHandle, ModelRequest};
+use crate::plugin::models::{
+    FitSettings, MAX_PLUGIN_FIT_WORK, MAX_PLUGIN_MODELS, MAX_PLUGIN_PARAMETERS, MlpSpec, ModelHandle, ModelRequest,
+    TransformerSpec,
+};
 
 impl wit::Host for HostState {}
 
@@ -92,14 +95,14 @@ impl wit_host::Host for HostState {
 impl wit_host::HostLearnedModel for HostState {
     fn create(&mut self, spec: wit::ModelSpec, seed: u64) -> Result<Resource<ModelHandle>, String> {
         let request = match spec {
-            wit::ModelSpec::Mlp(m) => ModelRequest::Mlp(crate::learn::MlpConfig {
+            wit::ModelSpec::Mlp(m) => ModelRequest::Mlp(MlpSpec {
                 inputs: m.inputs as usize,
                 hidden: m.hidden.iter().map(|h| *h as usize).collect(),
                 outputs: m.outputs as usize,
                 activation: crate::plugin::models::activation(m.activation),
                 ensemble: m.ensemble.max(1) as usize,
             }),
-            wit::ModelSpec::Transformer(t) => ModelRequest::Transformer(crate::learn::TransformerConfig {
+            wit::ModelSpec::Transformer(t) => ModelRequest::Transformer(TransformerSpec {
                 inputs: t.inputs as usize,
                 outputs: t.outputs as usize,
                 model_dim: t.model_dim as usize,
@@ -108,7 +111,8 @@ impl wit_host::HostLearnedModel for HostState {
                 max_length: t.max_length as usize,
             }),
         };
-        let handle = ModelHandle::create(request, seed)?;
+        let backend = self.ctx.models.clone().ok_or("this engine offers no learned models to plugins")?;
+        let handle = ModelHandle::create(&*backend, request, seed)?;
         // The engine's memory a plugin holds across calls: bounded in total, not per model.
         let p = handle.parameters();
         let u = &mut self.models;
@@ -133,7 +137,7 @@ impl wit_host::HostLearnedModel for HostState {
     ) -> Result<wit::FitReport, String> {
         self.timed(|s| {
             let m = s.table.get_mut(&model).map_err(|e| e.to_string())?;
-            let opts = crate::learn::TrainOptions {
+            let opts = FitSettings {
                 steps: options.steps as usize,
                 batch_size: options.batch_size.max(1) as usize,
                 learning_rate: options.learning_rate,

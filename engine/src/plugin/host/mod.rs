@@ -79,26 +79,17 @@ pub fn default_cache_dir() -> Option<PathBuf> {
     Some(base.join("l2d2").join("components"))
 }
 
-/// What the engine exposes to plugins through host imports.
+/// What the engine exposes to plugins through host imports (built once per command by
+/// [`crate::workbench::Workbench`]).
 #[derive(Debug, Clone, Default)]
 pub struct HostContext {
     /// Cameras by name; the drawing camera is "main".
     pub cameras: Vec<(String, Camera)>,
     /// The robot, for forward and inverse kinematics.
     pub robot: Option<Robot>,
-}
-
-impl HostContext {
-    /// What plugins may ask of a scene: its cameras (the drawing camera as "main") and its
-    /// robot.
-    pub fn of_scene(scene: &crate::scene::Scene) -> Self {
-        let mut cameras = Vec::new();
-        if let Ok((_, main)) = scene.drawing_camera() {
-            cameras.push(("main".to_string(), main));
-        }
-        cameras.extend(scene.candidates.iter().cloned());
-        Self { cameras, robot: Some(scene.robot.clone()) }
-    }
+    /// Where the `learned-model` resource's networks come from (none: plugins that ask for
+    /// a model are told the engine offers none).
+    pub models: Option<Arc<dyn crate::plugin::models::ModelBackend>>,
 }
 
 /// Capabilities the user granted, per plugin name.
