@@ -31,6 +31,7 @@ pub mod sim;
 pub mod sketch;
 pub mod spatial;
 pub mod teacher;
+pub mod teaching;
 pub mod workbench;
 pub mod world;
 

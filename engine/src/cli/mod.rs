@@ -13,6 +13,7 @@ mod plugins_new;
 mod report_cmd;
 mod reproduce_cmd;
 mod sim_cmd;
+mod teach_cmd;
 
 use std::process::ExitCode;
 
@@ -115,6 +116,10 @@ enum Command {
     /// Check drawing files.
     #[command(subcommand)]
     Drawing(drawing_cmd::DrawingCommand),
+    /// Simulated drawings into a teaching folder (images, drawings, their metadata).
+    Draw(teach_cmd::DrawArgs),
+    /// Simulated physical demonstrations into a teaching folder.
+    Teleop(teach_cmd::TeleopArgs),
 }
 
 /// Runs the command line with the process arguments.
@@ -139,6 +144,8 @@ pub fn main() -> ExitCode {
         Command::Reproduce(a) => reproduce_cmd::reproduce(a, &cli.plugin_args),
         Command::Report(c) => report_cmd::run(c),
         Command::Drawing(c) => drawing_cmd::run(c),
+        Command::Draw(a) => teach_cmd::draw(a, &cli.plugin_args),
+        Command::Teleop(a) => teach_cmd::teleop(a, &cli.plugin_args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -218,7 +218,6 @@ pub fn teach(
     let (_, camera) = bench.drawing_camera()?;
     let camera = &camera;
     let mut env = bench.env(task)?;
-    let specs = env.info().objects.clone();
     let renderer = Renderer::new(bench.scene(), *camera);
     let mut segmenter = bench.segmenter(&cfg.segmenter)?;
     // Drawer and operator draw from streams of their own, so a run without the drawing
@@ -228,57 +227,9 @@ pub fn teach(
     let mut drawings = Vec::with_capacity(draws);
     for i in 0..draws {
         let seed = scene_seed(train_seed, 1, i);
-        let obs = env.reset(seed)?;
-        let tracked = tracked_objects(&obs.objects);
-        // The image the person draws on, and where the segmenter finds the objects in it.
-        let canvas = renderer.render(&Pose3d {
-            q: &obs.q,
-            gripper_opening: obs.robot.gripper_opening,
-            specs: &specs,
-            objects: &obs.objects,
-        });
-        let prompts: Vec<String> = tracked.iter().map(|&j| specs[j].prompt.clone()).collect();
-        let dets = segmenter.segment(&canvas.to_rgba(), &prompts)?;
-        let object_pixels = tracked
-            .iter()
-            .enumerate()
-            .map(|(k, &j)| {
-                dets.iter()
-                    .filter(|d| d.prompt_index == k)
-                    .max_by(|a, b| a.score.total_cmp(&b.score))
-                    .map(|d| d.centroid)
-                    .or_else(|| camera.project(&obs.objects[j].position()).pixel())
-                    .unwrap_or(crate::camera::Pixel::new(camera.intrinsics.cx, camera.intrinsics.cy))
-            })
-            .collect();
-        let cell = *env.sim.workcell();
-        let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects)?;
-        let start = GripperAction::holding(obs.robot.gripper_closed);
-        let image =
-            ImageRef { id: format!("{task}-{seed}"), width: camera.intrinsics.width, height: camera.intrinsics.height };
-        let drawing = draw(&cfg.drawer, camera, image, &obs.robot.tcp, start, &plan, &mut rng)
-            .map_err(|e| EngineError::Teaching(format!("the simulated drawer failed on {task} seed {seed}: {e}")))?;
-        let untracked = (0..obs.objects.len()).filter(|j| !tracked.contains(j)).map(|j| (j, obs.objects[j])).collect();
-        // For the diagnostics only: where the plan works the gripper, and how far the first
-        // tracked object goes when the plan is carried out.
-        let mut gripper_points = Vec::new();
-        let mut state = start;
-        for k in &plan {
-            if k.gripper != state {
-                gripper_points.push(Point3::from(k.tcp.translation.vector));
-                state = k.gripper;
-            }
-        }
-        let before = tracked.first().map(|&j| obs.objects[j].position());
-        run_expert_env(&mut env, seed)?;
-        let after = tracked.first().map(|&j| env.sim.state().objects[j].position());
-        let object_travel_m = before.zip(after).map(|(a, b)| (b - a).norm()).unwrap_or(0.0);
-        drawings.push(DrawnScene {
-            drawing,
-            object_pixels,
-            untracked,
-            intent: Intent { gripper_points, object_travel_m },
-        });
+        let SceneDrawing { drawn, .. } =
+            draw_scene(&mut env, &renderer, segmenter.as_mut(), camera, &cfg.drawer, task, seed, &mut rng)?;
+        drawings.push(drawn);
     }
     let mut rng = Rng::derive(cfg.seed ^ train_seed, &format!("teleoperate-{task}"));
     let mut physical = Vec::with_capacity(cfg.physical_all);
@@ -289,6 +240,83 @@ pub fn teach(
         physical.push(teleoperate(&mut env, scene_seed(train_seed, 2, i), &cfg.operator, &mut rng)?);
     }
     Ok(TeachingData { drawings, physical, few: cfg.physical_few })
+}
+
+/// A drawing with the image it was made on.
+pub struct SceneDrawing {
+    /// The drawing and what perception found in the image.
+    pub drawn: DrawnScene,
+    /// The image.
+    pub canvas: crate::render::Canvas,
+    /// Every object's state in the scene shown.
+    pub objects: Vec<crate::world::ObjectState>,
+    /// The tracked objects, in the order of `drawn.object_pixels`.
+    pub tracked: Vec<usize>,
+}
+
+/// One drawing as a person makes it: the scene of `seed` sampled and rendered from `camera`,
+/// its tracked objects found by `segmenter` (the projected centre where it finds nothing), and
+/// the drawer's drawing on the image. Returns it with the image it was drawn on. The plan is
+/// then carried out, only to measure what the drawing meant (`DrawnScene::intent`).
+#[allow(clippy::too_many_arguments)]
+pub fn draw_scene(
+    env: &mut crate::sim::Env,
+    renderer: &Renderer,
+    segmenter: &mut dyn crate::plugin::Segmenter,
+    camera: &Camera,
+    drawer: &DrawerProfile,
+    task: &str,
+    seed: u64,
+    rng: &mut Rng,
+) -> Result<SceneDrawing, EngineError> {
+    let specs = env.info().objects.clone();
+    let obs = env.reset(seed)?;
+    let tracked = tracked_objects(&obs.objects);
+    // The image the person draws on, and where the segmenter finds the objects in it.
+    let canvas = renderer.render(&Pose3d {
+        q: &obs.q,
+        gripper_opening: obs.robot.gripper_opening,
+        specs: &specs,
+        objects: &obs.objects,
+    });
+    let prompts: Vec<String> = tracked.iter().map(|&j| specs[j].prompt.clone()).collect();
+    let dets = segmenter.segment(&canvas.to_rgba(), &prompts)?;
+    let object_pixels = tracked
+        .iter()
+        .enumerate()
+        .map(|(k, &j)| {
+            dets.iter()
+                .filter(|d| d.prompt_index == k)
+                .max_by(|a, b| a.score.total_cmp(&b.score))
+                .map(|d| d.centroid)
+                .or_else(|| camera.project(&obs.objects[j].position()).pixel())
+                .unwrap_or(crate::camera::Pixel::new(camera.intrinsics.cx, camera.intrinsics.cy))
+        })
+        .collect();
+    let cell = *env.sim.workcell();
+    let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects)?;
+    let start = GripperAction::holding(obs.robot.gripper_closed);
+    let image =
+        ImageRef { id: format!("{task}-{seed}"), width: camera.intrinsics.width, height: camera.intrinsics.height };
+    let drawing = draw(drawer, camera, image, &obs.robot.tcp, start, &plan, rng)
+        .map_err(|e| EngineError::Teaching(format!("the simulated drawer failed on {task} seed {seed}: {e}")))?;
+    let untracked = (0..obs.objects.len()).filter(|j| !tracked.contains(j)).map(|j| (j, obs.objects[j])).collect();
+    // For the diagnostics only: where the plan works the gripper, and how far the first
+    // tracked object goes when the plan is carried out.
+    let mut gripper_points = Vec::new();
+    let mut state = start;
+    for k in &plan {
+        if k.gripper != state {
+            gripper_points.push(Point3::from(k.tcp.translation.vector));
+            state = k.gripper;
+        }
+    }
+    let before = tracked.first().map(|&j| obs.objects[j].position());
+    run_expert_env(env, seed)?;
+    let after = tracked.first().map(|&j| env.sim.state().objects[j].position());
+    let object_travel_m = before.zip(after).map(|(a, b)| (b - a).norm()).unwrap_or(0.0);
+    let drawn = DrawnScene { drawing, object_pixels, untracked, intent: Intent { gripper_points, object_travel_m } };
+    Ok(SceneDrawing { drawn, canvas, objects: obs.objects, tracked })
 }
 
 /// Trains f_phi for `camera` (task-agnostic D_map from W).

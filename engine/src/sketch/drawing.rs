@@ -7,13 +7,15 @@
 //!   "image": { "id": "lift-seed-3", "width": 1080, "height": 810 },
 //!   "stroke": [[512.0, 300.5], [515.2, 310.0]],
 //!   "rotations": [{ "index": 0, "rpy_rad": [3.1416, 0.0, 0.0] }],
-//!   "gripper": [{ "index": 1, "action": "close" }]
+//!   "gripper": [{ "index": 1, "action": "close" }],
+//!   "time_s": 12.5
 //! }
 //! ```
 //!
 //! `stroke` is the drawn path in pixels of the named image; `rotations` are slider settings at
 //! stroke points (linearly interpolated between them; held before the first and after the
-//! last); `gripper` events open or close the gripper from a stroke point on. A drawing carries
+//! last); `gripper` events open or close the gripper from a stroke point on; `time_s`
+//! (optional) is how long the person took. A drawing carries
 //! nothing a person could not put on an image: no depth, no 3D path.
 
 use std::path::Path;
@@ -85,6 +87,9 @@ struct DrawingFile {
     rotations: Vec<RotationKeyframe>,
     #[serde(default)]
     gripper: Vec<GripperEvent>,
+    /// Seconds the person took to draw it (optional; a teaching folder records it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    time_s: Option<f64>,
 }
 
 /// Why a drawing was rejected.
@@ -180,6 +185,11 @@ impl Drawing {
 
     /// Parses and validates drawing JSON.
     pub fn from_json(text: &str, origin: &str) -> Result<Self, DrawingError> {
+        Self::from_json_timed(text, origin).map(|(d, _)| d)
+    }
+
+    /// Parses and validates drawing JSON, with the time it took when the file says.
+    pub fn from_json_timed(text: &str, origin: &str) -> Result<(Self, Option<f64>), DrawingError> {
         let f: DrawingFile = serde_json::from_str(text)
             .map_err(|e| DrawingError::Parse { origin: origin.into(), message: e.to_string() })?;
         if f.format != FORMAT {
@@ -212,19 +222,36 @@ impl Drawing {
         d.rotations.sort_by_key(|r| r.index);
         d.gripper.sort_by_key(|g| g.index);
         d.validate(origin)?;
-        Ok(d)
+        if let Some(t) = f.time_s.filter(|t| !(t.is_finite() && *t >= 0.0)) {
+            return Err(DrawingError::Invalid {
+                origin: origin.into(),
+                field: "time_s".into(),
+                message: format!("expected a finite number of seconds >= 0, found {t}"),
+            });
+        }
+        Ok((d, f.time_s))
     }
 
     /// Reads a drawing file.
     pub fn load(path: &Path) -> Result<Self, DrawingError> {
+        Self::load_timed(path).map(|(d, _)| d)
+    }
+
+    /// Reads a drawing file, with the time it took when the file says.
+    pub fn load_timed(path: &Path) -> Result<(Self, Option<f64>), DrawingError> {
         let origin = path.display().to_string();
         let text = crate::files::read_input(path)
             .map_err(|e| DrawingError::Parse { origin: origin.clone(), message: e.to_string() })?;
-        Self::from_json(&text, &origin)
+        Self::from_json_timed(&text, &origin)
     }
 
     /// The drawing as JSON.
     pub fn to_json(&self) -> String {
+        self.to_json_timed(None)
+    }
+
+    /// The drawing as JSON, with the time it took.
+    pub fn to_json_timed(&self, time_s: Option<f64>) -> String {
         let f = DrawingFile {
             format: FORMAT.into(),
             version: VERSION,
@@ -232,6 +259,7 @@ impl Drawing {
             stroke: self.stroke.iter().map(|p| vec![p.u, p.v]).collect(),
             rotations: self.rotations.clone(),
             gripper: self.gripper.clone(),
+            time_s,
         };
         serde_json::to_string_pretty(&f).expect("a drawing always serialises")
     }

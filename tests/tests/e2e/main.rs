@@ -8,6 +8,7 @@ mod limits;
 mod plugins;
 mod sdk;
 mod tasks;
+mod teaching;
 
 pub use l2d2_tests::{Cost, Run, install_fixture, root, run_bin, scene, temp_dir};
 

@@ -1,0 +1,69 @@
+//! Teaching folders filled by the simulated teachers through the command line.
+
+use crate::{l2d2, temp_dir};
+
+#[test]
+fn simulated_teachers_fill_a_teaching_folder_a_person_could_have_made() {
+    let root = temp_dir("teaching");
+    let dir = root.join("lift");
+    let d = dir.display().to_string();
+    let r = l2d2(&["draw", "--task", "lift", "--data", &d, "-n", "3", "--seed", "5", "--profile", "novice", "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let j = r.json();
+    assert_eq!(j["written"], serde_json::json!(["lift-5", "lift-6", "lift-7"]));
+    assert_eq!((j["drawings"].as_u64(), j["physical"].as_u64()), (Some(3), Some(0)));
+    let session: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("session.json")).unwrap()).unwrap();
+    assert_eq!((session["task"].as_str(), session["camera"].as_str()), (Some("lift"), Some("overhead")));
+    // Each drawing points at its image, which is a PNG of the drawing camera's size, and the
+    // engine's own drawing check accepts it.
+    for name in ["lift-5", "lift-6", "lift-7"] {
+        let png = std::fs::read(dir.join(format!("images/{name}.png"))).unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+        let meta: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join(format!("images/{name}.json"))).unwrap()).unwrap();
+        assert_eq!(meta["width"], 1080);
+        assert_eq!(meta["object_pixels"][0]["prompt"], "red cube");
+        let drawing = dir.join(format!("drawings/{name}.json"));
+        let check = l2d2(&["drawing", "check", &drawing.display().to_string(), "--json"]);
+        assert_eq!(check.code, 0, "{}", check.stderr);
+        let text: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&drawing).unwrap()).unwrap();
+        assert_eq!(text["image"]["id"], name);
+        assert!(text["time_s"].as_f64().is_some_and(|t| t > 1.0), "{text}");
+    }
+    let r = l2d2(&["teleop", "--task", "lift", "--data", &d, "-n", "2", "--simulated", "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!((r.json()["drawings"].as_u64(), r.json()["physical"].as_u64()), (Some(3), Some(2)));
+    let demo: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("physical/teleop-lift-1.json")).unwrap()).unwrap();
+    assert_eq!(demo["format"], "l2d2-physical-demo");
+    assert_eq!(demo["success"], 1.0, "the expert tele-operator succeeds on lift");
+    assert!(demo["frames"].as_array().is_some_and(|f| f.len() > 100));
+
+    // The same command and seed give the same files.
+    let again = root.join("again");
+    let a = again.display().to_string();
+    let r = l2d2(&["draw", "--task", "lift", "--data", &a, "-n", "3", "--seed", "5", "--profile", "novice"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    for f in ["drawings/lift-6.json", "images/lift-6.json", "images/lift-6.png"] {
+        assert_eq!(std::fs::read(dir.join(f)).unwrap(), std::fs::read(again.join(f)).unwrap(), "{f}");
+    }
+
+    // Nothing is replaced without --force; a folder keeps its task; teleop needs a teacher.
+    let before = std::fs::read(dir.join("drawings/lift-5.json")).unwrap();
+    let r = l2d2(&["draw", "--task", "lift", "--data", &d, "-n", "1", "--seed", "5"]);
+    assert_eq!(r.code, 1);
+    assert!(r.stderr.contains("lift-5.png exists already (use --force to replace it)"), "{}", r.stderr);
+    assert_eq!(std::fs::read(dir.join("drawings/lift-5.json")).unwrap(), before);
+    let r = l2d2(&["draw", "--task", "lift", "--data", &d, "-n", "1", "--seed", "5", "--force"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let r = l2d2(&["draw", "--task", "push", "--data", &d, "-n", "1"]);
+    assert_eq!(r.code, 1);
+    assert!(r.stderr.contains("this folder teaches task 'lift', the command asked for 'push'"), "{}", r.stderr);
+    let r = l2d2(&["teleop", "--task", "lift", "--data", &d, "-n", "1"]);
+    assert_eq!(r.code, 2);
+    assert!(r.stderr.contains("add --simulated"), "{}", r.stderr);
+    let r = l2d2(&["draw", "--task", "lfit", "--data", &d, "-n", "1"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    let _ = std::fs::remove_dir_all(&root);
+}
