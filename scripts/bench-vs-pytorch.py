@@ -159,9 +159,10 @@ def main() -> int:
         filt = "train_1000_steps|policy_forward"
         done = subprocess.run(
             ["cargo", "bench", "-p", "l2d2-engine", "--bench", "learning", "--", filt],
-            cwd=ROOT, stdout=subprocess.DEVNULL,
+            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
         )
         if done.returncode != 0:
+            print(done.stderr[-4000:], file=sys.stderr)
             print(f"cargo bench failed (exit {done.returncode})", file=sys.stderr)
             return 1
 

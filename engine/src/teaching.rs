@@ -22,6 +22,7 @@ use nalgebra::{Quaternion, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
 use crate::camera::Pixel;
+use crate::method::{DrawnScene, Intent, TeachingData};
 use crate::sketch::Drawing;
 use crate::spatial::Pose;
 use crate::teacher::{PhysicalDemo, Recorded};
@@ -426,6 +427,60 @@ impl TeachingFolder {
                 ))
             })
             .collect()
+    }
+
+    /// The folder's drawings (each with what perception found in its image) and physical
+    /// demonstrations, as the methods take them. Every physical demonstration counts as one of
+    /// L2D2's few.
+    pub fn teaching_data(&self) -> Result<TeachingData, TeachingError> {
+        let drawings = self
+            .drawings()?
+            .into_iter()
+            .map(|d| {
+                let image = &d.drawing.image.id;
+                let path = self.dir.join("images").join(format!("{image}.json"));
+                let meta = self.image_meta(image).map_err(|e| match e {
+                    TeachingError::Io { .. } => invalid(
+                        &self.dir.join("drawings").join(format!("{}.json", d.name)),
+                        format!("image.id: no metadata images/{image}.json for the image it was drawn on"),
+                    ),
+                    other => other,
+                })?;
+                if (meta.width, meta.height) != (d.drawing.image.width, d.drawing.image.height) {
+                    return Err(invalid(
+                        &path,
+                        format!(
+                            "the image is {} x {}, drawing {} says {} x {}",
+                            meta.width, meta.height, d.name, d.drawing.image.width, d.drawing.image.height
+                        ),
+                    ));
+                }
+                let objects = meta
+                    .objects
+                    .iter()
+                    .enumerate()
+                    .map(|(j, o)| o.to_state(&path, &format!("objects[{j}]")))
+                    .collect::<Result<Vec<_>, _>>()?;
+                let untracked =
+                    meta.untracked
+                        .iter()
+                        .map(|&j| {
+                            objects.get(j).map(|o| (j, *o)).ok_or_else(|| {
+                                invalid(&path, format!("untracked: object {j} has no state in `objects`"))
+                            })
+                        })
+                        .collect::<Result<Vec<_>, _>>()?;
+                Ok(DrawnScene {
+                    drawing: d.drawing,
+                    object_pixels: pixels(&meta),
+                    untracked,
+                    intent: Intent::default(),
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let physical: Vec<PhysicalDemo> = self.physical()?.into_iter().map(|(_, p)| p).collect();
+        let few = physical.len();
+        Ok(TeachingData { drawings, physical, few })
     }
 
     /// `(name, path)` of the `.json` files in `sub`, sorted by name (none when the folder is

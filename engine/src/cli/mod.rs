@@ -14,6 +14,7 @@ mod report_cmd;
 mod reproduce_cmd;
 mod sim_cmd;
 mod teach_cmd;
+mod train_cmd;
 
 use std::process::ExitCode;
 
@@ -120,6 +121,10 @@ enum Command {
     Draw(teach_cmd::DrawArgs),
     /// Simulated physical demonstrations into a teaching folder.
     Teleop(teach_cmd::TeleopArgs),
+    /// Train a method on a teaching folder's drawings and physical demonstrations.
+    Train(train_cmd::TrainArgs),
+    /// Run a trained policy in the simulator and score it.
+    Rollout(train_cmd::RolloutArgs),
 }
 
 /// Runs the command line with the process arguments.
@@ -146,6 +151,8 @@ pub fn main() -> ExitCode {
         Command::Drawing(c) => drawing_cmd::run(c),
         Command::Draw(a) => teach_cmd::draw(a, &cli.plugin_args),
         Command::Teleop(a) => teach_cmd::teleop(a, &cli.plugin_args),
+        Command::Train(a) => train_cmd::train(a, &cli.plugin_args),
+        Command::Rollout(a) => train_cmd::rollout_cmd(a, &cli.plugin_args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -415,35 +415,17 @@ fn run_job(
     tick: &(dyn Fn() + Sync),
 ) -> Result<Vec<JobMethod>, EngineError> {
     let Shared { bench, camera, cfg } = *sh;
-    let (scene, plugins) = (bench.scene(), bench.plugins());
+    let scene = bench.scene();
     let seed = cfg.seed.wrapping_mul(1_000_003) ^ train_seed;
     let mapping =
         train_mapping(scene, camera, &cfg.mapping, seed).map_err(|e| EngineError::learning("the mapping", e))?;
     let data = teach(bench, task, cfg, train_seed)?;
     tick();
     let mut env = bench.env(task)?;
-    let obs = env.reset(eval_seed(cfg.seed, 0))?;
-    let specs = env.info().objects.clone();
-    let rules = env.info().dynamics.clone();
-    let tracked = tracked_objects(&obs.objects);
-    let ctx = Context {
-        scene,
-        plugins,
-        host: bench.host(),
-        rules: &rules,
-        camera: *camera,
-        specs: &specs,
-        tracked: &tracked,
-        mapping: &mapping,
-        policy: &cfg.policy,
-        points: cfg.points,
-        step_s: cfg.rollout.step_s,
-        smoothing: cfg.smoothing,
-        perception: cfg.perception,
-        segmenter: &cfg.segmenter,
-        time: &cfg.time,
-        seed,
-    };
+    let parts = TaskParts::of(&mut env, eval_seed(cfg.seed, 0))?;
+    let TaskParts { specs, tracked, .. } = &parts;
+    let (specs, tracked) = (specs.clone(), tracked.clone());
+    let ctx = cfg.context(bench, &parts, &mapping, *camera, seed);
     let image = ImageSize { width: f64::from(camera.intrinsics.width), height: f64::from(camera.intrinsics.height) };
     let mut segmenter = bench.segmenter(&cfg.segmenter)?;
     let renderer = Renderer::new(scene, *camera);
@@ -508,6 +490,62 @@ fn run_job(
         tick();
     }
     Ok(out)
+}
+
+/// What the methods need to know of a task: its objects, its rules, and which objects
+/// perception tracks.
+#[derive(Debug, Clone)]
+pub struct TaskParts {
+    /// The task's objects.
+    pub specs: Vec<crate::world::ObjectSpec>,
+    /// Its dynamics rules, by name.
+    pub rules: Vec<String>,
+    /// The tracked objects.
+    pub tracked: Vec<usize>,
+}
+
+impl TaskParts {
+    /// Read off `env`'s task on the scene of `seed`.
+    pub fn of(env: &mut crate::sim::Env, seed: u64) -> Result<Self, PluginError> {
+        let obs = env.reset(seed)?;
+        Ok(Self {
+            specs: env.info().objects.clone(),
+            rules: env.info().dynamics.clone(),
+            tracked: tracked_objects(&obs.objects),
+        })
+    }
+}
+
+impl ExperimentConfig {
+    /// The methods' shared context under this configuration, with drawing camera `camera`,
+    /// f_phi `mapping` and training seed `seed`.
+    pub fn context<'a>(
+        &'a self,
+        bench: &'a Workbench,
+        parts: &'a TaskParts,
+        mapping: &'a MappingNet,
+        camera: Camera,
+        seed: u64,
+    ) -> Context<'a> {
+        Context {
+            scene: bench.scene(),
+            plugins: bench.plugins(),
+            host: bench.host(),
+            rules: &parts.rules,
+            camera,
+            specs: &parts.specs,
+            tracked: &parts.tracked,
+            mapping,
+            policy: &self.policy,
+            points: self.points,
+            step_s: self.rollout.step_s,
+            smoothing: self.smoothing,
+            perception: self.perception,
+            segmenter: &self.segmenter,
+            time: &self.time,
+            seed,
+        }
+    }
 }
 
 /// Work units [`run`] reports through its `tick` callback.

@@ -65,5 +65,31 @@ fn simulated_teachers_fill_a_teaching_folder_a_person_could_have_made() {
     assert!(r.stderr.contains("add --simulated"), "{}", r.stderr);
     let r = l2d2(&["draw", "--task", "lfit", "--data", &d, "-n", "1"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
+
+    // Train L2D2 on the folder as the reproduction trains it, then roll its policy out.
+    let model = root.join("model").display().to_string();
+    let r = l2d2(&["train", "--data", &d, "--method", "l2d2", "--out", &model, "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!(r.json(), serde_json::json!({"method": "L2D2", "drawings": 3, "physical": 2, "out": model}));
+    let r = l2d2(&["rollout", "--model", &model, "--seeds", "0..2", "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let j = r.json();
+    let rollouts = j["rollouts"].as_array().unwrap();
+    assert_eq!(rollouts.iter().map(|o| o["seed"].as_u64().unwrap()).collect::<Vec<_>>(), vec![0, 1]);
+    let mean = j["success_mean"].as_f64().unwrap();
+    let by_hand = rollouts.iter().map(|o| o["success"].as_f64().unwrap()).sum::<f64>() / 2.0;
+    assert!((mean - by_hand).abs() < 1e-12 && (0.0..=1.0).contains(&mean), "{j}");
+    assert_eq!(rollouts[0]["segments"][0]["name"], "reach");
+    let r = l2d2(&["rollout", "--model", &model, "--task", "push"]);
+    assert_eq!(r.code, 2);
+    assert!(r.stderr.contains("the model was trained for 'lift'"), "{}", r.stderr);
+    // Too little data for a method is named before any training.
+    let only_physical = root.join("physical-only").display().to_string();
+    assert_eq!(l2d2(&["teleop", "--task", "lift", "--data", &only_physical, "-n", "1", "--simulated"]).code, 0);
+    let r = l2d2(&["train", "--data", &only_physical, "--method", "l2d2-d", "--out", &model]);
+    assert_eq!(r.code, 1);
+    assert!(r.stderr.contains("L2D2-D learns from drawings; the folder has 0 drawing(s)"), "{}", r.stderr);
+    let r = l2d2(&["train", "--data", &only_physical, "--method", "sketchy", "--out", &model]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
     let _ = std::fs::remove_dir_all(&root);
 }
