@@ -47,8 +47,12 @@ pub(crate) fn dense(x: &[f32], w: &[f32], out: &mut [f32]) {
         return;
     }
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-        // SAFETY: the processor supports AVX2 and FMA (checked just above); sizes asserted.
+    if std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("fma")
+        && std::arch::is_x86_feature_detected!("f16c")
+    {
+        // SAFETY: the processor supports AVX2, FMA and F16C (checked just above; the kernel is
+        // shared with the f16 path); sizes asserted.
         unsafe { dense_avx2(x, w, out) };
         return;
     }
@@ -133,51 +137,87 @@ unsafe fn dense_half_avx512(x: &[f32], w: &[u16], stride: usize, out: &mut [f32]
     unsafe { kernel_avx512::<true>(x, w.as_ptr().cast(), 2, stride * 2, out) }
 }
 
-/// The AVX-512 kernel over the nonzero rows, 128 outputs (8 registers) at a time. `HALF`:
-/// the weights are f16 (rows padded to 16, so whole-vector loads stay inside a row).
-///
-/// # Safety
-/// `w` points at `x.len()` rows of `row_bytes` bytes, each holding at least `out.len()`
-/// weights of `elem` bytes (padded to a multiple of 16 when `HALF`); AVX-512F is available.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn kernel_avx512<const HALF: bool>(x: &[f32], w: *const u8, elem: usize, row_bytes: usize, out: &mut [f32]) {
-    const L: usize = 16;
-    let no = out.len();
-    // Uninitialised on purpose: clearing 2 KiB per layer would cost more than the list saves.
-    let mut index = [MaybeUninit::<u16>::uninit(); ROW_CHUNK];
-    // A loop, not a closure: the body must be compiled with this function's target features.
-    for (c, chunk) in x.chunks(ROW_CHUNK).enumerate() {
-        let rows = nonzero_rows(chunk, &mut index);
-        let x = &x[c * ROW_CHUNK..];
-        let mut j0 = 0;
-        while j0 < no {
-            let lanes = (no - j0).min(BLOCK_VECTORS * L);
-            let vectors = lanes.div_ceil(L);
-            let mask = ((1u32 << (lanes - (vectors - 1) * L)) - 1) as u16;
-            // SAFETY: outputs j0..j0 + lanes exist; each nonzero row's weights start
-            // `j0 * elem` bytes into the row and `vectors` (masked) loads stay in it.
-            unsafe {
-                let (o, wj) = (out.as_mut_ptr().add(j0), w.add(j0 * elem));
-                let b = Block { x, rows, w: wj, row_bytes, out: o, last_mask: mask };
-                match vectors {
-                    1 => b.run_avx512::<1, HALF>(),
-                    2 => b.run_avx512::<2, HALF>(),
-                    3 => b.run_avx512::<3, HALF>(),
-                    4 => b.run_avx512::<4, HALF>(),
-                    5 => b.run_avx512::<5, HALF>(),
-                    6 => b.run_avx512::<6, HALF>(),
-                    7 => b.run_avx512::<7, HALF>(),
-                    _ => b.run_avx512::<8, HALF>(),
+/// Generates a vector kernel: for each chunk of rows, list the nonzero inputs, then run the
+/// block of `BLOCK_VECTORS` vectors of `$lanes` outputs at a time (the last one masked by
+/// `$mask`, computed from the `$tail` outputs it holds), each block through `Block::$run`
+/// with the vector count as a constant.
+macro_rules! vector_kernel {
+    ($(#[$attr:meta])* $name:ident, $lanes:expr, $run:ident, |$tail:ident| $mask:expr) => {
+        $(#[$attr])*
+        unsafe fn $name<const HALF: bool>(x: &[f32], w: *const u8, elem: usize, row_bytes: usize, out: &mut [f32]) {
+            #[allow(unused_imports)]
+            use std::arch::x86_64::*;
+            const L: usize = $lanes;
+            let no = out.len();
+            // Uninitialised on purpose: clearing 2 KiB per layer would cost more than the list
+            // saves.
+            let mut index = [MaybeUninit::<u16>::uninit(); ROW_CHUNK];
+            // A loop, not a closure: the body must be compiled with this function's target
+            // features.
+            for (c, chunk) in x.chunks(ROW_CHUNK).enumerate() {
+                let rows = nonzero_rows(chunk, &mut index);
+                let x = &x[c * ROW_CHUNK..];
+                let mut j0 = 0;
+                while j0 < no {
+                    let lanes = (no - j0).min(BLOCK_VECTORS * L);
+                    let vectors = lanes.div_ceil(L);
+                    let $tail = lanes - (vectors - 1) * L;
+                    let mask = $mask;
+                    // SAFETY: outputs j0..j0 + lanes exist; each nonzero row's weights start
+                    // `j0 * elem` bytes into the row and `vectors` (masked) loads stay in it.
+                    unsafe {
+                        let (o, wj) = (out.as_mut_ptr().add(j0), w.add(j0 * elem));
+                        let b = Block { x, rows, w: wj, row_bytes, out: o, last_mask: mask };
+                        match vectors {
+                            1 => b.$run::<1, HALF>(),
+                            2 => b.$run::<2, HALF>(),
+                            3 => b.$run::<3, HALF>(),
+                            4 => b.$run::<4, HALF>(),
+                            5 => b.$run::<5, HALF>(),
+                            6 => b.$run::<6, HALF>(),
+                            7 => b.$run::<7, HALF>(),
+                            _ => b.$run::<8, HALF>(),
+                        }
+                    }
+                    j0 += lanes;
                 }
             }
-            j0 += lanes;
         }
-    }
+    };
 }
 
+vector_kernel!(
+    /// The AVX-512 kernel over the nonzero rows, 128 outputs (8 registers) at a time. `HALF`:
+    /// the weights are f16 (rows padded to 16, so whole-vector loads stay inside a row).
+    ///
+    /// # Safety
+    /// `w` points at `x.len()` rows of `row_bytes` bytes, each holding at least `out.len()`
+    /// weights of `elem` bytes (padded to a multiple of 16 when `HALF`); AVX-512F is
+    /// available.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    kernel_avx512,
+    16,
+    run_avx512,
+    |tail| ((1u32 << tail) - 1) as u16
+);
+
+vector_kernel!(
+    /// The AVX2 kernel: as [`kernel_avx512`] with 8-lane vectors, 64 outputs at a time; the
+    /// last vector's lanes below `tail` take part in its masked loads and store.
+    ///
+    /// # Safety
+    /// As [`kernel_avx512`]; AVX2, FMA and F16C are available.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,f16c")]
+    kernel_avx2,
+    8,
+    run_avx2,
+    |tail| _mm256_cmpgt_epi32(_mm256_set1_epi32(tail as i32), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7))
+);
+
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
+#[target_feature(enable = "avx2,fma,f16c")]
 unsafe fn dense_avx2(x: &[f32], w: &[f32], out: &mut [f32]) {
     // SAFETY: rows of `out.len()` f32 each (the caller asserted the sizes).
     unsafe { kernel_avx2::<false>(x, w.as_ptr().cast(), 4, out.len() * 4, out) }
@@ -188,47 +228,6 @@ unsafe fn dense_avx2(x: &[f32], w: &[f32], out: &mut [f32]) {
 unsafe fn dense_half_avx2(x: &[f32], w: &[u16], stride: usize, out: &mut [f32]) {
     // SAFETY: padded rows of `stride` f16 each (the caller asserted the sizes).
     unsafe { kernel_avx2::<true>(x, w.as_ptr().cast(), 2, stride * 2, out) }
-}
-
-/// The AVX2 kernel: as [`kernel_avx512`] with 8-lane vectors, 64 outputs at a time.
-///
-/// # Safety
-/// As [`kernel_avx512`]; AVX2, FMA and (when `HALF`) F16C are available.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma,f16c")]
-unsafe fn kernel_avx2<const HALF: bool>(x: &[f32], w: *const u8, elem: usize, row_bytes: usize, out: &mut [f32]) {
-    use std::arch::x86_64::*;
-    const L: usize = 8;
-    let no = out.len();
-    let mut index = [MaybeUninit::<u16>::uninit(); ROW_CHUNK];
-    for (c, chunk) in x.chunks(ROW_CHUNK).enumerate() {
-        let rows = nonzero_rows(chunk, &mut index);
-        let x = &x[c * ROW_CHUNK..];
-        let mut j0 = 0;
-        while j0 < no {
-            let lanes = (no - j0).min(BLOCK_VECTORS * L);
-            let vectors = lanes.div_ceil(L);
-            let tail = (lanes - (vectors - 1) * L) as i32;
-            // Lanes below `tail` take part in the last vector's masked loads and store.
-            let mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(tail), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
-            // SAFETY: as in `kernel_avx512`.
-            unsafe {
-                let (o, wj) = (out.as_mut_ptr().add(j0), w.add(j0 * elem));
-                let b = Block { x, rows, w: wj, row_bytes, out: o, last_mask: mask };
-                match vectors {
-                    1 => b.run_avx2::<1, HALF>(),
-                    2 => b.run_avx2::<2, HALF>(),
-                    3 => b.run_avx2::<3, HALF>(),
-                    4 => b.run_avx2::<4, HALF>(),
-                    5 => b.run_avx2::<5, HALF>(),
-                    6 => b.run_avx2::<6, HALF>(),
-                    7 => b.run_avx2::<7, HALF>(),
-                    _ => b.run_avx2::<8, HALF>(),
-                }
-            }
-            j0 += lanes;
-        }
-    }
 }
 
 /// One block of outputs over the nonzero rows of one chunk.
@@ -366,9 +365,12 @@ mod tests {
                     unsafe { dense_avx512(&x, &w, &mut v) };
                     assert_eq!(bits(&v), bits(&reference), "AVX-512, {ni}x{no}");
                 }
-                if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                if std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+                    && std::arch::is_x86_feature_detected!("f16c")
+                {
                     let mut v = bias.clone();
-                    // SAFETY: AVX2 and FMA checked just above.
+                    // SAFETY: AVX2, FMA and F16C checked just above.
                     unsafe { dense_avx2(&x, &w, &mut v) };
                     assert_eq!(bits(&v), bits(&reference), "AVX2, {ni}x{no}");
                 }
