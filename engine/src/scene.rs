@@ -594,6 +594,14 @@ impl Scene {
         &self.select
     }
 
+    /// Makes the camera named `key` (a candidate's name or index, or `pca-optimal`, as every
+    /// command's `--camera` takes it) the drawing camera.
+    pub fn select_camera(&mut self, key: &str) -> Result<(), SceneError> {
+        let (name, _) = self.camera_by_name_or_index(Some(key))?;
+        self.set_select(if name == "pca-optimal" { CameraSelect::PcaOptimal } else { CameraSelect::Named(name) });
+        Ok(())
+    }
+
     /// Chooses the drawing camera another way (e.g. `--camera`); the next
     /// [`Scene::drawing_camera`] chooses anew.
     pub fn set_select(&mut self, select: CameraSelect) {

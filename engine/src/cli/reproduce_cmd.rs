@@ -117,13 +117,7 @@ fn shard_ticks(cfg: &ExperimentConfig, shard: Shard) -> u64 {
 pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     let mut scene = Scene::load_or_default(a.scene.as_deref()).map_err(CliError::domain)?;
     if let Some(c) = &a.camera {
-        // The same names as every other command: a candidate's name or index, or pca-optimal.
-        let (name, _) = scene.camera_by_name_or_index(Some(c))?;
-        scene.set_select(if name == "pca-optimal" {
-            crate::scene::CameraSelect::PcaOptimal
-        } else {
-            crate::scene::CameraSelect::Named(name)
-        });
+        scene.select_camera(c)?;
     }
     // What the experiment needs from the scene, checked before minutes are spent on it.
     scene.check_for_tasks()?;

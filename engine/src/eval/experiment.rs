@@ -423,8 +423,6 @@ fn run_job(
     tick();
     let mut env = bench.env(task)?;
     let parts = TaskParts::of(&mut env, eval_seed(cfg.seed, 0))?;
-    let TaskParts { specs, tracked, .. } = &parts;
-    let (specs, tracked) = (specs.clone(), tracked.clone());
     let ctx = cfg.context(bench, &parts, &mapping, *camera, seed);
     let image = ImageSize { width: f64::from(camera.intrinsics.width), height: f64::from(camera.intrinsics.height) };
     let mut segmenter = bench.segmenter(&cfg.segmenter)?;
@@ -451,8 +449,8 @@ fn run_job(
                         *camera,
                         Some(renderer.with_camera(*camera)),
                         Some(segmenter.as_mut()),
-                        &specs,
-                        tracked.clone(),
+                        &parts.specs,
+                        parts.tracked.clone(),
                         seed ^ (i as u64) << 8,
                     );
                     rollout(
