@@ -18,7 +18,7 @@ use crate::method::Method;
 use crate::perception::Perception;
 use crate::plugin::PluginKind;
 use crate::render::Renderer;
-use crate::scene::{CameraSelect, Scene};
+use crate::scene::Scene;
 use crate::teaching::TeachingFolder;
 use crate::workbench::Workbench;
 
@@ -55,7 +55,7 @@ pub struct TrainArgs {
 
 /// Arguments of `l2d2 rollout`.
 #[derive(Debug, Args)]
-#[command(after_help = "Example:\n  l2d2 rollout --model models/lift --seeds 0..10 --json")]
+#[command(after_help = "Example:\n  l2d2 rollout --model models/lift --seeds 1000..1020 --json")]
 pub struct RolloutArgs {
     /// Model folder written by `l2d2 train`.
     #[arg(long, value_name = "MODEL_DIR")]
@@ -63,8 +63,10 @@ pub struct RolloutArgs {
     /// The task (default: the one the model was trained for; another is refused).
     #[arg(long)]
     task: Option<String>,
-    /// Scene seeds to roll out: `0..10`, `3`, or `1,4,9`.
-    #[arg(long, default_value = "0..10")]
+    /// Scene seeds to roll out: `1000..1010`, `3`, or `1,4,9`. Use seeds the folder was not
+    /// taught on (`draw` and `teleop` use SEED..SEED+N, from 0 by default) to measure how the
+    /// policy generalises.
+    #[arg(long, default_value = "1000..1010")]
     seeds: String,
     /// Print `{"success_mean", "success_sem", "rollouts": [{"seed", "success", "segments"}]}`.
     #[arg(long)]
@@ -95,8 +97,7 @@ fn workbench(scene: &str, camera: &str, pa: &PluginArgs) -> Result<Workbench, Cl
         Scene::load(Path::new(scene)).map_err(CliError::domain)?
     };
     s.check_for_tasks()?;
-    let (name, _) = s.camera_by_name_or_index(Some(camera))?;
-    s.set_select(if name == "pca-optimal" { CameraSelect::PcaOptimal } else { CameraSelect::Named(name) });
+    s.select_camera(camera)?;
     pa.workbench(s)
 }
 
