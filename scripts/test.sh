@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The whole l2d2 test suite, from a fresh clone: installs the WebAssembly target the plugins
-# need, checks formatting and lints in both workspaces (engine and plugins), then runs every
-# unit and end-to-end test. CI (.ci/run) runs exactly this script.
+# need and the browser the web app's tests drive, checks formatting and lints in both
+# workspaces (engine and plugins), then runs every unit and end-to-end test. CI (.ci/run) runs exactly this script.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -11,6 +11,16 @@ if command -v rustup >/dev/null 2>&1; then
 fi
 
 step() { printf '\n==> %s\n' "$*"; }
+
+# The web app's browser tests drive Debian's headless Chromium through chromedriver.
+if ! { command -v chromium && command -v chromedriver; } >/dev/null 2>&1; then
+  step "installing chromium and chromium-driver (for the browser tests)"
+  sudo=""
+  if [ "$(id -u)" != 0 ]; then sudo="sudo"; fi
+  export DEBIAN_FRONTEND=noninteractive
+  $sudo apt-get install -y -qq chromium chromium-driver >/dev/null \
+    || { $sudo apt-get update -qq && $sudo apt-get install -y -qq chromium chromium-driver >/dev/null; }
+fi
 
 step "formatting"
 cargo fmt --all -- --check

@@ -391,18 +391,22 @@ pub fn toml_error(text: &str, e: &toml::de::Error) -> String {
     format!("line {line_no}, column {}: {message} (at `{}`)", column + 1, snippet.trim())
 }
 
+/// Encodes an RGB buffer as PNG.
+pub fn encode_png_rgb(width: u32, height: u32, rgb: &[u8]) -> Result<Vec<u8>, image::ImageError> {
+    use image::ImageEncoder;
+    let mut out = Vec::new();
+    let enc = image::codecs::png::PngEncoder::new_with_quality(
+        &mut out,
+        image::codecs::png::CompressionType::Fast,
+        image::codecs::png::FilterType::Adaptive,
+    );
+    enc.write_image(rgb, width, height, image::ExtendedColorType::Rgb8)?;
+    Ok(out)
+}
+
 /// Encodes an RGB buffer as PNG and writes it (see [`write_atomic`]).
 pub fn write_png_rgb(path: &Path, width: u32, height: u32, rgb: &[u8]) -> std::io::Result<()> {
-    let mut out = Vec::new();
-    {
-        use image::ImageEncoder;
-        let enc = image::codecs::png::PngEncoder::new_with_quality(
-            &mut out,
-            image::codecs::png::CompressionType::Fast,
-            image::codecs::png::FilterType::Adaptive,
-        );
-        enc.write_image(rgb, width, height, image::ExtendedColorType::Rgb8).map_err(std::io::Error::other)?;
-    }
+    let out = encode_png_rgb(width, height, rgb).map_err(std::io::Error::other)?;
     write_atomic(path, &out)
 }
 

@@ -20,6 +20,7 @@ pub mod learn;
 pub mod learned_models;
 pub mod log;
 pub mod method;
+pub mod model_folder;
 pub mod perception;
 pub mod plot;
 pub mod plugin;
@@ -32,6 +33,7 @@ pub mod sketch;
 pub mod spatial;
 pub mod teacher;
 pub mod teaching;
+pub mod webapp;
 pub mod workbench;
 pub mod world;
 

@@ -216,6 +216,34 @@ pub struct ImageMeta {
     pub untracked: Vec<usize>,
 }
 
+impl ImageMeta {
+    /// The metadata of an image the engine rendered of the scene of `seed`: `pixels` are
+    /// where perception found the `tracked` objects; the others are untracked.
+    pub fn rendered(
+        (width, height): (u32, u32),
+        seed: u64,
+        specs: &[crate::world::ObjectSpec],
+        tracked: &[usize],
+        pixels: &[Pixel],
+        objects: &[ObjectState],
+    ) -> Self {
+        Self {
+            format: IMAGE_FORMAT.into(),
+            version: VERSION,
+            width,
+            height,
+            scene_seed: Some(seed),
+            object_pixels: tracked
+                .iter()
+                .zip(pixels)
+                .map(|(&j, p)| ObjectPixel { object: j, prompt: specs[j].prompt.clone(), pixel: [p.u, p.v] })
+                .collect(),
+            objects: objects.iter().map(ObjectRecord::from).collect(),
+            untracked: (0..objects.len()).filter(|j| !tracked.contains(j)).collect(),
+        }
+    }
+}
+
 /// A drawing with what the folder adds to it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SavedDrawing {
@@ -308,11 +336,15 @@ impl TeachingFolder {
     }
 
     fn target(&self, sub: &str, name: &str, ext: &str) -> Result<PathBuf, TeachingError> {
+        self.target_with(sub, name, ext, self.force)
+    }
+
+    fn target_with(&self, sub: &str, name: &str, ext: &str, replace: bool) -> Result<PathBuf, TeachingError> {
         check_name(name).map_err(|m| invalid(&self.dir.join(sub), m))?;
         let folder = self.dir.join(sub);
         crate::files::create_folder(&folder).map_err(|e| io(&folder, e))?;
         let path = folder.join(format!("{name}.{ext}"));
-        if path.exists() && !self.force {
+        if path.exists() && !replace {
             return Err(TeachingError::Exists { path });
         }
         Ok(path)
@@ -324,8 +356,18 @@ impl TeachingFolder {
 
     /// Saves an image drawn on (`rgb`: row-major RGB) with its metadata.
     pub fn save_image(&self, name: &str, rgb: &[u8], meta: &ImageMeta) -> Result<(), TeachingError> {
-        let png = self.target("images", name, "png")?;
-        let json = self.target("images", name, "json")?;
+        self.write_image(name, rgb, meta, self.force)
+    }
+
+    /// As [`TeachingFolder::save_image`], replacing what is there: for an image the engine
+    /// renders again from its seed (the same pixels) when an interrupted run left half of it.
+    pub fn save_image_replacing(&self, name: &str, rgb: &[u8], meta: &ImageMeta) -> Result<(), TeachingError> {
+        self.write_image(name, rgb, meta, true)
+    }
+
+    fn write_image(&self, name: &str, rgb: &[u8], meta: &ImageMeta, replace: bool) -> Result<(), TeachingError> {
+        let png = self.target_with("images", name, "png", replace)?;
+        let json = self.target_with("images", name, "json", replace)?;
         crate::files::write_png_rgb(&png, meta.width, meta.height, rgb).map_err(|e| io(&png, e))?;
         self.write(&json, &serde_json::to_vec_pretty(meta).map_err(|e| io(&json, e))?)
     }

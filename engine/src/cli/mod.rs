@@ -15,6 +15,7 @@ mod reproduce_cmd;
 mod sim_cmd;
 mod teach_cmd;
 mod train_cmd;
+mod webapp_cmd;
 
 use std::process::ExitCode;
 
@@ -125,6 +126,8 @@ enum Command {
     Train(train_cmd::TrainArgs),
     /// Run a trained policy in the simulator and score it.
     Rollout(train_cmd::RolloutArgs),
+    /// The web app: draw, tele-operate, train and watch in a browser.
+    Teach(webapp_cmd::TeachArgs),
 }
 
 /// Runs the command line with the process arguments.
@@ -153,6 +156,7 @@ pub fn main() -> ExitCode {
         Command::Teleop(a) => teach_cmd::teleop(a, &cli.plugin_args),
         Command::Train(a) => train_cmd::train(a, &cli.plugin_args),
         Command::Rollout(a) => train_cmd::rollout_cmd(a, &cli.plugin_args),
+        Command::Teach(a) => webapp_cmd::teach(a, &cli.plugin_args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

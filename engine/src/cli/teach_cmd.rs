@@ -1,20 +1,20 @@
 //! `l2d2 draw` and `l2d2 teleop`: the simulated teachers writing into a teaching folder, in
 //! the formats a person's session writes.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 
 use super::plugin_args::PluginArgs;
 use super::{CliError, CliResult, print_json};
-use crate::eval::experiment::{SceneDrawing, draw_scene};
+use crate::eval::experiment::{draw_scene, record_drawing};
 use crate::plugin::PluginKind;
 use crate::render::Renderer;
 use crate::rng::Rng;
 use crate::scene::Scene;
 use crate::teacher::{DrawerProfile, OperatorProfile, TimeModel, teleoperate};
-use crate::teaching::{ImageMeta, ObjectPixel, ObjectRecord, Session, TeachingError, TeachingFolder};
+use crate::teaching::{Session, TeachingError, TeachingFolder};
 use crate::workbench::Workbench;
 
 impl From<TeachingError> for CliError {
@@ -97,6 +97,27 @@ struct Written {
     physical: usize,
 }
 
+/// The workbench and the teaching folder for `task` on `scene` (default: built in), checked
+/// before any work: the task exists and the drawing camera sees the workspace.
+pub(super) fn open_folder(
+    task: &str,
+    data: &Path,
+    scene: Option<&Path>,
+    force: bool,
+    pa: &PluginArgs,
+) -> Result<(Workbench, TeachingFolder), CliError> {
+    let loaded = Scene::load_or_default(scene).map_err(CliError::domain)?;
+    loaded.check_for_tasks()?;
+    let bench = pa.workbench(loaded)?;
+    PluginArgs::require(bench.plugins(), PluginKind::Task, task, "--task")?;
+    let (camera_name, camera) = bench.drawing_camera()?;
+    bench.scene().check_sees_workspace(camera_name, &camera)?;
+    let scene_label = scene.map_or("builtin".to_string(), |p| p.display().to_string());
+    let session = Session::new(task, &scene_label, camera_name);
+    let folder = TeachingFolder::open_or_create(data, session, force)?;
+    Ok((bench, folder))
+}
+
 /// The workbench, the folder and the checks both commands make before any work.
 fn open(a: &TeachingArgs, pa: &PluginArgs) -> Result<(Workbench, TeachingFolder), CliError> {
     if a.count == 0 || a.count > 100_000 {
@@ -105,16 +126,7 @@ fn open(a: &TeachingArgs, pa: &PluginArgs) -> Result<(Workbench, TeachingFolder)
     if a.seed.checked_add(a.count as u64).is_none() {
         return Err(CliError::usage(format!("--seed {} + -n {} passes the largest seed", a.seed, a.count)));
     }
-    let scene = Scene::load_or_default(a.scene.as_deref()).map_err(CliError::domain)?;
-    scene.check_for_tasks()?;
-    let bench = pa.workbench(scene)?;
-    PluginArgs::require(bench.plugins(), PluginKind::Task, &a.task, "--task")?;
-    let (camera_name, camera) = bench.drawing_camera()?;
-    bench.scene().check_sees_workspace(camera_name, &camera)?;
-    let scene_label = a.scene.as_ref().map_or("builtin".to_string(), |p| p.display().to_string());
-    let session = Session::new(&a.task, &scene_label, camera_name);
-    let folder = TeachingFolder::open_or_create(&a.data, session, a.force)?;
-    Ok((bench, folder))
+    open_folder(&a.task, &a.data, a.scene.as_deref(), a.force, pa)
 }
 
 fn report(a: &TeachingArgs, folder: &TeachingFolder, written: Vec<String>, what: &str) -> CliResult {
@@ -157,26 +169,9 @@ pub fn draw(a: DrawArgs, pa: &PluginArgs) -> CliResult {
     let mut written = Vec::with_capacity(c.count);
     for k in 0..c.count as u64 {
         let seed = c.seed + k;
-        let SceneDrawing { drawn, canvas, objects, tracked } =
-            draw_scene(&mut env, &renderer, segmenter.as_mut(), &camera, &profile, &c.task, seed, &mut rng)
-                .map_err(CliError::domain)?;
-        let name = drawn.drawing.image.id.clone();
-        let meta = ImageMeta {
-            format: crate::teaching::IMAGE_FORMAT.into(),
-            version: crate::teaching::VERSION,
-            width: canvas.width,
-            height: canvas.height,
-            scene_seed: Some(seed),
-            object_pixels: tracked
-                .iter()
-                .zip(&drawn.object_pixels)
-                .map(|(&j, p)| ObjectPixel { object: j, prompt: specs[j].prompt.clone(), pixel: [p.u, p.v] })
-                .collect(),
-            objects: objects.iter().map(ObjectRecord::from).collect(),
-            untracked: drawn.untracked.iter().map(|(j, _)| *j).collect(),
-        };
-        folder.save_image(&name, &canvas.rgb_bytes(), &meta)?;
-        folder.save_drawing(&name, &drawn.drawing, Some(time.drawing_s(&drawn.drawing)))?;
+        let sd = draw_scene(&mut env, &renderer, segmenter.as_mut(), &camera, &profile, &c.task, seed, &mut rng)
+            .map_err(CliError::domain)?;
+        let name = record_drawing(&folder, &specs, seed, &sd, &time)?;
         written.push(name);
         bar.inc(1);
     }

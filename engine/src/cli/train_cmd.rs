@@ -3,29 +3,16 @@
 
 use std::path::{Path, PathBuf};
 
-use clap::Args;
-use serde::{Deserialize, Serialize};
-
 use super::plugin_args::PluginArgs;
 use super::sim_cmd::parse_seeds;
 use super::{CliError, CliResult, print_json};
-use crate::demo::ImageSize;
-use crate::eval::experiment::{ExperimentConfig, TaskParts, train_mapping};
-use crate::eval::rollout::rollout;
-use crate::learn::mapping::MappingNet;
-use crate::learn::policy::Policy;
 use crate::method::Method;
-use crate::perception::Perception;
+use crate::model_folder::{self, AnimationSettings, ModelError, TrainStage, TrainedModel};
 use crate::plugin::PluginKind;
-use crate::render::Renderer;
 use crate::scene::Scene;
 use crate::teaching::TeachingFolder;
 use crate::workbench::Workbench;
-
-/// The format name of `model.json`.
-const MODEL_FORMAT: &str = "l2d2-model";
-/// Its version.
-const MODEL_VERSION: u32 = 1;
+use clap::Args;
 
 /// Arguments of `l2d2 train`.
 #[derive(Debug, Args)]
@@ -55,7 +42,9 @@ pub struct TrainArgs {
 
 /// Arguments of `l2d2 rollout`.
 #[derive(Debug, Args)]
-#[command(after_help = "Example:\n  l2d2 rollout --model models/lift --seeds 1000..1020 --json")]
+#[command(after_help = "Example:\n  l2d2 rollout --model models/lift --seeds 1000..1020 --out rollouts/lift\n\n\
+Each seed's scene is new to the policy unless the folder was taught on it. With --out, each\n\
+rollout is written as an animated GIF (480 pixels wide, 10 frames per simulated second).")]
 pub struct RolloutArgs {
     /// Model folder written by `l2d2 train`.
     #[arg(long, value_name = "MODEL_DIR")]
@@ -68,25 +57,19 @@ pub struct RolloutArgs {
     /// policy generalises.
     #[arg(long, default_value = "1000..1010")]
     seeds: String,
+    /// Folder for an animated GIF of each rollout (`rollout-SEED.gif`) and the success table
+    /// (`success.json`).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
     /// Print `{"success_mean", "success_sem", "rollouts": [{"seed", "success", "segments"}]}`.
     #[arg(long)]
     json: bool,
 }
 
-/// What a model folder was trained for (`model.json`).
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ModelFile {
-    format: String,
-    version: u32,
-    task: String,
-    method: String,
-    scene: String,
-    camera: String,
-    seed: u64,
-    drawings: usize,
-    physical: usize,
-    teaching_time_s: f64,
+impl From<ModelError> for CliError {
+    fn from(e: ModelError) -> Self {
+        CliError::domain(e)
+    }
 }
 
 /// The session's scene with its drawing camera chosen as the session says.
@@ -111,131 +94,64 @@ pub fn train(a: TrainArgs, pa: &PluginArgs) -> CliResult {
     let session = folder.session().clone();
     let bench = workbench(&session.scene, &session.camera, pa)?;
     PluginArgs::require(bench.plugins(), PluginKind::Task, &session.task, "the folder's task")?;
-    let (_, camera) = bench.drawing_camera()?;
-    let data = folder.teaching_data()?;
-    let (drawings, physical) = (data.drawings.len(), data.physical.len());
-    let needs_drawings = method.uses_drawings();
-    let needs_physical = method != Method::L2d2Drawings;
-    if (needs_drawings && drawings == 0) || (needs_physical && physical == 0) {
-        let need = match (needs_drawings, needs_physical) {
-            (true, true) => "drawings and physical demonstrations",
-            (true, false) => "drawings",
-            _ => "physical demonstrations",
-        };
-        return Err(CliError::domain(format!(
-            "{}: {} learns from {need}; the folder has {drawings} drawing(s) and {physical} physical demonstration(s) (add them with `l2d2 draw` / `l2d2 teleop`)",
-            a.data.display(),
-            method.label()
-        )));
-    }
-    let cfg = ExperimentConfig::short_horizon();
-    let mut env = bench.env(&session.task).map_err(CliError::domain)?;
-    let parts = TaskParts::of(&mut env, 0).map_err(CliError::domain)?;
     let bar = super::progress(2, &format!("train {} on {}", method.label(), a.data.display()), a.json);
-    let mapping = train_mapping(bench.scene(), &camera, &cfg.mapping, a.seed).map_err(CliError::domain)?;
-    bar.inc(1);
-    let trained =
-        cfg.context(&bench, &parts, &mapping, camera, a.seed).train(method, &data).map_err(CliError::domain)?;
+    let model = model_folder::train(&bench, &folder, method, a.seed, &mut |stage| {
+        if stage == TrainStage::Policy {
+            bar.inc(1);
+        }
+    })?;
     bar.finish_and_clear();
-    let set = crate::files::OutputFolder::begin(&a.out).map_err(|e| CliError::domain(format!("--out: {e}")))?;
-    let write = |r: Result<(), crate::learn::LearnError>| r.map_err(CliError::domain);
-    write(trained.policy.save(&set.path().join("policy.bpk")))?;
-    write(trained.mapping.save(&set.path().join("mapping.bpk")))?;
-    let model = ModelFile {
-        format: MODEL_FORMAT.into(),
-        version: MODEL_VERSION,
-        task: session.task.clone(),
-        method: method.label().into(),
-        scene: session.scene.clone(),
-        camera: session.camera.clone(),
-        seed: a.seed,
-        drawings: trained.demonstrations.0,
-        physical: trained.demonstrations.1,
-        teaching_time_s: trained.teaching_time_s,
-    };
-    let json = serde_json::to_vec_pretty(&model).map_err(|e| CliError::domain(e.to_string()))?;
-    crate::files::write_atomic(&set.path().join("model.json"), &json)
-        .and_then(|()| set.commit())
-        .map_err(|e| CliError::domain(format!("writing {}: {e}", a.out.display())))?;
+    model.save(&a.out)?;
+    let info = &model.info;
     if a.json {
         return print_json(&serde_json::json!({
-            "method": method.label(), "drawings": model.drawings, "physical": model.physical, "out": a.out,
+            "method": info.method, "drawings": info.drawings, "physical": info.physical, "out": a.out,
         }));
     }
     println!(
         "{} trained on {} drawing(s) and {} physical demonstration(s) of {}: {}",
-        method.label(),
-        model.drawings,
-        model.physical,
+        info.method,
+        info.drawings,
+        info.physical,
         session.task,
         a.out.display()
     );
     Ok(())
 }
 
-#[derive(Serialize)]
-struct RolloutRow {
-    seed: u64,
-    success: f64,
-    segments: Vec<crate::world::SegmentScore>,
-}
-
 /// `l2d2 rollout`.
 pub fn rollout_cmd(a: RolloutArgs, pa: &PluginArgs) -> CliResult {
     let seeds = parse_seeds(&a.seeds)?;
-    let path = a.model.join("model.json");
-    let text = crate::files::read_input(&path).map_err(|e| CliError::domain(format!("{}: {e}", path.display())))?;
-    let model: ModelFile =
-        serde_json::from_str(&text).map_err(|e| CliError::domain(format!("{}: {e}", path.display())))?;
-    if model.format != MODEL_FORMAT || model.version != MODEL_VERSION {
-        return Err(CliError::domain(format!(
-            "{}: expected {MODEL_FORMAT} version {MODEL_VERSION}, found {} version {}",
-            path.display(),
-            model.format,
-            model.version
-        )));
+    let model = TrainedModel::load(&a.model)?;
+    let info = &model.info;
+    if let Some(t) = a.task.as_ref().filter(|t| **t != info.task) {
+        return Err(CliError::usage(format!("--task {t}: the model was trained for '{}'", info.task)));
     }
-    if let Some(t) = a.task.as_ref().filter(|t| **t != model.task) {
-        return Err(CliError::usage(format!("--task {t}: the model was trained for '{}'", model.task)));
-    }
-    let policy = Policy::load(&a.model.join("policy.bpk")).map_err(CliError::domain)?;
-    let mapping = MappingNet::load(&a.model.join("mapping.bpk")).map_err(CliError::domain)?;
-    let bench = workbench(&model.scene, &model.camera, pa)?;
-    PluginArgs::require(bench.plugins(), PluginKind::Task, &model.task, "the model's task")?;
-    let (_, camera) = bench.drawing_camera()?;
-    let cfg = ExperimentConfig::short_horizon();
-    let mut env = bench.env(&model.task).map_err(CliError::domain)?;
-    let parts = TaskParts::of(&mut env, 0).map_err(CliError::domain)?;
-    let renderer = Renderer::new(bench.scene(), camera);
-    let mut segmenter = bench.segmenter(&cfg.segmenter).map_err(CliError::domain)?;
-    let image = ImageSize { width: f64::from(camera.intrinsics.width), height: f64::from(camera.intrinsics.height) };
-    let bar = super::progress(seeds.len() as u64, &format!("rollout {}", model.task), a.json);
-    let mut rows = Vec::with_capacity(seeds.len());
-    for &seed in &seeds {
-        let mut perception = Perception::new(
-            cfg.perception,
-            camera,
-            Some(renderer.with_camera(camera)),
-            Some(segmenter.as_mut()),
-            &parts.specs,
-            parts.tracked.clone(),
-            seed,
-        );
-        let o = rollout(&mut env, seed, &policy, &mapping, &mut perception, image, &cfg.rollout)
-            .map_err(CliError::domain)?;
-        rows.push(RolloutRow { seed, success: o.success, segments: o.segments });
-        bar.inc(1);
-    }
+    let bench = workbench(&info.scene, &info.camera, pa)?;
+    PluginArgs::require(bench.plugins(), PluginKind::Task, &info.task, "the model's task")?;
+    let animate = a.out.as_deref().map(AnimationSettings::into_dir);
+    let bar = super::progress(seeds.len() as u64, &format!("rollout {}", info.task), a.json);
+    let rows = model_folder::roll_out(&bench, &model, &seeds, animate.as_ref(), &mut |_| bar.inc(1))?;
     bar.finish_and_clear();
     let success: Vec<f64> = rows.iter().map(|r| r.success).collect();
     let (mean, sem) = (crate::eval::stats::mean(&success), crate::eval::stats::sem(&success));
-    if a.json {
-        return print_json(&serde_json::json!({ "success_mean": mean, "success_sem": sem, "rollouts": rows }));
+    let table = serde_json::json!({ "success_mean": mean, "success_sem": sem, "rollouts": rows });
+    if let Some(out) = &a.out {
+        let path = out.join("success.json");
+        let bytes = serde_json::to_vec_pretty(&table).map_err(|e| CliError::domain(e.to_string()))?;
+        crate::files::write_atomic(&path, &bytes)
+            .map_err(|e| CliError::domain(format!("cannot write {}: {e}", path.display())))?;
     }
-    println!("{} on {} ({} seeds): success {mean:.2} +- {sem:.2}", model.method, model.task, rows.len());
+    if a.json {
+        return print_json(&table);
+    }
+    println!("{} on {} ({} seeds): success {mean:.2} +- {sem:.2}", info.method, info.task, rows.len());
     for r in &rows {
         let segs: Vec<String> = r.segments.iter().map(|s| format!("{} {:.2}", s.name, s.score)).collect();
         println!("  seed {:>4}: {:.2}  ({})", r.seed, r.success, segs.join(", "));
+    }
+    if let Some(out) = &a.out {
+        println!("animations (rollout-SEED.gif) and success.json in {}", out.display());
     }
     Ok(())
 }

@@ -21,6 +21,7 @@ use crate::scene::Scene;
 use crate::sim::expert::run_expert_env;
 use crate::sketch::{ImageRef, Smoothing};
 use crate::teacher::{DrawerProfile, OperatorProfile, TimeModel, draw, teleoperate};
+use crate::teaching::{ImageMeta, TeachingError, TeachingFolder};
 use crate::workbench::Workbench;
 use crate::world::GripperAction;
 use nalgebra::Point3;
@@ -215,11 +216,25 @@ pub fn teach(
     cfg: &ExperimentConfig,
     train_seed: u64,
 ) -> Result<TeachingData, EngineError> {
+    teach_into(bench, task, cfg, train_seed, None)
+}
+
+/// As [`teach`], also writing every image, drawing and physical demonstration into `folder`
+/// as `l2d2 draw` and `l2d2 teleop` write them, so the folder holds the reproduction's data.
+pub fn teach_into(
+    bench: &Workbench,
+    task: &str,
+    cfg: &ExperimentConfig,
+    train_seed: u64,
+    folder: Option<&TeachingFolder>,
+) -> Result<TeachingData, EngineError> {
     let (_, camera) = bench.drawing_camera()?;
     let camera = &camera;
     let mut env = bench.env(task)?;
+    let specs = env.info().objects.clone();
     let renderer = Renderer::new(bench.scene(), *camera);
     let mut segmenter = bench.segmenter(&cfg.segmenter)?;
+    let teaching = |e: TeachingError| EngineError::Teaching(e.to_string());
     // Drawer and operator draw from streams of their own, so a run without the drawing
     // methods gets the same physical demonstrations as one with them.
     let mut rng = Rng::derive(cfg.seed ^ train_seed, &format!("teach-{task}"));
@@ -227,9 +242,11 @@ pub fn teach(
     let mut drawings = Vec::with_capacity(draws);
     for i in 0..draws {
         let seed = scene_seed(train_seed, 1, i);
-        let SceneDrawing { drawn, .. } =
-            draw_scene(&mut env, &renderer, segmenter.as_mut(), camera, &cfg.drawer, task, seed, &mut rng)?;
-        drawings.push(drawn);
+        let sd = draw_scene(&mut env, &renderer, segmenter.as_mut(), camera, &cfg.drawer, task, seed, &mut rng)?;
+        if let Some(f) = folder {
+            record_drawing(f, &specs, seed, &sd, &cfg.time).map_err(teaching)?;
+        }
+        drawings.push(sd.drawn);
     }
     let mut rng = Rng::derive(cfg.seed ^ train_seed, &format!("teleoperate-{task}"));
     let mut physical = Vec::with_capacity(cfg.physical_all);
@@ -237,9 +254,32 @@ pub fn teach(
     let count =
         if cfg.methods.contains(&Method::Teleop) { cfg.physical_all.max(cfg.physical_few) } else { cfg.physical_few };
     for i in 0..count {
-        physical.push(teleoperate(&mut env, scene_seed(train_seed, 2, i), &cfg.operator, &mut rng)?);
+        let seed = scene_seed(train_seed, 2, i);
+        let demo = teleoperate(&mut env, seed, &cfg.operator, &mut rng)?;
+        if let Some(f) = folder {
+            // Named so that the folder's sorted order is the order they were made in.
+            f.save_physical(&format!("teleop-{task}-{i:05}"), &demo, Some(seed)).map_err(teaching)?;
+        }
+        physical.push(demo);
     }
     Ok(TeachingData { drawings, physical, few: cfg.physical_few })
+}
+
+/// Writes a drawing with its image and the image's metadata into `folder` (named by the
+/// image id), with the time the time model gives it; the name.
+pub fn record_drawing(
+    folder: &TeachingFolder,
+    specs: &[crate::world::ObjectSpec],
+    seed: u64,
+    sd: &SceneDrawing,
+    time: &TimeModel,
+) -> Result<String, TeachingError> {
+    let name = sd.drawn.drawing.image.id.clone();
+    let size = (sd.canvas.width, sd.canvas.height);
+    let meta = ImageMeta::rendered(size, seed, specs, &sd.tracked, &sd.drawn.object_pixels, &sd.objects);
+    folder.save_image(&name, &sd.canvas.rgb_bytes(), &meta)?;
+    folder.save_drawing(&name, &sd.drawn.drawing, Some(time.drawing_s(&sd.drawn.drawing)))?;
+    Ok(name)
 }
 
 /// A drawing with the image it was made on.
@@ -254,25 +294,30 @@ pub struct SceneDrawing {
     pub tracked: Vec<usize>,
 }
 
-/// One drawing as a person makes it: the scene of `seed` sampled and rendered from `camera`,
-/// its tracked objects found by `segmenter` (the projected centre where it finds nothing), and
-/// the drawer's drawing on the image. Returns it with the image it was drawn on. The plan is
-/// then carried out, only to measure what the drawing meant (`DrawnScene::intent`).
-#[allow(clippy::too_many_arguments)]
-pub fn draw_scene(
+/// The image of a freshly sampled scene and what perception found in it.
+pub struct RenderedScene {
+    /// The image.
+    pub canvas: crate::render::Canvas,
+    /// The scene as reset.
+    pub obs: crate::sim::Observation,
+    /// The tracked objects.
+    pub tracked: Vec<usize>,
+    /// Where perception found each tracked object (in `tracked` order).
+    pub object_pixels: Vec<crate::camera::Pixel>,
+}
+
+/// The scene of `seed` sampled and rendered from `camera`, its tracked objects found by
+/// `segmenter` (the projected centre where it finds nothing): the image a person draws on.
+pub fn render_scene(
     env: &mut crate::sim::Env,
     renderer: &Renderer,
     segmenter: &mut dyn crate::plugin::Segmenter,
     camera: &Camera,
-    drawer: &DrawerProfile,
-    task: &str,
     seed: u64,
-    rng: &mut Rng,
-) -> Result<SceneDrawing, EngineError> {
+) -> Result<RenderedScene, EngineError> {
     let specs = env.info().objects.clone();
     let obs = env.reset(seed)?;
     let tracked = tracked_objects(&obs.objects);
-    // The image the person draws on, and where the segmenter finds the objects in it.
     let canvas = renderer.render(&Pose3d {
         q: &obs.q,
         gripper_opening: obs.robot.gripper_opening,
@@ -293,6 +338,24 @@ pub fn draw_scene(
                 .unwrap_or(crate::camera::Pixel::new(camera.intrinsics.cx, camera.intrinsics.cy))
         })
         .collect();
+    Ok(RenderedScene { canvas, obs, tracked, object_pixels })
+}
+
+/// One drawing as a person makes it: the image of [`render_scene`] and the drawer's drawing
+/// on it. Returns it with the image it was drawn on. The plan is then carried out, only to
+/// measure what the drawing meant (`DrawnScene::intent`).
+#[allow(clippy::too_many_arguments)]
+pub fn draw_scene(
+    env: &mut crate::sim::Env,
+    renderer: &Renderer,
+    segmenter: &mut dyn crate::plugin::Segmenter,
+    camera: &Camera,
+    drawer: &DrawerProfile,
+    task: &str,
+    seed: u64,
+    rng: &mut Rng,
+) -> Result<SceneDrawing, EngineError> {
+    let RenderedScene { canvas, obs, tracked, object_pixels } = render_scene(env, renderer, segmenter, camera, seed)?;
     let cell = *env.sim.workcell();
     let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects)?;
     let start = GripperAction::holding(obs.robot.gripper_closed);
@@ -416,7 +479,7 @@ fn run_job(
 ) -> Result<Vec<JobMethod>, EngineError> {
     let Shared { bench, camera, cfg } = *sh;
     let scene = bench.scene();
-    let seed = cfg.seed.wrapping_mul(1_000_003) ^ train_seed;
+    let seed = cfg.job_seed(train_seed);
     let mapping =
         train_mapping(scene, camera, &cfg.mapping, seed).map_err(|e| EngineError::learning("the mapping", e))?;
     let data = teach(bench, task, cfg, train_seed)?;
@@ -515,6 +578,12 @@ impl TaskParts {
 }
 
 impl ExperimentConfig {
+    /// The seed of f_phi and the methods for training seed `train_seed` under this master
+    /// seed (for master seed 0, the training seed itself).
+    pub fn job_seed(&self, train_seed: u64) -> u64 {
+        self.seed.wrapping_mul(1_000_003) ^ train_seed
+    }
+
     /// The methods' shared context under this configuration, with drawing camera `camera`,
     /// f_phi `mapping` and training seed `seed`.
     pub fn context<'a>(

@@ -71,6 +71,22 @@ pub fn rollout(
     image: ImageSize,
     cfg: &RolloutConfig,
 ) -> Result<RolloutOutcome, PluginError> {
+    rollout_observed(env, seed, policy, mapping, perception, image, cfg, &mut |_| {})
+}
+
+/// As [`rollout`], calling `observe` with the environment after the reset and after every
+/// step (to record an animation).
+#[allow(clippy::too_many_arguments)]
+pub fn rollout_observed(
+    env: &mut Env,
+    seed: u64,
+    policy: &Policy,
+    mapping: &MappingNet,
+    perception: &mut Perception<'_>,
+    image: ImageSize,
+    cfg: &RolloutConfig,
+    observe: &mut dyn FnMut(&Env),
+) -> Result<RolloutOutcome, PluginError> {
     let obs = env.reset(seed)?;
     let specs = env.info().objects.clone();
     let horizon = env.horizon_steps();
@@ -78,6 +94,7 @@ pub fn rollout(
     let mut x = Vec::new();
     let mut robot = obs.robot;
     let mut memory = EpisodeMemory::default();
+    observe(env);
     for _ in 0..horizon {
         let st = env.sim.state();
         perception.observe(&st.q, st.gripper_opening, &specs, &st.objects)?;
@@ -95,6 +112,7 @@ pub fn rollout(
         let out = policy.act(&x, &mut scratch);
         let a = command(&out, &robot.tcp.rotation, &rotation, cfg);
         env.advance(&a)?;
+        observe(env);
         robot = env.sim.robot_state();
     }
     let segments = env.score()?;

@@ -142,7 +142,7 @@ pub fn diagnose(drawings: &[DrawnScene], demos: &[Demonstration]) -> Reconstruct
 }
 
 /// What the teachers produced for one task.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct TeachingData {
     /// Drawings (L2D2, L2D2-D).
     pub drawings: Vec<DrawnScene>,

@@ -4,6 +4,7 @@
 //! flat shading, a depth buffer and drop shadows; overlays show a drawn path, keyframes and the
 //! working region.
 
+pub mod animation;
 pub mod mesh;
 pub mod overlay;
 pub mod raster;

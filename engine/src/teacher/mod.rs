@@ -7,7 +7,7 @@ pub mod teleop;
 pub mod time;
 
 pub use drawer::{DrawerProfile, draw};
-pub use teleop::{OperatorProfile, PhysicalDemo, Recorded, teleoperate};
+pub use teleop::{OperatorProfile, PhysicalDemo, Recorded, settle_and_score, teleoperate};
 pub use time::TimeModel;
 
 use crate::demo::{DemoState, Demonstration, Source};

@@ -82,15 +82,18 @@ pub struct PhysicalDemo {
     pub success: f64,
 }
 
-fn record(env: &Env) -> Recorded {
-    let st = env.sim.state();
-    Recorded {
-        time: st.time,
-        q: st.q.clone(),
-        tcp: env.sim.robot_state().tcp,
-        gripper_opening: st.gripper_opening,
-        closed: st.gripper_closed,
-        objects: st.objects.clone(),
+impl Recorded {
+    /// The moment `env` is at now.
+    pub fn of(env: &Env) -> Self {
+        let st = env.sim.state();
+        Self {
+            time: st.time,
+            q: st.q.clone(),
+            tcp: env.sim.robot_state().tcp,
+            gripper_opening: st.gripper_opening,
+            closed: st.gripper_closed,
+            objects: st.objects.clone(),
+        }
     }
 }
 
@@ -111,7 +114,7 @@ pub fn teleoperate(
         let start = GripperAction::holding(obs.robot.gripper_closed);
         let mut follower =
             KeyframeFollower::new(plan, start, FollowerGains { keyframe_timeout_s: 6.0, ..FollowerGains::default() });
-        let mut frames = vec![record(env)];
+        let mut frames = vec![Recorded::of(env)];
         let horizon = env.horizon_steps();
         let mut wobble = Vector3::zeros();
         let mut steps = 0;
@@ -124,23 +127,28 @@ pub fn teleoperate(
                 + Vector3::new(rng.normal(), rng.normal(), rng.normal()) * (0.05 * profile.velocity_noise);
             a.twist = Twist::new(a.twist.linear + wobble * speed, a.twist.angular);
             env.advance(&a)?;
-            frames.push(record(env));
+            frames.push(Recorded::of(env));
             steps += 1;
         }
-        let hold =
-            Action::hold(if env.sim.state().gripper_closed { GripperAction::Close } else { GripperAction::Open });
-        for _ in 0..30 {
-            env.advance(&hold)?;
-            frames.push(record(env));
-        }
+        let s = settle_and_score(env, &mut frames)?;
         robot_time += frames.len() as f64 * DT_S;
-        let s = success(&env.score()?);
         last = Some(PhysicalDemo { frames, attempts: attempt, robot_time_s: robot_time, success: s });
         if s > 0.999 {
             break;
         }
     }
     Ok(last.expect("at least one attempt"))
+}
+
+/// Ends an attempt as an operator does: the arm held still for 0.3 s (recorded into
+/// `frames`) so objects settle, then the task's score of the run.
+pub fn settle_and_score(env: &mut Env, frames: &mut Vec<Recorded>) -> Result<f64, PluginError> {
+    let hold = Action::hold(GripperAction::holding(env.sim.state().gripper_closed));
+    for _ in 0..30 {
+        env.advance(&hold)?;
+        frames.push(Recorded::of(env));
+    }
+    Ok(success(&env.score()?))
 }
 
 /// The operator's version of the plan: aim errors, slower, and some overshoots that get

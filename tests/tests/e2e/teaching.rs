@@ -71,9 +71,24 @@ fn simulated_teachers_fill_a_teaching_folder_a_person_could_have_made() {
     let r = l2d2(&["train", "--data", &d, "--method", "l2d2", "--out", &model, "--json"]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     assert_eq!(r.json(), serde_json::json!({"method": "L2D2", "drawings": 3, "physical": 2, "out": model}));
-    let r = l2d2(&["rollout", "--model", &model, "--seeds", "0..2", "--json"]);
+    let anim = root.join("rollouts");
+    let a = anim.display().to_string();
+    let r = l2d2(&["rollout", "--model", &model, "--seeds", "0..2", "--out", &a, "--json"]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     let j = r.json();
+    // Each rollout as an animation, 480 pixels wide, one frame per 0.1 s of the task's horizon,
+    // and the success table as printed.
+    for seed in [0, 1] {
+        let gif = std::fs::read(anim.join(format!("rollout-{seed}.gif"))).unwrap();
+        let dec = image::codecs::gif::GifDecoder::new(std::io::Cursor::new(gif)).unwrap();
+        let frames: Vec<image::Frame> = image::AnimationDecoder::into_frames(dec).collect::<Result<_, _>>().unwrap();
+        assert_eq!(frames[0].buffer().dimensions(), (480, 360));
+        assert!(frames.len() > 50, "seed {seed}: {} frames", frames.len());
+        assert_ne!(frames[0].buffer(), frames[frames.len() - 1].buffer(), "the arm moves");
+    }
+    let table: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(anim.join("success.json")).unwrap()).unwrap();
+    assert_eq!(table, j);
     let rollouts = j["rollouts"].as_array().unwrap();
     assert_eq!(rollouts.iter().map(|o| o["seed"].as_u64().unwrap()).collect::<Vec<_>>(), vec![0, 1]);
     let mean = j["success_mean"].as_f64().unwrap();
