@@ -5,12 +5,31 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+
+# Each step's wall time, printed again at the end (also when a step fails), so the tail of a CI
+# log says where the time went.
+started=$SECONDS
+timings=""
+current=""
+step_started=$SECONDS
+step() {
+  if [ -n "$current" ]; then timings+="$(printf '%6ss  %s' $((SECONDS - step_started)) "$current")"$'\n'; fi
+  current="$*"
+  step_started=$SECONDS
+  printf '\n==> %s\n' "$*"
+}
+summary() {
+  local rc=$?
+  step "end"
+  printf '\n==> time per step (exit %s, %ss in all)\n%s' "$rc" $((SECONDS - started)) "$timings"
+}
+trap summary EXIT
+
+step "toolchain (wasm32-wasip2, rustfmt, clippy)"
 if command -v rustup >/dev/null 2>&1; then
   rustup target add wasm32-wasip2
   rustup component add rustfmt clippy >/dev/null 2>&1 || true
 fi
-
-step() { printf '\n==> %s\n' "$*"; }
 
 # The web app's browser tests drive Debian's headless Chromium through chromedriver.
 if ! { command -v chromium && command -v chromedriver; } >/dev/null 2>&1; then
@@ -34,7 +53,11 @@ cargo clippy --release --workspace --all-targets --locked -- -D warnings
 step "lints (plugins workspace, wasm32-wasip2)"
 cargo clippy --release --manifest-path plugins/Cargo.toml --target wasm32-wasip2 --all-targets --locked -- -D warnings
 
+step "build the tests"
+cargo test --release --workspace --locked --no-run
+
 step "tests"
 cargo test --release --workspace --locked
 
 step "all tests passed"
+current=""

@@ -88,35 +88,54 @@ pub fn drain(mut r: impl std::io::Read + Send + 'static) -> std::thread::JoinHan
 /// What one run of the binary cost the machine: its peak resident memory and wall time.
 #[derive(Debug, Clone, Copy)]
 pub struct Cost {
-    /// Peak resident set of the process, MiB (from the kernel's rusage of the child).
+    /// Peak resident set of the process, MiB (its own high-water mark).
     pub peak_mib: f64,
     /// Wall time of the run.
     pub wall: std::time::Duration,
 }
 
-/// Runs the binary like [`run_bin`] and measures its peak memory and time.
-#[cfg(target_os = "linux")]
-// The child is reaped by wait4 (which reports its rusage), not by `Child::wait`.
-#[allow(clippy::zombie_processes)]
+/// The environment variable through which `l2d2-under-test` reports its peak memory.
+pub const PEAK_FILE_ENV: &str = "L2D2_UNDER_TEST_PEAK_FILE";
+
+/// This process's peak resident memory, KiB (VmHWM in /proc/self/status; None where the
+/// system has no such file).
+pub fn peak_rss_kib() -> Option<u64> {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()?
+        .lines()
+        .find(|l| l.starts_with("VmHWM:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()
+}
+
+/// Runs the binary like [`run_bin`] and measures its peak memory and time. The peak is the
+/// child's own high-water mark, which it reports as it exits; not the kernel's rusage of the
+/// child, which also counts the memory of the test process that spawned it.
 pub fn run_bin_measured(bin: &str, args: &[&str]) -> (Run, Cost) {
+    static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let peak_file = std::env::temp_dir().join(format!("l2d2-peak-{}-{n}", std::process::id()));
+    let _ = std::fs::remove_file(&peak_file);
     let started = std::time::Instant::now();
-    let mut child = Command::new(bin)
+    let out = Command::new(bin)
         .args(args)
         .env_remove("L2D2_PLUGIN_PATH")
         .env("L2D2_CACHE_DIR", std::env::temp_dir().join("l2d2-test-cache"))
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
+        .env(PEAK_FILE_ENV, &peak_file)
+        .output()
         .unwrap_or_else(|e| panic!("cannot run {bin}: {e}"));
-    let out = drain(child.stdout.take().expect("stdout"));
-    let err = drain(child.stderr.take().expect("stderr"));
-    let mut status = 0;
-    // SAFETY: an all-zero rusage is a valid value for the kernel to fill.
-    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    // SAFETY: waits for our own child (its pid) and writes into the two locals.
-    let r = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
-    assert!(r > 0, "wait4 failed: {}", std::io::Error::last_os_error());
-    let code = if libc::WIFEXITED(status) { libc::WEXITSTATUS(status) } else { -1 };
-    let run = Run { code, stdout: out.join().unwrap_or_default(), stderr: err.join().unwrap_or_default() };
-    (run, Cost { peak_mib: usage.ru_maxrss as f64 / 1024.0, wall: started.elapsed() })
+    let wall = started.elapsed();
+    let kib: u64 = std::fs::read_to_string(&peak_file)
+        .ok()
+        .and_then(|s| s.trim().parse().ok())
+        .unwrap_or_else(|| panic!("{bin} did not report its peak memory in {}", peak_file.display()));
+    let _ = std::fs::remove_file(&peak_file);
+    let run = Run {
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    };
+    (run, Cost { peak_mib: kib as f64 / 1024.0, wall })
 }

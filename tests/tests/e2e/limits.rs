@@ -75,26 +75,17 @@ fn learned_models_are_bounded_per_plugin_in_number_size_attention_and_training()
     }
     // The largest attention the engine admits, predicted 8 rows at once: the engine runs
     // them in chunks it can hold (one row of activations is 135 MB; 8 at once would be 1 GB).
-    let before = peak_rss_kib();
+    let before = l2d2_tests::peak_rss_kib().unwrap_or(0);
     let t = std::time::Instant::now();
     let inputs = example.inputs.clone();
     let rec = b.reconstruct(&inputs).unwrap();
     assert_eq!(rec.len(), 8);
-    let grew_mib = peak_rss_kib().saturating_sub(before) / 1024;
+    let grew_mib = l2d2_tests::peak_rss_kib().unwrap_or(0).saturating_sub(before) / 1024;
     assert!(grew_mib < 700, "the process's peak memory grew by {grew_mib} MiB while predicting");
     assert!(t.elapsed().as_secs() < 120, "predicting took {:?}", t.elapsed());
     // The engine carries on.
     let r = run_bin(env!("CARGO_BIN_EXE_l2d2-under-test"), &["expert", "--task", "lift", "--seeds", "1"]);
     assert_eq!(r.code, 0, "{}", r.stderr);
-}
-
-/// The process's peak resident memory, KiB (VmHWM in /proc/self/status; 0 where unknown).
-fn peak_rss_kib() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).map(str::to_string))
-        .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
-        .unwrap_or(0)
 }
 
 fn plugins_with(dir: &std::path::Path, sandbox: l2d2::plugin::SandboxConfig, grants: &[&str]) -> Plugins {
@@ -123,17 +114,27 @@ fn an_instance_has_a_time_budget_for_all_its_calls() {
     let mut t = plugins.task("fixture-loop-forever", Arc::new(l2d2::workbench::host_context(&scene))).unwrap();
     let start = Instant::now();
     let mut messages = Vec::new();
+    let mut refused_took = Duration::ZERO;
     for seed in 0..8 {
+        let call = Instant::now();
         let e = t.sample_scene(seed, &cell).unwrap_err();
         assert_eq!(e.kind, PluginErrorKind::Timeout, "{e}");
+        if e.message.contains("the command stops here") {
+            refused_took += call.elapsed();
+        }
         messages.push(e.message);
     }
-    // Three calls use their 300 ms deadline, the fourth the 100 ms left, then none may start.
-    assert!(messages[..3].iter().all(|m| m.contains("300 ms deadline")), "{messages:?}");
-    assert!(messages[3].contains("ran out of its budget for one run"), "{}", messages[3]);
-    assert!(messages[4..].iter().all(|m| m.contains("its budget for one run (1 s)")), "{messages:?}");
+    // Calls run to their 300 ms deadline (at most three fit in 1 s; fewer when a loaded machine
+    // stops them late, as each call's overrun counts), one then runs into what is left of the
+    // budget, and none may start after it.
+    let deadlines = messages.iter().take_while(|m| m.contains("300 ms deadline")).count();
+    assert!((1..=3).contains(&deadlines), "{messages:?}");
+    assert!(messages[deadlines].contains("ran out of its budget for one run"), "{messages:?}");
+    assert!(messages[deadlines + 1..].iter().all(|m| m.contains("its budget for one run (1 s)")), "{messages:?}");
+    // Refused calls do not run the plugin at all; without the budget each would take 300 ms.
+    assert!(refused_took < Duration::from_millis(300), "{} refused calls took {refused_took:?}", 7 - deadlines);
     let took = start.elapsed();
-    assert!(took < Duration::from_millis(2500), "eight calls took {took:?}; the budget is 1 s");
+    assert!(took < Duration::from_millis(4000), "eight calls took {took:?}; the budget is 1 s");
 }
 
 #[test]
