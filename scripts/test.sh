@@ -51,7 +51,9 @@ step "lints (engine workspace)"
 cargo clippy --release --workspace --all-targets --locked -- -D warnings
 
 step "lints (plugins workspace, wasm32-wasip2)"
-cargo clippy --release --manifest-path plugins/Cargo.toml --target wasm32-wasip2 --all-targets --locked -- -D warnings
+# The engine's build script built the plugins into target/wasm-plugins: sharing that folder
+# reuses its host-built proc macros (wit-bindgen, serde) instead of compiling them again.
+cargo clippy --release --manifest-path plugins/Cargo.toml --target wasm32-wasip2 --target-dir target/wasm-plugins --all-targets --locked -- -D warnings
 
 step "build the tests"
 cargo test --release --workspace --locked --no-run

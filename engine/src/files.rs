@@ -410,5 +410,44 @@ pub fn write_png_rgb(path: &Path, width: u32, height: u32, rgb: &[u8]) -> std::i
     write_atomic(path, &out)
 }
 
+/// The largest image side a command reads, pixels.
+pub const MAX_IMAGE_SIDE: u32 = 8192;
+
+/// Reads a PNG or JPEG image (a render or a photo) as RGBA, refusing a file over
+/// [`MAX_INPUT_BYTES`], a side over [`MAX_IMAGE_SIDE`] pixels, or anything else with a
+/// message that says what the file is not.
+pub fn read_image(path: &Path) -> std::io::Result<image::RgbaImage> {
+    use std::io::Read;
+    let data = |m: String| std::io::Error::new(std::io::ErrorKind::InvalidData, m);
+    if path.is_dir() {
+        return Err(invalid("is a folder, not an image".into()));
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(data(format!("larger than {} MiB; is this the right file?", MAX_INPUT_BYTES >> 20)));
+    }
+    let format = image::guess_format(&bytes)
+        .ok()
+        .filter(|f| matches!(f, image::ImageFormat::Png | image::ImageFormat::Jpeg))
+        .ok_or_else(|| data("not a PNG or JPEG image".into()))?;
+    let mut reader = image::ImageReader::with_format(std::io::Cursor::new(&bytes), format);
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_IMAGE_SIDE);
+    limits.max_image_height = Some(MAX_IMAGE_SIDE);
+    reader.limits(limits);
+    let img = reader.decode().map_err(|e| data(format!("cannot decode the {format:?} image: {e}")))?;
+    if img.width() == 0 || img.height() == 0 {
+        return Err(data("the image has no pixels".into()));
+    }
+    Ok(img.to_rgba8())
+}
+
+/// Encodes an RGBA image as PNG (without its alpha) and writes it (see [`write_atomic`]).
+pub fn write_png_rgba(path: &Path, img: &image::RgbaImage) -> std::io::Result<()> {
+    let rgb: Vec<u8> = img.pixels().flat_map(|p| [p.0[0], p.0[1], p.0[2]]).collect();
+    write_png_rgb(path, img.width(), img.height(), &rgb)
+}
+
 #[cfg(test)]
 mod tests;

@@ -128,9 +128,8 @@ impl<'a> Perception<'a> {
                         let sx = f64::from(self.camera.intrinsics.width) / f64::from(canvas.width);
                         let sy = f64::from(self.camera.intrinsics.height) / f64::from(canvas.height);
                         for k in 0..self.tracked.len() {
-                            if let Some(d) =
-                                dets.iter().filter(|d| d.prompt_index == k).max_by(|a, b| a.score.total_cmp(&b.score))
-                            {
+                            // An ambiguous prompt takes its best detection: the rollout goes on.
+                            if let Some(d) = crate::segmentation::choose(&dets, k).best() {
                                 self.last[k] = Pixel::new(d.centroid.u * sx, d.centroid.v * sy);
                             }
                         }

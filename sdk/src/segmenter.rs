@@ -13,6 +13,12 @@ pub trait Segmenter: Default + 'static {
 
     /// Detections for each prompt found in `image`: zero or more per prompt, each with the
     /// index of the prompt it answers, a score, a mask, a box and a centroid.
+    ///
+    /// Report each object once and each distinct object as a detection of its own: per prompt
+    /// the engine takes the highest score, and two detections scoring 0.5 or more whose masks
+    /// overlap less than half make the prompt ambiguous (`l2d2 segment` says so, `l2d2 synth`
+    /// refuses it; a rollout takes the best). `l2d2 segment-eval --segmenter NAME` measures a
+    /// backend against the renderer's ground-truth masks.
     fn segment(&mut self, image: &Image, prompts: &[String]) -> Result<Vec<Detection>>;
 }
 

@@ -12,7 +12,9 @@ mod plugins_cmd;
 mod plugins_new;
 mod report_cmd;
 mod reproduce_cmd;
+mod segment_cmd;
 mod sim_cmd;
+mod synth_cmd;
 mod teach_cmd;
 mod train_cmd;
 mod webapp_cmd;
@@ -107,6 +109,12 @@ enum Command {
     Render(sim_cmd::RenderArgs),
     /// Run a task's expert plan in the simulator for some seeds and score it.
     Expert(sim_cmd::ExpertArgs),
+    /// Find prompted objects in an image (a render or a photo) with a segmenter plugin.
+    Segment(segment_cmd::SegmentArgs),
+    /// Measure a segmenter against the renderer's ground-truth masks (IoU, centroid error, time).
+    SegmentEval(segment_cmd::SegmentEvalArgs),
+    /// Synthetic variations of one image: the prompted objects moved to new places on the table.
+    Synth(synth_cmd::SynthArgs),
     /// Train the 2D-to-3D mapping f_phi for a camera (from W or recorded pairs) and save it.
     #[command(subcommand)]
     Mapping(mapping_cmd::MappingCommand),
@@ -148,6 +156,9 @@ pub fn main() -> ExitCode {
         Command::Tasks(a) => sim_cmd::tasks(a, &cli.plugin_args),
         Command::Render(a) => sim_cmd::render(a, &cli.plugin_args),
         Command::Expert(a) => sim_cmd::expert(a, &cli.plugin_args),
+        Command::Segment(a) => segment_cmd::segment(a, &cli.plugin_args),
+        Command::SegmentEval(a) => segment_cmd::segment_eval(a, &cli.plugin_args),
+        Command::Synth(a) => synth_cmd::synth(a, &cli.plugin_args),
         Command::Mapping(c) => mapping_cmd::run(c),
         Command::Reproduce(a) => reproduce_cmd::reproduce(a, &cli.plugin_args),
         Command::Report(c) => report_cmd::run(c),

@@ -20,6 +20,14 @@ pub enum Experiment {
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum ImagesArg {
+    /// A freshly sampled scene rendered for every drawing.
+    Rendered,
+    /// One rendered scene per job; `l2d2 synth`'s moved objects for every drawing.
+    Synthetic,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum PerceptionArg {
     /// Render the camera image and run the segmenter plugin (10 Hz).
     Image,
@@ -50,6 +58,10 @@ pub struct ReproduceArgs {
     /// How the policy perceives objects (default: image, or projected with --quick).
     #[arg(long, value_enum)]
     perception: Option<PerceptionArg>,
+    /// The images the drawings are made on: a freshly rendered scene per drawing, or one
+    /// rendered scene per job with its objects moved in the image (Section 4.1).
+    #[arg(long, value_enum, default_value = "rendered")]
+    images: ImagesArg,
     /// Only these tasks (comma-separated; default: the experiment's, lift and push).
     #[arg(long, value_name = "TASK,...", value_delimiter = ',')]
     tasks: Vec<String>,
@@ -139,6 +151,10 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
             PerceptionArg::Projected => PerceptionMode::Projected { noise_px: 1.5 },
         };
     }
+    cfg.images = match a.images {
+        ImagesArg::Rendered => crate::eval::experiment::ImageSource::Rendered,
+        ImagesArg::Synthetic => crate::eval::experiment::ImageSource::Synthetic,
+    };
     if !a.tasks.is_empty() {
         cfg.tasks = a.tasks.clone();
     }

@@ -119,6 +119,10 @@ pub struct RenderArgs {
     /// Render at this width instead (height follows the aspect ratio), e.g. for perception.
     #[arg(long, value_name = "PIXELS")]
     width: Option<u32>,
+    /// Make the image photo-like (lighting, colour cast, blur, sensor noise, JPEG artefacts),
+    /// drawn from this seed; for testing segmenters away from flat colours.
+    #[arg(long, value_name = "SEED")]
+    photo: Option<u64>,
 }
 
 pub fn render(a: RenderArgs, pa: &PluginArgs) -> CliResult {
@@ -181,8 +185,14 @@ pub fn render(a: RenderArgs, pa: &PluginArgs) -> CliResult {
             }
         }
     }
-    crate::files::write_png_rgb(&a.output, canvas.width, canvas.height, &canvas.rgb_bytes())
-        .map_err(|e| CliError::domain(format!("writing {}: {e}", a.output.display())))?;
+    let written = match a.photo {
+        Some(seed) => crate::files::write_png_rgba(
+            &a.output,
+            &crate::render::photo::PhotoStyle::sample(seed).apply(&canvas.to_rgba(), seed),
+        ),
+        None => crate::files::write_png_rgb(&a.output, canvas.width, canvas.height, &canvas.rgb_bytes()),
+    };
+    written.map_err(|e| CliError::domain(format!("writing {}: {e}", a.output.display())))?;
     let note = format!(
         "wrote {} ({} x {}, task {}, seed {})",
         a.output.display(),

@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use super::plugin_args::PluginArgs;
 use super::{CliError, CliResult, print_json};
-use crate::eval::experiment::{draw_scene, record_drawing};
+use crate::eval::experiment::{draw_on, draw_scene, record_drawing};
 use crate::plugin::PluginKind;
 use crate::render::Renderer;
 use crate::rng::Rng;
@@ -73,6 +73,29 @@ pub struct DrawArgs {
     /// Segmenter plugin that finds the objects in each image.
     #[arg(long, default_value = "color")]
     segmenter: String,
+    /// The images drawn on: a freshly rendered scene each, or synthetic variations of the
+    /// first one (its objects moved in the image, as `l2d2 synth` moves them).
+    #[arg(long, value_enum, default_value = "rendered")]
+    images: ImagesArg,
+}
+
+/// Where the images drawn on come from (`l2d2 draw`, `l2d2 teach`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ImagesArg {
+    /// A freshly sampled scene rendered for each image.
+    Rendered,
+    /// The first scene rendered, then its objects moved in the image for each image.
+    Synthetic,
+}
+
+impl ImagesArg {
+    /// The engine's name for it.
+    pub fn source(self) -> crate::eval::experiment::ImageSource {
+        match self {
+            Self::Rendered => crate::eval::experiment::ImageSource::Rendered,
+            Self::Synthetic => crate::eval::experiment::ImageSource::Synthetic,
+        }
+    }
 }
 
 /// Arguments of `l2d2 teleop`.
@@ -165,12 +188,31 @@ pub fn draw(a: DrawArgs, pa: &PluginArgs) -> CliResult {
     };
     let time = TimeModel::default();
     let mut rng = Rng::derive(c.seed, &format!("draw-{}", c.task));
+    let synthetic = match a.images {
+        ImagesArg::Rendered => None,
+        ImagesArg::Synthetic => Some(
+            crate::eval::synthetic_scenes::SyntheticScenes::new(
+                &mut env,
+                bench.scene(),
+                &renderer,
+                segmenter.as_mut(),
+                &camera,
+                c.seed,
+            )
+            .map_err(CliError::domain)?,
+        ),
+    };
     let bar = super::progress(c.count as u64, &format!("draw {}", c.task), c.json);
     let mut written = Vec::with_capacity(c.count);
     for k in 0..c.count as u64 {
         let seed = c.seed + k;
-        let sd = draw_scene(&mut env, &renderer, segmenter.as_mut(), &camera, &profile, &c.task, seed, &mut rng)
-            .map_err(CliError::domain)?;
+        let sd = match &synthetic {
+            None => draw_scene(&mut env, &renderer, segmenter.as_mut(), &camera, &profile, &c.task, seed, &mut rng),
+            Some(s) => s
+                .scene(&mut env, seed)
+                .and_then(|shown| draw_on(&mut env, shown, &camera, &profile, &c.task, seed, &mut rng)),
+        }
+        .map_err(CliError::domain)?;
         let name = record_drawing(&folder, &specs, seed, &sd, &time)?;
         written.push(name);
         bar.inc(1);

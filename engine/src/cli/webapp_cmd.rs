@@ -54,6 +54,10 @@ pub struct TeachArgs {
     /// Largest request body, bytes.
     #[arg(long, default_value_t = 2 * 1024 * 1024)]
     body_limit: usize,
+    /// The images to draw on: each scene rendered, or synthetic variations of the first
+    /// (its objects moved in the image, as `l2d2 synth` moves them).
+    #[arg(long, value_enum, default_value = "rendered")]
+    images_from: super::teach_cmd::ImagesArg,
 }
 
 impl From<AppError> for CliError {
@@ -81,6 +85,7 @@ pub fn teach(a: TeachArgs, pa: &PluginArgs) -> CliResult {
         segmenter: a.segmenter.clone(),
         body_limit: a.body_limit,
         rollout_seeds,
+        images_from: a.images_from.source(),
         ..AppConfig::default()
     };
     // Bind before the images are prepared, so a taken port fails at once.

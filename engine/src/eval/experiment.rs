@@ -18,7 +18,6 @@ use crate::plugin::PluginError;
 use crate::render::{Pose3d, Renderer};
 use crate::rng::Rng;
 use crate::scene::Scene;
-use crate::sim::expert::run_expert_env;
 use crate::sketch::{ImageRef, Smoothing};
 use crate::teacher::{DrawerProfile, OperatorProfile, TimeModel, draw, teleoperate};
 use crate::teaching::{ImageMeta, TeachingError, TeachingFolder};
@@ -79,6 +78,9 @@ pub struct ExperimentConfig {
     pub segmenter: String,
     /// Also evaluate one L2D2 policy with both perception modes.
     pub perception_check: bool,
+    /// The images the drawer draws on.
+    #[serde(default)]
+    pub images: ImageSource,
     /// Save every trained policy and mapping here (burn records with their configs).
     #[serde(skip)]
     pub checkpoints: Option<std::path::PathBuf>,
@@ -112,6 +114,7 @@ impl ExperimentConfig {
             master_seeds: 1,
             segmenter: "color".into(),
             perception_check: true,
+            images: ImageSource::Rendered,
             checkpoints: None,
         }
         .labelled()
@@ -138,6 +141,28 @@ impl ExperimentConfig {
 
 fn one_thread() -> usize {
     1
+}
+
+/// Where the images the drawings are made on come from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ImageSource {
+    /// A freshly sampled scene rendered for every drawing.
+    #[default]
+    Rendered,
+    /// One rendered scene per job, its objects moved in the image for every drawing
+    /// (Section 4.1; [`super::synthetic_scenes`]).
+    Synthetic,
+}
+
+impl ImageSource {
+    /// The name in reports and on the command line.
+    pub fn label(&self) -> &'static str {
+        match self {
+            Self::Rendered => "rendered",
+            Self::Synthetic => "synthetic",
+        }
+    }
 }
 
 /// One master seed's figures for one method on one task.
@@ -240,9 +265,26 @@ pub fn teach_into(
     let mut rng = Rng::derive(cfg.seed ^ train_seed, &format!("teach-{task}"));
     let draws = if cfg.methods.iter().any(Method::uses_drawings) { cfg.drawings } else { 0 };
     let mut drawings = Vec::with_capacity(draws);
+    let synthetic = match cfg.images {
+        ImageSource::Synthetic if draws > 0 => Some(super::synthetic_scenes::SyntheticScenes::new(
+            &mut env,
+            bench.scene(),
+            &renderer,
+            segmenter.as_mut(),
+            camera,
+            scene_seed(train_seed, 3, 0),
+        )?),
+        _ => None,
+    };
     for i in 0..draws {
         let seed = scene_seed(train_seed, 1, i);
-        let sd = draw_scene(&mut env, &renderer, segmenter.as_mut(), camera, &cfg.drawer, task, seed, &mut rng)?;
+        let sd = match &synthetic {
+            None => draw_scene(&mut env, &renderer, segmenter.as_mut(), camera, &cfg.drawer, task, seed, &mut rng)?,
+            Some(s) => {
+                let shown = s.scene(&mut env, seed)?;
+                draw_on(&mut env, shown, camera, &cfg.drawer, task, seed, &mut rng)?
+            }
+        };
         if let Some(f) = folder {
             record_drawing(f, &specs, seed, &sd, &cfg.time).map_err(teaching)?;
         }
@@ -306,15 +348,27 @@ pub struct RenderedScene {
     pub object_pixels: Vec<crate::camera::Pixel>,
 }
 
-/// The scene of `seed` sampled and rendered from `camera`, its tracked objects found by
-/// `segmenter` (the projected centre where it finds nothing): the image a person draws on.
-pub fn render_scene(
+/// A freshly sampled scene's image and the segmenter's detections of its tracked objects.
+pub struct SegmentedScene {
+    /// The image.
+    pub canvas: crate::render::Canvas,
+    /// The scene as reset.
+    pub obs: crate::sim::Observation,
+    /// The tracked objects.
+    pub tracked: Vec<usize>,
+    /// Their prompts, in `tracked` order (the detections' prompt indices).
+    pub prompts: Vec<String>,
+    /// What the segmenter found.
+    pub detections: Vec<crate::plugin::Detection>,
+}
+
+/// The scene of `seed` sampled, rendered by `renderer` and segmented for its tracked objects.
+pub fn render_and_segment(
     env: &mut crate::sim::Env,
     renderer: &Renderer,
     segmenter: &mut dyn crate::plugin::Segmenter,
-    camera: &Camera,
     seed: u64,
-) -> Result<RenderedScene, EngineError> {
+) -> Result<SegmentedScene, EngineError> {
     let specs = env.info().objects.clone();
     let obs = env.reset(seed)?;
     let tracked = tracked_objects(&obs.objects);
@@ -325,14 +379,27 @@ pub fn render_scene(
         objects: &obs.objects,
     });
     let prompts: Vec<String> = tracked.iter().map(|&j| specs[j].prompt.clone()).collect();
-    let dets = segmenter.segment(&canvas.to_rgba(), &prompts)?;
+    let detections = segmenter.segment(&canvas.to_rgba(), &prompts)?;
+    Ok(SegmentedScene { canvas, obs, tracked, prompts, detections })
+}
+
+/// The scene of `seed` sampled and rendered from `camera`, its tracked objects found by
+/// `segmenter` (the projected centre where it finds nothing): the image a person draws on.
+pub fn render_scene(
+    env: &mut crate::sim::Env,
+    renderer: &Renderer,
+    segmenter: &mut dyn crate::plugin::Segmenter,
+    camera: &Camera,
+    seed: u64,
+) -> Result<RenderedScene, EngineError> {
+    let SegmentedScene { canvas, obs, tracked, detections: dets, .. } =
+        render_and_segment(env, renderer, segmenter, seed)?;
     let object_pixels = tracked
         .iter()
         .enumerate()
         .map(|(k, &j)| {
-            dets.iter()
-                .filter(|d| d.prompt_index == k)
-                .max_by(|a, b| a.score.total_cmp(&b.score))
+            crate::segmentation::choose(&dets, k)
+                .best()
                 .map(|d| d.centroid)
                 .or_else(|| camera.project(&obs.objects[j].position()).pixel())
                 .unwrap_or(crate::camera::Pixel::new(camera.intrinsics.cx, camera.intrinsics.cy))
@@ -355,7 +422,23 @@ pub fn draw_scene(
     seed: u64,
     rng: &mut Rng,
 ) -> Result<SceneDrawing, EngineError> {
-    let RenderedScene { canvas, obs, tracked, object_pixels } = render_scene(env, renderer, segmenter, camera, seed)?;
+    let shown = render_scene(env, renderer, segmenter, camera, seed)?;
+    draw_on(env, shown, camera, drawer, task, seed, rng)
+}
+
+/// The drawer's drawing on an image of a scene (rendered or synthetic), the episode started in
+/// the scene the image shows. The plan is then carried out, only to measure what the drawing
+/// meant (`DrawnScene::intent`).
+pub fn draw_on(
+    env: &mut crate::sim::Env,
+    shown: RenderedScene,
+    camera: &Camera,
+    drawer: &DrawerProfile,
+    task: &str,
+    seed: u64,
+    rng: &mut Rng,
+) -> Result<SceneDrawing, EngineError> {
+    let RenderedScene { canvas, obs, tracked, object_pixels } = shown;
     let cell = *env.sim.workcell();
     let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects)?;
     let start = GripperAction::holding(obs.robot.gripper_closed);
@@ -375,7 +458,7 @@ pub fn draw_scene(
         }
     }
     let before = tracked.first().map(|&j| obs.objects[j].position());
-    run_expert_env(env, seed)?;
+    crate::sim::expert::run_expert_with(env, obs.objects.clone())?;
     let after = tracked.first().map(|&j| env.sim.state().objects[j].position());
     let object_travel_m = before.zip(after).map(|(a, b)| (b - a).norm()).unwrap_or(0.0);
     let drawn = DrawnScene { drawing, object_pixels, untracked, intent: Intent { gripper_points, object_travel_m } };

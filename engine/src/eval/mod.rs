@@ -5,6 +5,7 @@ pub mod experiment;
 pub mod report;
 pub mod rollout;
 pub mod stats;
+pub mod synthetic_scenes;
 
 pub use experiment::{ExperimentConfig, ExperimentOutcome, run};
 pub use rollout::{RolloutConfig, RolloutOutcome, rollout};

@@ -344,7 +344,7 @@ pub fn markdown(r: &Report) -> String {
         "Simulated UR10 workcell; drawings by a simulated expert drawer on the `{}` camera; physical demonstrations by a \
          simulated tele-operator. {} drawings + {} physical demonstrations for L2D2, {} physical for Teleop; each policy \
          evaluated on the same {} held-out configurations per task, over {} training seeds, for each of {} master seeds \
-         (from {}). Perception: {}.\n",
+         (from {}). Perception: {}. Drawings on {} images.\n",
         r.camera,
         c.drawings,
         c.physical_few,
@@ -354,6 +354,7 @@ pub fn markdown(r: &Report) -> String {
         c.master_seeds.max(1),
         c.seed,
         c.perception_label,
+        c.images.label(),
     );
     let _ = writeln!(s, "## Success\n");
     let _ = writeln!(

@@ -81,23 +81,7 @@ pub struct StepOutcome {
     pub claimed: u64,
 }
 
-/// A binary mask the size of the image, one byte a pixel.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Mask {
-    /// Width.
-    pub width: u32,
-    /// Height.
-    pub height: u32,
-    /// Row-major 0/1 bytes.
-    pub data: Vec<u8>,
-}
-
-impl Mask {
-    /// Number of set pixels.
-    pub fn area(&self) -> usize {
-        self.data.iter().filter(|v| **v != 0).count()
-    }
-}
+pub use crate::segmentation::Mask;
 
 /// One detected object.
 #[derive(Debug, Clone, PartialEq)]

@@ -17,6 +17,17 @@
 //!                                    const char *prompts_json, char **out);
 //! void        l2d2_segmenter_free(char *s);
 //! ```
+//!
+//! Wrapping a GPU runtime (ONNX Runtime with its CUDA or TensorRT provider, LibTorch, a
+//! vendor SDK): build a `cdylib` that creates the runtime's session once, lazily, on the first
+//! `l2d2_segmenter_segment` call (keep it in a `static OnceLock`, since the engine calls from
+//! one thread at a time per loaded library but may load it early), copies the RGBA buffer into
+//! the model's input layout, runs it, and turns the model's masks, boxes, scores and class ids
+//! into the detection JSON above (one detection per instance; `prompt_index` from the label
+//! each prompt maps to; any number per prompt: the engine calls two confident detections of
+//! one prompt ambiguous). Return a message, not a crash, when the device or the model is
+//! missing: the engine reports it with the library's path. `tests/native-segmenter/` is a
+//! complete, CPU-only example of the ABI.
 
 use std::ffi::{CStr, CString, c_char};
 use std::path::Path;

@@ -7,6 +7,7 @@
 pub mod animation;
 pub mod mesh;
 pub mod overlay;
+pub mod photo;
 pub mod raster;
 
 use nalgebra::{Matrix3, Point3, Vector3};
@@ -18,7 +19,7 @@ use crate::camera::Camera;
 use crate::scene::{GripperGeometry, Scene};
 use crate::spatial::Pose;
 use crate::world::{ObjectSpec, ObjectState, Shape};
-use raster::{SURFACE_RECEIVER, SURFACE_SOLID};
+use raster::{INSTANCE_NONE, INSTANCE_ROBOT, SURFACE_RECEIVER, SURFACE_SOLID, object_instance};
 
 /// Colours of the workcell (chosen with low saturation so colour segmenters only find the
 /// task's objects).
@@ -202,7 +203,7 @@ impl Renderer {
                 (rc, tc),
                 light_cam,
                 *color,
-                surface,
+                (surface, INSTANCE_NONE),
                 false,
             );
         }
@@ -211,7 +212,16 @@ impl Renderer {
         for (i, parts) in &self.links {
             for (local, part) in parts {
                 let t = transform(&(link_poses[*i] * local));
-                self.draw(&mut canvas, &part.mesh, t, (rc, tc), light_cam, part.color, SURFACE_SOLID, false);
+                self.draw(
+                    &mut canvas,
+                    &part.mesh,
+                    t,
+                    (rc, tc),
+                    light_cam,
+                    part.color,
+                    (SURFACE_SOLID, INSTANCE_ROBOT),
+                    false,
+                );
                 casters.push((&part.mesh, t));
             }
         }
@@ -222,34 +232,37 @@ impl Renderer {
             .collect();
         for (m, p) in &gripper_meshes {
             let t = transform(p);
-            self.draw(&mut canvas, m, t, (rc, tc), light_cam, palette::GRIPPER, SURFACE_SOLID, false);
+            self.draw(&mut canvas, m, t, (rc, tc), light_cam, palette::GRIPPER, (SURFACE_SOLID, INSTANCE_ROBOT), false);
             casters.push((m, t));
         }
         let object_meshes: Vec<Mesh> = pose.specs.iter().map(|s| Mesh::of_shape(&s.shape)).collect();
-        let mut extras: Vec<(Mesh, Pose)> = Vec::new();
-        for ((spec, state), mesh) in pose.specs.iter().zip(pose.objects).zip(&object_meshes) {
+        let mut extras: Vec<(Mesh, Pose, u8)> = Vec::new();
+        for (k, ((spec, state), mesh)) in pose.specs.iter().zip(pose.objects).zip(&object_meshes).enumerate() {
             let t = transform(&state.pose);
-            self.draw(&mut canvas, mesh, t, (rc, tc), light_cam, spec.color, SURFACE_SOLID, mesh.double_sided);
+            let id = object_instance(k);
+            self.draw(&mut canvas, mesh, t, (rc, tc), light_cam, spec.color, (SURFACE_SOLID, id), mesh.double_sided);
             casters.push((mesh, t));
             if state.fill > 0.01 {
                 match spec.shape {
                     Shape::Bowl { radius, height, wall } => {
                         let z = -height * 0.5 + wall + 0.6 * (height - wall) * state.fill;
                         let r = radius * 0.8 - wall + (radius * 0.2) * ((z + height * 0.5) / height);
-                        extras.push((Mesh::disc(r as f32, z as f32, 40), state.pose));
+                        extras.push((Mesh::disc(r as f32, z as f32, 40), state.pose, id));
                     }
                     Shape::Spoon { scoop_radius, .. } => {
                         extras.push((
                             Mesh::sphere(scoop_radius as f32 * 0.55, 6, 12),
                             state.pose * Pose::translation(scoop_radius * 0.2, 0.0, 0.0),
+                            id,
                         ));
                     }
                     _ => {}
                 }
             }
         }
-        for (m, p) in &extras {
-            self.draw(&mut canvas, m, transform(p), (rc, tc), light_cam, palette::CONTENTS, SURFACE_SOLID, true);
+        // The contents count as their container's pixels.
+        for (m, p, id) in &extras {
+            self.draw(&mut canvas, m, transform(p), (rc, tc), light_cam, palette::CONTENTS, (SURFACE_SOLID, *id), true);
         }
         // Drop shadows of the arm, gripper and objects on the table top.
         let plane = self.table_top_z as f32 + 0.0006;
@@ -278,7 +291,7 @@ impl Renderer {
         (rc, tc): (Matrix3<f32>, Vector3<f32>),
         light_cam: Vector3<f32>,
         color: [u8; 3],
-        surface: u8,
+        (surface, instance): (u8, u8),
         double_sided: bool,
     ) {
         let m = rc * r;
@@ -303,7 +316,7 @@ impl Renderer {
             let diffuse = n.dot(&light_cam).max(0.0);
             let shade = 0.42 + 0.58 * diffuse;
             let c = color.map(|x| (f32::from(x) * shade).min(255.0) as u8);
-            canvas.triangle(&self.lens, v, c, surface);
+            canvas.triangle(&self.lens, v, c, surface, instance);
         }
     }
 }

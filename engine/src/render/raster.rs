@@ -38,7 +38,22 @@ pub struct Canvas {
     pub inv_depth: Vec<f32>,
     /// Surface class per pixel.
     pub surface: Vec<u8>,
+    /// What each pixel shows: [`INSTANCE_NONE`], [`INSTANCE_ROBOT`] or object `k` as `k + 1`
+    /// (the renderer's ground-truth instance masks).
+    pub instance: Vec<u8>,
     shadow: Vec<bool>,
+}
+
+/// Instance id of pixels that show no object and not the robot (table, floor, background).
+pub const INSTANCE_NONE: u8 = 0;
+/// Instance id of the arm's and the gripper's pixels.
+pub const INSTANCE_ROBOT: u8 = 255;
+/// The most objects the instance buffer tells apart (ids 1..=254).
+pub const MAX_INSTANCES: usize = 254;
+
+/// The instance id of object `k` (objects past [`MAX_INSTANCES`] share the last id).
+pub fn object_instance(k: usize) -> u8 {
+    (k.min(MAX_INSTANCES - 1) + 1) as u8
 }
 
 #[derive(Clone, Copy)]
@@ -58,12 +73,37 @@ impl Canvas {
             let c: [u8; 3] = std::array::from_fn(|k| (f32::from(top[k]) * (1.0 - t) + f32::from(bottom[k]) * t) as u8);
             color[y * width as usize..(y + 1) * width as usize].fill(c);
         }
-        Self { width, height, color, inv_depth: vec![0.0; n], surface: vec![SURFACE_NONE; n], shadow: vec![false; n] }
+        Self {
+            width,
+            height,
+            color,
+            inv_depth: vec![0.0; n],
+            surface: vec![SURFACE_NONE; n],
+            instance: vec![INSTANCE_NONE; n],
+            shadow: vec![false; n],
+        }
     }
 
-    /// Clips a camera-frame polygon against the near plane and rasterises it with `color`.
-    pub fn triangle(&mut self, lens: &Lens, v: [Vector3<f32>; 3], color: [u8; 3], surface: u8) {
-        self.clipped(lens, v, |c, s| c.fill(s, color, surface));
+    /// Clips a camera-frame polygon against the near plane and rasterises it with `color`;
+    /// the pixels it covers show `instance`.
+    pub fn triangle(&mut self, lens: &Lens, v: [Vector3<f32>; 3], color: [u8; 3], surface: u8, instance: u8) {
+        self.clipped(lens, v, |c, s| c.fill(s, color, surface, instance));
+    }
+
+    /// A canvas showing `image` (a photo or a synthetic image): its colours, no depth, no
+    /// instances.
+    pub fn from_rgba(image: &image::RgbaImage) -> Self {
+        let (width, height) = image.dimensions();
+        let mut c = Self::new(width, height, [0; 3], [0; 3]);
+        for (d, p) in c.color.iter_mut().zip(image.pixels()) {
+            *d = [p.0[0], p.0[1], p.0[2]];
+        }
+        c
+    }
+
+    /// The pixels that show `instance`, row-major, one byte each (0 or 1).
+    pub fn instance_pixels(&self, instance: u8) -> Vec<u8> {
+        self.instance.iter().map(|&i| u8::from(i == instance)).collect()
     }
 
     /// Marks shadow on receiving surfaces under a camera-frame triangle lying on them.
@@ -151,12 +191,13 @@ impl Canvas {
         }
     }
 
-    fn fill(&mut self, s: [Screen; 3], color: [u8; 3], surface: u8) {
+    fn fill(&mut self, s: [Screen; 3], color: [u8; 3], surface: u8, instance: u8) {
         self.scan(s, |c, i, iz| {
             if iz > c.inv_depth[i] {
                 c.inv_depth[i] = iz;
                 c.color[i] = color;
                 c.surface[i] = surface;
+                c.instance[i] = instance;
             }
         });
     }

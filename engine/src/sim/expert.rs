@@ -132,6 +132,20 @@ pub fn run_expert_env_observed(
     observe: &mut dyn FnMut(&Env),
 ) -> Result<ExpertOutcome, PluginError> {
     let obs = env.reset(seed)?;
+    run_expert_from(env, obs, observe)
+}
+
+/// [`run_expert_env`] on a scene given by its object states instead of a seed.
+pub fn run_expert_with(env: &mut Env, objects: Vec<ObjectState>) -> Result<ExpertOutcome, PluginError> {
+    let obs = env.reset_with(objects)?;
+    run_expert_from(env, obs, &mut |_| {})
+}
+
+fn run_expert_from(
+    env: &mut Env,
+    obs: crate::sim::Observation,
+    observe: &mut dyn FnMut(&Env),
+) -> Result<ExpertOutcome, PluginError> {
     observe(env);
     let cell = *env.sim.workcell();
     let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects)?;

@@ -42,6 +42,8 @@ pub struct AppConfig {
     pub rollout_seeds: Vec<u64>,
     /// Scene seeds of tele-operated demonstrations start here (apart from the drawings').
     pub teleop_first_seed: u64,
+    /// The images in the queue: the scenes rendered, or synthetic variations of the first.
+    pub images_from: crate::eval::experiment::ImageSource,
 }
 
 impl Default for AppConfig {
@@ -53,6 +55,7 @@ impl Default for AppConfig {
             body_limit: 2 * 1024 * 1024,
             rollout_seeds: (1000..1005).collect(),
             teleop_first_seed: 500,
+            images_from: crate::eval::experiment::ImageSource::Rendered,
         }
     }
 }

@@ -7,7 +7,8 @@ use serde::Serialize;
 use super::{AppConfig, AppError};
 use crate::camera::Pixel;
 use crate::error::EngineError;
-use crate::eval::experiment::{RenderedScene, render_scene};
+use crate::eval::experiment::{ImageSource, RenderedScene, render_scene};
+use crate::eval::synthetic_scenes::SyntheticScenes;
 use crate::render::Renderer;
 use crate::spatial::slider_angles;
 use crate::teaching::{ImageMeta, TeachingFolder};
@@ -46,14 +47,31 @@ pub(super) fn prepare(
     let mut segmenter = bench.segmenter(&cfg.segmenter).map_err(EngineError::from)?;
     let mut items = Vec::with_capacity(cfg.images);
     let mut start = None;
+    // Made when the first missing image needs it (a restart reuses the images on disk).
+    let mut synthetic: Option<crate::eval::synthetic_scenes::SyntheticScenes> = None;
     for k in 0..cfg.images {
         let seed = cfg.first_seed.saturating_add(k as u64);
         let id = format!("{task}-{seed}");
         let (width, height) = (camera.intrinsics.width, camera.intrinsics.height);
         let there = folder.image_meta(&id).ok().filter(|m| (m.width, m.height) == (width, height));
         if there.is_none() || !folder.dir().join("images").join(format!("{id}.png")).is_file() {
-            let RenderedScene { canvas, obs, tracked, object_pixels } =
-                render_scene(&mut env, &renderer, segmenter.as_mut(), &camera, seed)?;
+            let shown = match cfg.images_from {
+                ImageSource::Rendered => render_scene(&mut env, &renderer, segmenter.as_mut(), &camera, seed)?,
+                ImageSource::Synthetic => {
+                    if synthetic.is_none() {
+                        synthetic = Some(SyntheticScenes::new(
+                            &mut env,
+                            bench.scene(),
+                            &renderer,
+                            segmenter.as_mut(),
+                            &camera,
+                            cfg.first_seed,
+                        )?);
+                    }
+                    synthetic.as_ref().expect("made above").scene(&mut env, seed)?
+                }
+            };
+            let RenderedScene { canvas, obs, tracked, object_pixels } = shown;
             let meta = ImageMeta::rendered((width, height), seed, &specs, &tracked, &object_pixels, &obs.objects);
             folder.save_image_replacing(&id, &canvas.rgb_bytes(), &meta)?;
         }

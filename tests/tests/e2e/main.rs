@@ -5,6 +5,7 @@ mod camera;
 mod kinematics;
 mod learning;
 mod limits;
+mod perception;
 mod plugins;
 mod sdk;
 mod tasks;
