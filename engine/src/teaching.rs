@@ -516,13 +516,14 @@ impl TeachingFolder {
                     drawing: d.drawing,
                     object_pixels: pixels(&meta),
                     untracked,
+                    scene: objects,
                     intent: Intent::default(),
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
         let physical: Vec<PhysicalDemo> = self.physical()?.into_iter().map(|(_, p)| p).collect();
         let few = physical.len();
-        Ok(TeachingData { drawings, physical, few })
+        Ok(TeachingData { drawings, physical, few, sketches: Vec::new() })
     }
 
     /// `(name, path)` of the `.json` files in `sub`, sorted by name (none when the folder is

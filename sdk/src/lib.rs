@@ -135,9 +135,76 @@
 //!
 //! ## A baseline method
 //!
-//! A baseline says which inputs it asks of the teacher ([`TeacherInput`]) and turns them
-//! into a 3D trajectory, typically by fitting a [`host::LearnedModel`] on task
-//! demonstrations; see [`Baseline`].
+//! A baseline is a sketch method: it says which inputs it asks of the teacher
+//! ([`TeacherInput`]: a drawing, a second-view drawing, heights typed at key points, rotation
+//! sliders, gripper marks) and turns them into a 3D trajectory, typically with a
+//! [`host::LearnedModel`] fitted on task demonstrations. `l2d2 reproduce --methods NAME` runs
+//! it under the experiment's protocol, next to the built-in methods and with their seeds:
+//!
+//! 1. `Baseline::new(seed)`, then `fit` on `training_demos` examples. Each [`Example`] is an
+//!    expert demonstration of the task with its *hindsight sketch*: state `i` of
+//!    `trajectory` appears at `inputs.drawing.points[i]` (so the two zip), the gripper marks
+//!    sit where the gripper changed, `heights` are the TCP's height above the table top where
+//!    the plan's keyframes were reached, and a second-view drawing is the same states seen
+//!    by `second_camera`. Only the inputs listed in `info().inputs` are filled in.
+//! 2. `reconstruct` for each of the teacher's demonstrations: the simulated person's drawing
+//!    of a new scene (hand jitter, drift, button slips; no depth), the heights they type
+//!    (their guesses, with a person's error), their second drawing made on its own.
+//! 3. The engine rolls each trajectory out on the robot from that scene and records the
+//!    demonstration; the policy (the same for every method) learns from the recordings.
+//!    `rollout_required: true` adds the scene reset and robot time to the method's teaching
+//!    time, as a rollout on a real robot would.
+//!
+//! A complete one, mapping each drawn point to 3D with an engine-trained network:
+//!
+//! ```no_run
+//! use l2d2_sdk::prelude::*;
+//!
+//! struct PixelMap { seed: u64, model: Option<host::LearnedModel> }
+//!
+//! fn scaled(p: &Pixel) -> [f32; 2] { [(p.u / 1000.0) as f32, (p.v / 1000.0) as f32] }
+//!
+//! impl Baseline for PixelMap {
+//!     fn info() -> BaselineInfo {
+//!         BaselineInfo {
+//!             name: "pixel-map".into(),
+//!             description: "Each drawn pixel mapped to 3D by a network.".into(),
+//!             inputs: vec![TeacherInput::Drawing, TeacherInput::GripperMarks],
+//!             second_camera: None,
+//!             training_demos: 20,
+//!             rollout_required: false,
+//!         }
+//!     }
+//!     fn new(seed: u64) -> Result<Self> { Ok(PixelMap { seed, model: None }) }
+//!     fn fit(&mut self, examples: &[Example]) -> Result<FitReport> {
+//!         let (mut x, mut y) = (Vec::new(), Vec::new());
+//!         for e in examples {
+//!             // Hindsight sketches: stroke point i is where state i appears.
+//!             for (p, s) in e.inputs.drawing.points.iter().zip(&e.trajectory) {
+//!                 x.extend(scaled(p));
+//!                 y.extend([s.tcp.position.x as f32, s.tcp.position.y as f32, s.tcp.position.z as f32]);
+//!             }
+//!         }
+//!         ensure!(!x.is_empty(), "no drawing points to fit on");
+//!         let spec = ModelSpec::Mlp(MlpSpec { inputs: 2, hidden: vec![64, 64], outputs: 3, activation: Activation::Relu, ensemble: 1 });
+//!         let model = host::LearnedModel::create(&spec, self.seed)?;
+//!         let report = model.fit(&x, &y, (x.len() / 2) as u32, FitOptions { steps: 1000, batch_size: 128, learning_rate: 3e-3, seed: self.seed })?;
+//!         self.model = Some(model);
+//!         Ok(report)
+//!     }
+//!     fn reconstruct(&mut self, inputs: &TeacherInputs) -> Result<Vec<RobotState>> {
+//!         let model = self.model.as_ref().context("reconstruct was called before fit")?;
+//!         let x: Vec<f32> = inputs.drawing.points.iter().flat_map(scaled).collect();
+//!         let y = model.predict(&x, inputs.drawing.points.len() as u32)?;
+//!         let positions = y.chunks(3).map(|p| Vec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])));
+//!         Ok(trajectory_with_marks(positions, &inputs.drawing.gripper, 0.085))
+//!     }
+//! }
+//! l2d2_sdk::export_baseline!(PixelMap);
+//! ```
+//!
+//! `l2d2 plugins new --kind baseline NAME` writes this crate; `plugins/baselines/rt-traj` in
+//! the l2d2 repository is a fuller one (heights, resampling, a sequence transformer).
 //!
 //! Build with `cargo build --release --target wasm32-wasip2`, put `NAME.wasm` and its
 //! manifest as `NAME.toml` in a folder, and run `l2d2 --plugins FOLDER plugins check NAME`.

@@ -9,14 +9,16 @@ use super::{CliError, CliResult, print_json};
 use crate::eval::experiment::{
     ExperimentConfig, PARTIAL_VERSION, PartialReport, Shard, jobs, mapping_reports, run, run_jobs, ticks,
 };
-use crate::method::Method;
+use crate::method::{Method, MethodId};
 use crate::perception::PerceptionMode;
 use crate::scene::Scene;
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum Experiment {
-    /// Section 5.1: Lift and Push; L2D2, L2D2-D, Teleop and Teleop-min.
+    /// Section 5.1: Lift and Push; L2D2, L2D2-D, Teleop, Teleop-min and RT-Traj.
     ShortHorizon,
+    /// Section 5.3: Set-table; L2D2 (100 drawings + 25 physical) and Teleop (125 physical).
+    LongHorizon,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -25,6 +27,15 @@ pub enum ImagesArg {
     Rendered,
     /// One rendered scene per job; `l2d2 synth`'s moved objects for every drawing.
     Synthetic,
+}
+
+/// Who teaches: the simulated drawer, tele-operator and height typist together.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum TeachersArg {
+    /// Experienced users of each interface (the paper's short-horizon experts).
+    Expert,
+    /// First-time users after five minutes of practice (the paper's user study).
+    Novice,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -62,11 +73,16 @@ pub struct ReproduceArgs {
     /// rendered scene per job with its objects moved in the image (Section 4.1).
     #[arg(long, value_enum, default_value = "rendered")]
     images: ImagesArg,
+    /// Who teaches (drawer, tele-operator and height typist; their parameters are in the
+    /// report's configuration).
+    #[arg(long, value_enum, default_value = "expert")]
+    teachers: TeachersArg,
     /// Only these tasks (comma-separated; default: the experiment's, lift and push).
     #[arg(long, value_name = "TASK,...", value_delimiter = ',')]
     tasks: Vec<String>,
-    /// Only these methods, by name (comma-separated, any case; default: the paper's four,
-    /// L2D2, Teleop, L2D2-D, Teleop-min). L2D2-S adds stage-aware grounding (beyond the paper).
+    /// Only these methods, by name (comma-separated, any case; default: L2D2, Teleop, L2D2-D,
+    /// Teleop-min and RT-Traj). L2D2-S adds stage-aware grounding (beyond the paper). Any
+    /// installed baseline plugin runs by its name (a lab's own, from `--plugins`).
     #[arg(long, value_name = "METHOD,...", value_delimiter = ',')]
     methods: Vec<String>,
     /// Members of each policy's ensemble (averaged; default 5). One net steps in 4.5 µs
@@ -138,6 +154,8 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     let mut cfg = match a.experiment {
         Experiment::ShortHorizon if a.quick => ExperimentConfig::quick(),
         Experiment::ShortHorizon => ExperimentConfig::short_horizon(),
+        Experiment::LongHorizon if a.quick => ExperimentConfig::long_horizon().quickened(),
+        Experiment::LongHorizon => ExperimentConfig::long_horizon(),
     };
     if let Some(n) = a.train_seeds {
         if n == 0 || n > 100 {
@@ -155,16 +173,18 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
         ImagesArg::Rendered => crate::eval::experiment::ImageSource::Rendered,
         ImagesArg::Synthetic => crate::eval::experiment::ImageSource::Synthetic,
     };
+    if let TeachersArg::Novice = a.teachers {
+        cfg.drawer = crate::teacher::DrawerProfile::novice();
+        cfg.operator = crate::teacher::OperatorProfile::novice();
+        cfg.heights = crate::teacher::HeightProfile::novice();
+    }
     if !a.tasks.is_empty() {
         cfg.tasks = a.tasks.clone();
     }
     if !a.methods.is_empty() {
         let mut methods = Vec::new();
         for name in &a.methods {
-            let m = Method::from_name(name).ok_or_else(|| {
-                let known: Vec<&str> = Method::ALL.iter().map(|m| m.label()).collect();
-                CliError::usage(format!("--methods: no method named '{name}' (methods: {})", known.join(", ")))
-            })?;
+            let m = MethodId::parse(name);
             if !methods.contains(&m) {
                 methods.push(m);
             }
@@ -211,6 +231,27 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
             .registry
             .find(crate::plugin::PluginKind::Task, t)
             .map_err(|e| CliError::usage(format!("--tasks: {e}")))?;
+    }
+    // So does every method: built in, or an installed baseline plugin.
+    for m in &cfg.methods {
+        if let MethodId::Baseline(name) = m
+            && bench.plugins().registry.find(crate::plugin::PluginKind::Baseline, name).is_err()
+        {
+            let mut known: Vec<String> = Method::ALL.iter().map(|m| m.label().to_string()).collect();
+            known.extend(
+                bench
+                    .plugins()
+                    .registry
+                    .entries()
+                    .iter()
+                    .filter(|e| e.manifest.kind == crate::plugin::PluginKind::Baseline)
+                    .map(|e| MethodId::Baseline(e.manifest.name.clone()).label().to_string()),
+            );
+            return Err(CliError::usage(format!(
+                "--methods: no method or baseline plugin named '{name}' (methods: {})",
+                known.join(", ")
+            )));
+        }
     }
     // The report set is written into a staging folder and swapped in whole at the end: a
     // failed or killed run leaves the previous report as it was.

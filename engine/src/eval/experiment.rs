@@ -6,20 +6,21 @@ use std::sync::Mutex;
 
 use serde::{Deserialize, Serialize};
 
+use super::baseline_method::BaselineReport;
 use super::rollout::{RolloutConfig, RolloutOutcome, rollout};
 use crate::camera::Camera;
 use crate::demo::ImageSize;
 use crate::error::EngineError;
 use crate::learn::mapping::{MappingConfig, MappingNet, MappingReport, PixelPairs};
 use crate::learn::policy::PolicyConfig;
-use crate::method::{Context, DrawnScene, Intent, Method, ReconstructionDiagnostics, TeachingData};
+use crate::method::{Context, DrawnScene, Intent, Method, MethodId, ReconstructionDiagnostics, TeachingData};
 use crate::perception::{Perception, PerceptionMode, tracked_objects};
 use crate::plugin::PluginError;
 use crate::render::{Pose3d, Renderer};
 use crate::rng::Rng;
 use crate::scene::Scene;
 use crate::sketch::{ImageRef, Smoothing};
-use crate::teacher::{DrawerProfile, OperatorProfile, TimeModel, draw, teleoperate};
+use crate::teacher::{DrawerProfile, HeightProfile, OperatorProfile, TimeModel, draw_with_keypoints, teleoperate};
 use crate::teaching::{ImageMeta, TeachingError, TeachingFolder};
 use crate::workbench::Workbench;
 use crate::world::GripperAction;
@@ -33,8 +34,8 @@ pub struct ExperimentConfig {
     pub experiment: String,
     /// Tasks.
     pub tasks: Vec<String>,
-    /// Methods.
-    pub methods: Vec<Method>,
+    /// Methods: built in, or baseline plugins by name.
+    pub methods: Vec<MethodId>,
     /// Drawings L2D2 and L2D2-D get.
     pub drawings: usize,
     /// Physical demonstrations L2D2 and Teleop-min get.
@@ -57,6 +58,9 @@ pub struct ExperimentConfig {
     pub drawer: DrawerProfile,
     /// The tele-operator.
     pub operator: OperatorProfile,
+    /// How the teacher judges heights (RT-Traj's key points).
+    #[serde(default = "HeightProfile::expert")]
+    pub heights: HeightProfile,
     /// Teaching-time model.
     pub time: TimeModel,
     /// Policy-to-command conversion.
@@ -87,13 +91,17 @@ pub struct ExperimentConfig {
 }
 
 impl ExperimentConfig {
-    /// The paper's protocol: 50 drawings + 10 physical (L2D2), 60 physical (Teleop), 10
-    /// held-out configurations, 3 training seeds.
+    /// The paper's protocol: 50 drawings + 10 physical (L2D2), 60 physical (Teleop), 60
+    /// sketches (RT-Traj), 10 held-out configurations, 3 training seeds.
     pub fn short_horizon() -> Self {
         Self {
             experiment: "short-horizon".into(),
             tasks: vec!["lift".into(), "push".into()],
-            methods: Method::PAPER.to_vec(),
+            methods: Method::PAPER
+                .iter()
+                .map(|&m| MethodId::from(m))
+                .chain([MethodId::Baseline("rt-traj".into())])
+                .collect(),
             drawings: 50,
             physical_few: 10,
             physical_all: 60,
@@ -105,6 +113,7 @@ impl ExperimentConfig {
             perception_label: String::new(),
             drawer: DrawerProfile::expert(),
             operator: OperatorProfile::expert(),
+            heights: HeightProfile::expert(),
             time: TimeModel::default(),
             rollout: RolloutConfig::default(),
             smoothing: Smoothing::default(),
@@ -120,10 +129,32 @@ impl ExperimentConfig {
         .labelled()
     }
 
+    /// The long-horizon experiment (Section 5.3): Set-table (push the bowl to the centre, then
+    /// pick the can and place it next to the bowl), L2D2 with 100 drawings + 25 physical
+    /// against Teleop with 125 physical, 10 held-out configurations, 3 training seeds.
+    pub fn long_horizon() -> Self {
+        Self {
+            experiment: "long-horizon".into(),
+            tasks: vec!["set-table".into()],
+            methods: vec![Method::L2d2.into(), Method::Teleop.into()],
+            drawings: 100,
+            physical_few: 25,
+            physical_all: 125,
+            ..Self::short_horizon()
+        }
+        .labelled()
+    }
+
     /// A smaller run with the same protocol shape (fewer training steps, one seed fewer,
     /// projected perception) for a first look in a couple of minutes.
     pub fn quick() -> Self {
-        let mut c = Self::short_horizon();
+        Self::short_horizon().quickened()
+    }
+
+    /// This protocol with fewer training steps, one training seed fewer and projected
+    /// perception.
+    pub fn quickened(self) -> Self {
+        let mut c = self;
         c.train_seeds = 2;
         c.mapping.steps = 1500;
         c.policy.steps = 1500;
@@ -182,7 +213,7 @@ pub struct MethodResult {
     /// Task.
     pub task: String,
     /// Method.
-    pub method: Method,
+    pub method: MethodId,
     /// Every rollout (master seeds x training seeds x held-out configurations).
     pub rollouts: Vec<RolloutOutcome>,
     /// Per master seed, in seed order.
@@ -194,6 +225,8 @@ pub struct MethodResult {
     /// Per training seed, for the drawing methods: how much of the drawings survived
     /// reconstruction.
     pub diagnostics: Vec<ReconstructionDiagnostics>,
+    /// Per training seed, for a baseline plugin: its fit and recorded demonstrations.
+    pub baselines: Vec<BaselineReport>,
 }
 
 /// f_phi's quality for one camera.
@@ -229,7 +262,9 @@ pub fn eval_seed(master: u64, i: usize) -> u64 {
     9_000_000u64.wrapping_add(master.wrapping_mul(10_007)).wrapping_add(i as u64)
 }
 
-fn scene_seed(train_seed: u64, kind: u64, i: usize) -> u64 {
+/// Seed of the `i`-th scene of `kind` (1 drawings, 2 physical, 3 the synthetic source, 4 a
+/// baseline's training demonstrations) for training seed `train_seed`.
+pub(crate) fn scene_seed(train_seed: u64, kind: u64, i: usize) -> u64 {
     1_000_000 * (train_seed + 1) + kind * 100_000 + i as u64
 }
 
@@ -263,7 +298,11 @@ pub fn teach_into(
     // Drawer and operator draw from streams of their own, so a run without the drawing
     // methods gets the same physical demonstrations as one with them.
     let mut rng = Rng::derive(cfg.seed ^ train_seed, &format!("teach-{task}"));
-    let draws = if cfg.methods.iter().any(Method::uses_drawings) { cfg.drawings } else { 0 };
+    // The sketch baselines get drawings of the same scenes by the same person.
+    let l2d2_draws = if cfg.methods.iter().any(MethodId::uses_drawings) { cfg.drawings } else { 0 };
+    let sketch_draws =
+        if cfg.methods.iter().any(|m| matches!(m, MethodId::Baseline(_))) { cfg.physical_all } else { 0 };
+    let draws = l2d2_draws.max(sketch_draws);
     let mut drawings = Vec::with_capacity(draws);
     let synthetic = match cfg.images {
         ImageSource::Synthetic if draws > 0 => Some(super::synthetic_scenes::SyntheticScenes::new(
@@ -293,8 +332,11 @@ pub fn teach_into(
     let mut rng = Rng::derive(cfg.seed ^ train_seed, &format!("teleoperate-{task}"));
     let mut physical = Vec::with_capacity(cfg.physical_all);
     // The first `few` are the same whatever else runs.
-    let count =
-        if cfg.methods.contains(&Method::Teleop) { cfg.physical_all.max(cfg.physical_few) } else { cfg.physical_few };
+    let count = if cfg.methods.contains(&Method::Teleop.into()) {
+        cfg.physical_all.max(cfg.physical_few)
+    } else {
+        cfg.physical_few
+    };
     for i in 0..count {
         let seed = scene_seed(train_seed, 2, i);
         let demo = teleoperate(&mut env, seed, &cfg.operator, &mut rng)?;
@@ -304,7 +346,9 @@ pub fn teach_into(
         }
         physical.push(demo);
     }
-    Ok(TeachingData { drawings, physical, few: cfg.physical_few })
+    let sketches = drawings[..sketch_draws].to_vec();
+    drawings.truncate(l2d2_draws);
+    Ok(TeachingData { drawings, physical, few: cfg.physical_few, sketches })
 }
 
 /// Writes a drawing with its image and the image's metadata into `folder` (named by the
@@ -444,8 +488,9 @@ pub fn draw_on(
     let start = GripperAction::holding(obs.robot.gripper_closed);
     let image =
         ImageRef { id: format!("{task}-{seed}"), width: camera.intrinsics.width, height: camera.intrinsics.height };
-    let drawing = draw(drawer, camera, image, &obs.robot.tcp, start, &plan, rng)
+    let (drawing, keyed) = draw_with_keypoints(drawer, camera, image, &obs.robot.tcp, start, &plan, rng)
         .map_err(|e| EngineError::Teaching(format!("the simulated drawer failed on {task} seed {seed}: {e}")))?;
+    let keypoints = keyed.iter().zip(&plan).map(|(&i, k)| (i, k.tcp.translation.vector.z - cell.table_top_z)).collect();
     let untracked = (0..obs.objects.len()).filter(|j| !tracked.contains(j)).map(|j| (j, obs.objects[j])).collect();
     // For the diagnostics only: where the plan works the gripper, and how far the first
     // tracked object goes when the plan is carried out.
@@ -461,7 +506,13 @@ pub fn draw_on(
     crate::sim::expert::run_expert_with(env, obs.objects.clone())?;
     let after = tracked.first().map(|&j| env.sim.state().objects[j].position());
     let object_travel_m = before.zip(after).map(|(a, b)| (b - a).norm()).unwrap_or(0.0);
-    let drawn = DrawnScene { drawing, object_pixels, untracked, intent: Intent { gripper_points, object_travel_m } };
+    let drawn = DrawnScene {
+        drawing,
+        object_pixels,
+        untracked,
+        scene: obs.objects.clone(),
+        intent: Intent { gripper_points, object_travel_m, keypoints },
+    };
     Ok(SceneDrawing { drawn, canvas, objects: obs.objects, tracked })
 }
 
@@ -480,7 +531,7 @@ pub fn train_mapping(
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct JobMethod {
     /// The method.
-    pub method: Method,
+    pub method: MethodId,
     /// Its rollouts on the held-out configurations.
     pub rollouts: Vec<RolloutOutcome>,
     /// Modelled teaching time, s.
@@ -491,6 +542,9 @@ pub struct JobMethod {
     pub diagnostics: Option<ReconstructionDiagnostics>,
     /// Mean success of the same policy under the other perception mode (first job only).
     pub other_perception: Option<f64>,
+    /// For a baseline plugin: its fit and the demonstrations it recorded.
+    #[serde(default)]
+    pub baseline: Option<BaselineReport>,
 }
 
 /// What one (master seed, task, training seed) job produced.
@@ -574,8 +628,14 @@ fn run_job(
     let mut segmenter = bench.segmenter(&cfg.segmenter)?;
     let renderer = Renderer::new(scene, *camera);
     let mut out = Vec::new();
-    for &method in &cfg.methods {
-        let trained = ctx.train(method, &data)?;
+    for method in &cfg.methods {
+        let (trained, baseline) = match method {
+            MethodId::Builtin(m) => (ctx.train(*m, &data)?, None),
+            MethodId::Baseline(name) => {
+                let (t, r) = super::baseline_method::train_baseline(bench, &ctx, cfg, &data, task, name, train_seed)?;
+                (t, Some(r))
+            }
+        };
         if let Some(dir) = &cfg.checkpoints {
             let stem = format!("{task}-{}-seed{train_seed}", method.label().to_lowercase());
             let write = |path: std::path::PathBuf, r: Result<(), String>| {
@@ -613,7 +673,7 @@ fn run_job(
         };
         let rollouts = evaluate(cfg.perception)?;
         // The same policy under the other perception mode, once.
-        let other_perception = if check_perception && method == Method::L2d2 {
+        let other_perception = if check_perception && method.is(Method::L2d2) {
             let other = match cfg.perception {
                 PerceptionMode::Image { .. } => PerceptionMode::Projected { noise_px: 1.5 },
                 PerceptionMode::Projected { .. } => PerceptionMode::Image { width: 270, every_steps: 10 },
@@ -624,12 +684,13 @@ fn run_job(
             None
         };
         out.push(JobMethod {
-            method,
+            method: method.clone(),
             rollouts,
             teaching_time_s: trained.teaching_time_s,
             demonstrations: trained.demonstrations,
             diagnostics: trained.diagnostics,
             other_perception,
+            baseline,
         });
         tick();
     }
@@ -796,12 +857,13 @@ pub fn assemble(
                 None => {
                     per.push(MethodResult {
                         task: task.clone(),
-                        method: j.method,
+                        method: j.method.clone(),
                         rollouts: Vec::new(),
                         seeds: Vec::new(),
                         teaching_time_s: Vec::new(),
                         demonstrations: j.demonstrations,
                         diagnostics: Vec::new(),
+                        baselines: Vec::new(),
                     });
                     by_seed.push(Vec::new());
                     per.len() - 1
@@ -812,14 +874,15 @@ pub fn assemble(
             m.rollouts.extend(j.rollouts);
             m.teaching_time_s.push(j.teaching_time_s);
             m.diagnostics.extend(j.diagnostics);
+            m.baselines.extend(j.baseline);
         }
     }
     for (m, jobs) in per.iter_mut().zip(&by_seed) {
         m.seeds = seed_results(&masters, jobs);
     }
     per.sort_by(|a, b| {
-        (cfg.tasks.iter().position(|t| t == &a.task), a.method)
-            .cmp(&(cfg.tasks.iter().position(|t| t == &b.task), b.method))
+        (cfg.tasks.iter().position(|t| t == &a.task), &a.method)
+            .cmp(&(cfg.tasks.iter().position(|t| t == &b.task), &b.method))
     });
     ExperimentOutcome { config: cfg.clone(), camera, results: per, mapping, perception_check, wall_s: 0.0 }
 }

@@ -1,6 +1,7 @@
 //! Evaluation: policy rollouts in the simulator, the paper's experiments, statistics and the
 //! reports (JSON, Markdown, PNG charts).
 
+pub mod baseline_method;
 pub mod experiment;
 pub mod report;
 pub mod rollout;

@@ -43,6 +43,9 @@ pub struct ResultRow {
     /// For the drawing methods, averaged over training seeds: how much of the drawers'
     /// intent survived reconstruction (with f_phi for L2D2-D, the grounded f_phi' for L2D2).
     pub reconstruction: Option<ReconstructionDiagnostics>,
+    /// For a baseline plugin, averaged over its training seeds: its fit and how well the
+    /// demonstrations recorded from the teacher's inputs did the task.
+    pub baseline: Option<crate::eval::baseline_method::BaselineReport>,
 }
 
 /// Success across master seeds.
@@ -101,9 +104,9 @@ pub fn report(o: &ExperimentOutcome) -> Report {
             .enumerate()
             .map(|(k, n)| (n.clone(), mean(&r.rollouts.iter().map(|x| x.segments[k].score).collect::<Vec<_>>())))
             .collect();
-        let base = o.results.iter().find(|b| b.task == r.task && b.method == Method::L2d2);
+        let base = o.results.iter().find(|b| b.task == r.task && b.method.is(Method::L2d2));
         let p = base
-            .filter(|_| r.method != Method::L2d2)
+            .filter(|_| !r.method.is(Method::L2d2))
             .map(|b| welch_p(&b.rollouts.iter().map(|x| x.success).collect::<Vec<_>>(), &s));
         let per_seed: Vec<f64> = r.seeds.iter().map(|x| x.success_mean).collect();
         results.push(ResultRow {
@@ -123,6 +126,7 @@ pub fn report(o: &ExperimentOutcome) -> Report {
             },
             p_vs_l2d2_seeds: None,
             reconstruction: average(&r.diagnostics),
+            baseline: average_baseline(&r.baselines),
         });
     }
     let mut tests = Vec::new();
@@ -281,7 +285,56 @@ fn paper_finding(task: &str, method: &str) -> Option<&'static str> {
         ("lift" | "push", "L2D2-D") => Some("better"),
         ("lift", "Teleop-min") => Some("better"),
         ("push", "Teleop-min") => Some("as good or better"),
+        ("lift", "RT-Traj") => Some("better"),
+        ("push", "RT-Traj") => Some("as good"),
+        ("lift" | "push", "S2S") => Some("better"),
+        ("set-table", "Teleop") => Some("as good"),
         _ => None,
+    }
+}
+
+/// The mean of a baseline's per-seed reports.
+fn average_baseline(
+    v: &[crate::eval::baseline_method::BaselineReport],
+) -> Option<crate::eval::baseline_method::BaselineReport> {
+    let first = v.first()?;
+    let heights: Vec<f64> = v.iter().filter_map(|b| b.height_error_mm).collect();
+    Some(crate::eval::baseline_method::BaselineReport {
+        training_demos: first.training_demos,
+        fit_loss: mean(&v.iter().map(|b| b.fit_loss).collect::<Vec<_>>()),
+        demo_success: mean(&v.iter().map(|b| b.demo_success).collect::<Vec<_>>()),
+        height_error_mm: (!heights.is_empty()).then(|| mean(&heights)),
+    })
+}
+
+/// What the sketch baselines' teachers produced: the demonstrations their reconstructions
+/// recorded, and how far off the typed heights were.
+fn baselines_markdown(r: &Report, s: &mut String) {
+    let rows: Vec<&ResultRow> = r.results.iter().filter(|x| x.baseline.is_some()).collect();
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "\n## Sketch baselines: what their reconstructions recorded\n");
+    let _ = writeln!(
+        s,
+        "A sketch baseline fits its mapping on task demonstrations (hindsight sketches of expert runs), then reconstructs \
+         each of the teacher's sketches; the reconstruction is rolled out on the robot and the recording is the \
+         demonstration the policy learns from. A recording that fails the task still teaches the policy, as it would with \
+         a person who does not redraw. Typed heights are the simulated teacher's guesses (personal bias + per-point \
+         error, rounded; parameters in the configuration's `heights`).\n"
+    );
+    let _ =
+        writeln!(s, "| task | method | training demos | fit loss | recorded demos that succeed | typed height error |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    for row in rows {
+        if let Some(b) = &row.baseline {
+            let h = b.height_error_mm.map_or("-".to_string(), |h| format!("{h:.0} mm"));
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {:.4} | {:.2} | {h} |",
+                row.task, row.method, b.training_demos, b.fit_loss, b.demo_success
+            );
+        }
     }
 }
 
@@ -302,17 +355,28 @@ fn comparison_markdown(r: &Report, s: &mut String) {
         );
         return;
     }
-    let in_paper = with_l2d2.iter().any(|t| paper_finding(t, "Teleop").is_some());
+    let short = with_l2d2.iter().any(|t| *t == "lift" || *t == "push");
+    let long = with_l2d2.iter().any(|t| *t == "set-table");
+    let mut found = String::new();
+    if short {
+        found.push_str(
+            "The paper ran Lift and Push (Section 5.1): it found L2D2 as good as Teleop on both, better than L2D2-D and \
+             S2S on both, better than Teleop-min and RT-Traj on Lift, and as good as RT-Traj on Push. ",
+        );
+    }
+    if long {
+        found.push_str(
+            "The paper ran Set-table as its long-horizon task (Section 5.3): L2D2 (100 drawings + 25 physical) as good as \
+             Teleop (125 physical), independent t-test p = 0.441. ",
+        );
+    }
+    if found.is_empty() {
+        found.push_str("The paper did not run these tasks, so there is no published figure to hold them against. ");
+    }
     let _ = writeln!(
         s,
-        "{}Here (p < 0.05 counts as a difference; over master seeds with Holm's correction when there are two or more, \
-         else Welch's t-test over rollouts):\n",
-        if in_paper {
-            "The paper ran Lift and Push: it found L2D2 as good as Teleop on both, better than L2D2-D on both, and better \
-             than Teleop-min on Lift. "
-        } else {
-            "The paper did not run these tasks, so there is no published figure to hold them against. "
-        }
+        "{found}Here (p < 0.05 counts as a difference; over master seeds with Holm's correction when there are two or \
+         more, else Welch's t-test over rollouts):\n"
     );
     for task in with_l2d2 {
         let get = |m: &str| r.results.iter().find(|x| &x.task == task && x.method == m);
@@ -421,6 +485,7 @@ pub fn markdown(r: &Report) -> String {
          drawings then teach the policy the reach but not the motion along the rays (a lift, a push seen end-on), and what \
          the policy needs beyond that must come from the physical demonstrations.\n"
     );
+    baselines_markdown(r, &mut s);
     let _ = writeln!(s, "\n## The 2D-to-3D mapping f_phi\n");
     let _ = writeln!(
         s,

@@ -74,6 +74,71 @@ impl Method {
     }
 }
 
+/// The paper's sketch baselines, when installed as plugins: (plugin name, paper name).
+pub const PAPER_BASELINES: [(&str, &str); 2] = [("rt-traj", "RT-Traj"), ("s2s", "S2S")];
+
+/// A method an experiment runs: built in, or a baseline plugin by its name. Written as the
+/// paper's name (`L2D2`, `RT-Traj`) or, for a lab's own plugin, the plugin's name.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum MethodId {
+    /// One of the engine's methods.
+    Builtin(Method),
+    /// A `baseline` plugin, by its (lowercase) plugin name.
+    Baseline(String),
+}
+
+impl MethodId {
+    /// Reads a name as the command line gives it: a built-in method (any case), a paper
+    /// baseline's name (`RT-Traj` is plugin `rt-traj`), or any other baseline plugin's name.
+    pub fn parse(name: &str) -> Self {
+        let name = name.trim();
+        match Method::from_name(name) {
+            Some(m) => Self::Builtin(m),
+            None => Self::Baseline(name.to_ascii_lowercase()),
+        }
+    }
+
+    /// The name reports use: the paper's where it has one, else the plugin's.
+    pub fn label(&self) -> &str {
+        match self {
+            Self::Builtin(m) => m.label(),
+            Self::Baseline(n) => PAPER_BASELINES.iter().find(|(p, _)| p == n).map_or(n.as_str(), |(_, l)| l),
+        }
+    }
+
+    /// Whether this is built-in method `m`.
+    pub fn is(&self, m: Method) -> bool {
+        *self == Self::Builtin(m)
+    }
+
+    /// Whether the method learns from L2D2's drawings.
+    pub fn uses_drawings(&self) -> bool {
+        matches!(self, Self::Builtin(m) if m.uses_drawings())
+    }
+}
+
+impl From<Method> for MethodId {
+    fn from(m: Method) -> Self {
+        Self::Builtin(m)
+    }
+}
+
+impl Serialize for MethodId {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Self::Builtin(m) => s.serialize_str(m.label()),
+            Self::Baseline(n) => s.serialize_str(n),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for MethodId {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        Ok(Self::parse(&name))
+    }
+}
+
 /// One drawing with what perception found in its image.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DrawnScene {
@@ -83,6 +148,9 @@ pub struct DrawnScene {
     pub object_pixels: Vec<Pixel>,
     /// Objects not tracked (a spoon in the gripper) and their states.
     pub untracked: Vec<(usize, ObjectState)>,
+    /// Every object's state in the scene the image shows (where a baseline's reconstruction
+    /// is rolled out).
+    pub scene: Vec<ObjectState>,
     /// What the drawer meant, kept only to measure how much of it survives reconstruction;
     /// no learner ever sees it.
     pub intent: Intent,
@@ -95,6 +163,9 @@ pub struct Intent {
     pub gripper_points: Vec<Point3<f64>>,
     /// How far the first tracked object travels when the plan is executed, m.
     pub object_travel_m: f64,
+    /// The stroke point each plan keyframe was drawn at, with the height above the table the
+    /// drawer meant there (m): what a person types as RT-Traj's key-point heights.
+    pub keypoints: Vec<(usize, f64)>,
 }
 
 /// How much of the drawers' intent survives reconstruction with one mapping.
@@ -151,6 +222,9 @@ pub struct TeachingData {
     pub physical: Vec<PhysicalDemo>,
     /// How many physical demonstrations L2D2 gets.
     pub few: usize,
+    /// The sketch baselines' drawings (the same person drawing the same scenes as L2D2's,
+    /// as many as Teleop gets physical demonstrations).
+    pub sketches: Vec<DrawnScene>,
 }
 
 /// Everything the methods share for one task and training seed.
@@ -205,7 +279,8 @@ pub struct Trained {
 }
 
 impl Context<'_> {
-    fn image(&self) -> ImageSize {
+    /// The drawing camera's image size.
+    pub fn image(&self) -> ImageSize {
         ImageSize { width: f64::from(self.camera.intrinsics.width), height: f64::from(self.camera.intrinsics.height) }
     }
 

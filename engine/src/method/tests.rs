@@ -278,7 +278,7 @@ fn a_seeded_experiment_repeats_exactly() {
             })
             .collect::<Vec<_>>()
     };
-    assert_eq!(x.results.len(), 4, "all four methods ran");
+    assert_eq!(x.results.len(), 5, "all five methods ran, RT-Traj included");
     assert_eq!(flat(&x), flat(&y));
     let mx: Vec<u64> = x.mapping.iter().map(|m| m.report.mean_error_mm.to_bits()).collect();
     let my: Vec<u64> = y.mapping.iter().map(|m| m.report.mean_error_mm.to_bits()).collect();
@@ -308,4 +308,21 @@ fn recorded_pairs_load_from_csv_with_clear_errors() {
         "{e}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn method_ids_read_built_in_names_paper_baselines_and_a_labs_plugin() {
+    use super::{Method, MethodId};
+    assert_eq!(MethodId::parse("teleop-min"), MethodId::Builtin(Method::TeleopMin));
+    assert_eq!(MethodId::parse(" L2D2 "), MethodId::Builtin(Method::L2d2));
+    let rt = MethodId::parse("RT-Traj");
+    assert_eq!(rt, MethodId::Baseline("rt-traj".into()));
+    assert_eq!(rt.label(), "RT-Traj");
+    assert_eq!(MethodId::parse("my-map").label(), "my-map");
+    assert!(MethodId::parse("l2d2-d").uses_drawings() && !rt.uses_drawings());
+    // Written as reports name them, read back the same.
+    let all = vec![MethodId::from(Method::L2d2Drawings), rt, MethodId::parse("my-map")];
+    let json = serde_json::to_string(&all).unwrap();
+    assert_eq!(json, r#"["L2D2-D","rt-traj","my-map"]"#);
+    assert_eq!(serde_json::from_str::<Vec<MethodId>>(&json).unwrap(), all);
 }

@@ -14,7 +14,7 @@ fn a_folder_of_the_reproductions_data_trains_the_reproductions_policy() {
         drawings: 4,
         physical_few: 2,
         physical_all: 2,
-        methods: vec![Method::L2d2],
+        methods: vec![Method::L2d2.into()],
         ..ExperimentConfig::short_horizon()
     };
     let train_seed = 1;

@@ -71,6 +71,20 @@ pub fn draw(
     plan: &[Keyframe],
     rng: &mut Rng,
 ) -> Result<Drawing, DrawingError> {
+    draw_with_keypoints(profile, camera, image, start, start_gripper, plan, rng).map(|(d, _)| d)
+}
+
+/// As [`draw`], also returning the stroke point the drawer drew each plan keyframe at: where
+/// the person knows the path turns, so where they would type a height (RT-Traj).
+pub fn draw_with_keypoints(
+    profile: &DrawerProfile,
+    camera: &Camera,
+    image: ImageRef,
+    start: &Pose,
+    start_gripper: GripperAction,
+    plan: &[Keyframe],
+    rng: &mut Rng,
+) -> Result<(Drawing, Vec<usize>), DrawingError> {
     // 1. The intended 3D path: straight segments between keyframes, every 4 mm.
     let mut path: Vec<Intended> = vec![Intended { position: start.translation.vector.into() }];
     let mut keyframe_point = Vec::with_capacity(plan.len());
@@ -164,5 +178,6 @@ pub fn draw(
     if start_gripper == GripperAction::Close {
         gripper.insert(0, GripperEvent { index: 0, action: GripperAction::Close });
     }
-    Drawing::new(image, stroke, rotations, gripper)
+    let keypoints = keyframe_point.iter().map(|&p| stroke_index_of(p)).collect();
+    Ok((Drawing::new(image, stroke, rotations, gripper)?, keypoints))
 }

@@ -1,12 +1,15 @@
 //! Simulated teachers standing in for people: the drawer (draws on images), the tele-operator
-//! (drives the robot) and a model of how long each takes. They must not cheat: a drawing
-//! carries only what a person puts on an image.
+//! (drives the robot), the height typist (RT-Traj's key-point heights) and a model of how
+//! long each takes. They must not cheat: a drawing carries only what a person puts on an
+//! image, and a typed height is a person's guess from the image, with a person's error.
 
 pub mod drawer;
+pub mod heights;
 pub mod teleop;
 pub mod time;
 
-pub use drawer::{DrawerProfile, draw};
+pub use drawer::{DrawerProfile, draw, draw_with_keypoints};
+pub use heights::{HeightProfile, type_heights};
 pub use teleop::{OperatorProfile, PhysicalDemo, Recorded, settle_and_score, teleoperate};
 pub use time::TimeModel;
 

@@ -20,6 +20,13 @@ pub struct TimeModel {
     pub reset_s: f64,
     /// Taking up the joystick and starting, per physical attempt, s.
     pub teleop_overhead_s: f64,
+    /// Judging and typing one key-point height (RT-Traj), s.
+    #[serde(default = "default_height_s")]
+    pub height_s: f64,
+}
+
+fn default_height_s() -> f64 {
+    4.0
 }
 
 impl Default for TimeModel {
@@ -27,7 +34,15 @@ impl Default for TimeModel {
         // A lift demonstration: about 6 s of robot motion at the operator's pace plus 4 s
         // overhead plus a 10 s reset: 20 s; a drawing of it: about 10 s. Two drawings per
         // physical demonstration, as in the study.
-        Self { stroke_s: 8.0, rotation_keyframe_s: 3.0, gripper_event_s: 1.0, reset_s: 10.0, teleop_overhead_s: 4.0 }
+        // Typing a height means judging it from the image first: 4 s each.
+        Self {
+            stroke_s: 8.0,
+            rotation_keyframe_s: 3.0,
+            gripper_event_s: 1.0,
+            reset_s: 10.0,
+            teleop_overhead_s: 4.0,
+            height_s: default_height_s(),
+        }
     }
 }
 

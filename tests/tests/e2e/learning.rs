@@ -37,7 +37,7 @@ fn a_seeded_quick_reproduction_is_deterministic_and_writes_its_report() {
     let (ja, jb) = (read(&a), read(&b));
     assert_eq!(ja["experiment"], "short-horizon");
     let results = ja["results"].as_array().unwrap();
-    assert_eq!(results.len(), 4);
+    assert_eq!(results.len(), 5);
     for r in results {
         for key in ["task", "method", "success_mean", "success_sem", "n_rollouts", "teaching_time_s"] {
             assert!(r.get(key).is_some(), "{key} missing in {r}");
@@ -47,7 +47,7 @@ fn a_seeded_quick_reproduction_is_deterministic_and_writes_its_report() {
         assert!((0.0..=1.0).contains(&s));
     }
     let methods: Vec<&str> = results.iter().map(|r| r["method"].as_str().unwrap()).collect();
-    for m in ["L2D2", "L2D2-D", "Teleop", "Teleop-min"] {
+    for m in ["L2D2", "L2D2-D", "Teleop", "Teleop-min", "RT-Traj"] {
         assert!(methods.contains(&m), "{m} missing: {methods:?}");
     }
     assert_eq!(ja["results"], jb["results"], "the same seed gives the same numbers");
@@ -194,7 +194,7 @@ fn reproduce_refuses_bad_settings_before_any_work() {
         (vec!["--camera", "nowhere"], "--camera: no camera 'nowhere' in scene"),
         (
             vec!["--methods", "teleop,nope"],
-            "--methods: no method named 'nope' (methods: L2D2, Teleop, L2D2-D, Teleop-min, L2D2-S)",
+            "--methods: no method or baseline plugin named 'nope' (methods: L2D2, Teleop, L2D2-D, Teleop-min, L2D2-S, RT-Traj)",
         ),
         (vec!["--master-seeds", "0"], "--master-seeds must be within 1..=100, found 0"),
     ] {
@@ -325,4 +325,41 @@ fn shards_merge_into_exactly_the_unsharded_report() {
     let r = l2d2(&["reproduce", "--quick", "--shard", "3/3", "--out", out]);
     assert_eq!(r.code, 2);
     assert!(r.stderr.contains("--shard expects I/N with 0 <= I < N (e.g. 0/8), found '3/3'"), "{}", r.stderr);
+}
+
+#[test]
+fn the_long_horizon_experiment_compares_l2d2_with_teleop_on_set_table() {
+    let out = temp_dir("repro-long");
+    let r = l2d2(&[
+        "reproduce",
+        "--experiment",
+        "long-horizon",
+        "--quick",
+        "--train-seeds",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let j = r.json();
+    let c = &j["config"];
+    assert_eq!(
+        (c["drawings"].as_u64(), c["physical_few"].as_u64(), c["physical_all"].as_u64()),
+        (Some(100), Some(25), Some(125))
+    );
+    assert_eq!(c["tasks"], serde_json::json!(["set-table"]));
+    let rows = j["results"].as_array().unwrap();
+    let methods: Vec<&str> = rows.iter().map(|x| x["method"].as_str().unwrap()).collect();
+    assert_eq!(methods, ["L2D2", "Teleop"]);
+    let (l2d2, teleop) = (&rows[0], &rows[1]);
+    assert!(rows.iter().all(|x| x["n_rollouts"] == 10));
+    // Five stages: the bowl pushed (reach, push), then the can (reach, grasp-lift, place).
+    assert_eq!(teleop["segments"].as_array().unwrap().len(), 5, "{teleop}");
+    let s = teleop["success_mean"].as_f64().unwrap();
+    assert!(s >= 0.5, "Teleop on set-table from 125 demonstrations: {s}");
+    // 100 drawings and 25 physical take less time than 125 physical.
+    assert!(l2d2["teaching_time_s"].as_f64().unwrap() < 0.75 * teleop["teaching_time_s"].as_f64().unwrap());
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("Set-table as its long-horizon task") && md.contains("- set-table: L2D2"), "{md}");
 }

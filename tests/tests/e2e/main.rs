@@ -1,6 +1,7 @@
 //! End-to-end tests: the `l2d2` binary as a user runs it.
 
 mod bad_inputs;
+mod baselines;
 mod camera;
 mod kinematics;
 mod learning;

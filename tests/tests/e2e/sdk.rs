@@ -271,6 +271,37 @@ fn plugins_new_writes_a_crate_of_every_kind_that_builds_and_passes_its_check() {
         let r = l2d2(&["plugins", "check", plugins.join(format!("{name}.wasm")).to_str().unwrap(), "--strict"]);
         assert_eq!(r.code, 0, "{kind}: {}{}", r.stdout, r.stderr);
     }
+    // A lab's own baseline, written from the template outside the repository, runs in the
+    // experiment by its name, under the same protocol as the built-in methods.
+    let out = temp_dir("new-reproduce");
+    let r = l2d2(&[
+        "reproduce",
+        "--quick",
+        "--plugins",
+        plugins.to_str().unwrap(),
+        "--methods",
+        "my-map,teleop-min",
+        "--tasks",
+        "lift",
+        "--train-seeds",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let j = r.json();
+    let rows = j["results"].as_array().unwrap();
+    let mine = rows.iter().find(|x| x["method"] == "my-map").expect("the lab's baseline has a row");
+    assert_eq!(mine["n_rollouts"], 10);
+    assert_eq!(mine["baseline"]["training_demos"], 20);
+    assert!(mine["baseline"]["fit_loss"].as_f64().unwrap().is_finite());
+    // 60 drawings of about 10 s (stroke and gripper marks), no rollout: the template asks
+    // for none.
+    let t = mine["teaching_time_s"].as_f64().unwrap();
+    assert!((500.0..800.0).contains(&t), "{mine}");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("| lift | my-map | 20 |"), "{md}");
     // Refuses to write over an existing folder, and bad names.
     let r = l2d2(&["plugins", "new", "--kind", "task", "my-poke", dir.to_str().unwrap()]);
     assert_eq!(r.code, 1);
