@@ -529,7 +529,17 @@ struct Bars<'a> {
 }
 
 fn grouped_bars(path: &Path, tasks: &[String], methods: &[&str], bars: Bars<'_>) -> Result<(), PlotError> {
-    let colours = [RGBColor(230, 97, 1), RGBColor(94, 60, 153), RGBColor(253, 184, 99), RGBColor(178, 171, 210)];
+    // One colour a method, for up to eight methods (the paper's six and two more).
+    let colours = [
+        RGBColor(230, 97, 1),
+        RGBColor(94, 60, 153),
+        RGBColor(253, 184, 99),
+        RGBColor(178, 171, 210),
+        RGBColor(27, 158, 119),
+        RGBColor(102, 102, 102),
+        RGBColor(231, 41, 138),
+        RGBColor(102, 166, 30),
+    ];
     render_png(path, 900, 520, |root| {
         root.fill(&WHITE)?;
         let mut chart = ChartBuilder::on(&root)
@@ -604,7 +614,8 @@ pub fn charts(r: &Report, dir: &Path) -> Result<(), PlotError> {
                 format!("{}: success per method (mean +- SEM over rollouts)", r.experiment)
             },
             y_desc: "success",
-            y_max: 1.05,
+            // Room above full success for the legend.
+            y_max: 1.35,
             legend: SeriesLabelPosition::UpperRight,
             // With several master seeds the spread that counts is across them.
             values: values(&|x| match x.across_seeds.ci95 {
