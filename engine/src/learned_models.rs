@@ -1,14 +1,15 @@
-//! The engine's learning layer behind the plugin layer's [`ModelBackend`]: MLP ensembles and
-//! the sequence transformer from [`crate::learn`], trained with burn, answering the
+//! The engine's learning layer behind the plugin layer's [`ModelBackend`]: MLP ensembles, the
+//! sequence transformer and the convolutional image model from [`crate::learn`], trained with burn, answering the
 //! `learned-model` resource of plugins. The composition root puts [`EngineModels`] into every
 //! [`HostContext`](crate::plugin::HostContext) it builds.
 
 use crate::learn::{
-    Activation, Dataset, LossSpec, MlpConfig, MlpWeights, Scratch, Standardizer, TrainOptions, TransformerConfig,
-    TransformerModel, train,
+    Activation, ConvConfig, ConvHead, ConvModel, Dataset, LossSpec, MlpConfig, MlpWeights, Scratch, Standardizer,
+    TrainOptions, TransformerConfig, TransformerModel, train,
 };
 use crate::plugin::models::{
-    FitSettings, LearnedModel, MlpSpec, ModelActivation, ModelBackend, ModelCost, ModelRequest, TransformerSpec,
+    ConvHeadSpec, ConvSpec, FitSettings, LearnedModel, MlpSpec, ModelActivation, ModelBackend, ModelCost, ModelRequest,
+    TransformerSpec,
 };
 
 /// The engine's models for plugins.
@@ -40,6 +41,16 @@ impl ModelBackend for EngineModels {
                     row_shape: (c.row_len(), c.outputs),
                 }
             }
+            ModelRequest::Conv(spec) => {
+                let c = conv_config(spec);
+                c.validate()?;
+                ModelCost {
+                    parameters: c.parameters(),
+                    activations_per_row: c.activations_per_row(),
+                    work_per_row: c.work_per_row(),
+                    row_shape: (c.row_len(), c.outputs()),
+                }
+            }
         })
     }
 
@@ -55,6 +66,7 @@ impl ModelBackend for EngineModels {
                 })
             }
             ModelRequest::Transformer(t) => Box::new(Transformer(TransformerModel::new(transformer_config(t), seed)?)),
+            ModelRequest::Conv(c) => Box::new(Conv(ConvModel::new(conv_config(c), seed)?)),
         })
     }
 }
@@ -81,6 +93,23 @@ fn transformer_config(t: &TransformerSpec) -> TransformerConfig {
         heads: t.heads,
         layers: t.layers,
         max_length: t.max_length,
+    }
+}
+
+fn conv_config(c: &ConvSpec) -> ConvConfig {
+    ConvConfig {
+        views: c.views,
+        channels: c.channels,
+        height: c.height,
+        width: c.width,
+        filters: c.filters.clone(),
+        shared_encoder: c.shared_encoder,
+        head: match &c.head {
+            ConvHeadSpec::Vector { latent, hidden, outputs } => {
+                ConvHead::Vector { latent: *latent, hidden: hidden.clone(), outputs: *outputs }
+            }
+            ConvHeadSpec::Dense { classes } => ConvHead::Dense { classes: *classes },
+        },
     }
 }
 
@@ -136,6 +165,20 @@ impl LearnedModel for MlpModel {
 struct Transformer(TransformerModel);
 
 impl LearnedModel for Transformer {
+    fn fit(&mut self, inputs: &[f32], targets: &[f32], rows: usize, s: &FitSettings) -> Result<(usize, f64), String> {
+        let report = self.0.fit(inputs, targets, rows, &options(s))?;
+        Ok((report.steps, report.final_loss))
+    }
+
+    fn predict(&self, inputs: &[f32], rows: usize) -> Result<Vec<f32>, String> {
+        Ok(self.0.predict(inputs, rows)?)
+    }
+}
+
+#[derive(Debug)]
+struct Conv(ConvModel);
+
+impl LearnedModel for Conv {
     fn fit(&mut self, inputs: &[f32], targets: &[f32], rows: usize, s: &FitSettings) -> Result<(usize, f64), String> {
         let report = self.0.fit(inputs, targets, rows, &options(s))?;
         Ok((report.steps, report.final_loss))

@@ -161,6 +161,9 @@ struct CameraSpec {
     candidates: Vec<CandidateSpec>,
     #[serde(default)]
     sphere: Option<SphereSpec>,
+    /// A candidate that methods drawing in two views (S2S) use as the second one.
+    #[serde(default)]
+    second_view: Option<String>,
 }
 
 fn default_select() -> String {
@@ -225,6 +228,9 @@ pub struct Scene {
     pub candidates: Vec<(String, Camera)>,
     /// How to choose the drawing camera (see [`Scene::select`], [`Scene::set_select`]).
     select: CameraSelect,
+    /// The candidate named as the second view (`camera.second_view`), offered to plugins as
+    /// camera "second".
+    pub second_view: Option<String>,
     /// Samples of W for information loss.
     pub samples: usize,
     /// Seed for those samples.
@@ -525,6 +531,16 @@ impl Scene {
                 ));
             }
         };
+        if let Some(name) = &c.second_view
+            && !candidates.iter().any(|(n, _)| n == name)
+        {
+            let known: Vec<&str> = candidates.iter().map(|(n, _)| n.as_str()).collect();
+            return Err(ck.err(
+                "camera.second_view",
+                &format!("the name of a candidate ({})", known.join(", ")),
+                format!("\"{name}\""),
+            ));
+        }
         Ok(Scene {
             name: spec.name,
             path: path.to_path_buf(),
@@ -539,6 +555,7 @@ impl Scene {
             intrinsics,
             candidates,
             select,
+            second_view: c.second_view.clone(),
             samples: c.samples,
             seed: c.seed,
             drawing: std::sync::OnceLock::new(),

@@ -523,7 +523,7 @@ impl TeachingFolder {
             .collect::<Result<Vec<_>, _>>()?;
         let physical: Vec<PhysicalDemo> = self.physical()?.into_iter().map(|(_, p)| p).collect();
         let few = physical.len();
-        Ok(TeachingData { drawings, physical, few, sketches: Vec::new() })
+        Ok(TeachingData { drawings, physical, few, sketches: Vec::new(), sketch_people: Vec::new() })
     }
 
     /// `(name, path)` of the `.json` files in `sub`, sorted by name (none when the folder is

@@ -94,12 +94,15 @@ impl Workbench {
 }
 
 /// What plugins may ask of `scene`: its candidate cameras, its drawing camera as "main" (when
-/// it has one; the scene keeps its choice), its robot, and the engine's learned models. [`Workbench::new`] builds the one
+/// it has one; the scene keeps its choice), its `camera.second_view` as "second", its robot, and the engine's learned models. [`Workbench::new`] builds the one
 /// context of a command with it; a test or a tool that loads a plugin alone can too.
 pub fn host_context(scene: &Scene) -> HostContext {
     let mut cameras = Vec::with_capacity(scene.candidates.len() + 1);
     if let Ok((_, main)) = scene.drawing_camera() {
         cameras.push(("main".to_string(), main));
+    }
+    if let Some(second) = scene.second_view.as_ref().and_then(|n| scene.candidate(n)) {
+        cameras.push(("second".to_string(), second));
     }
     cameras.extend(scene.candidates.iter().cloned());
     HostContext {

@@ -1,7 +1,7 @@
 //! # l2d2-sdk: write l2d2 plugins as WebAssembly components
 //!
 //! l2d2 loads four kinds of plugin, each a WebAssembly component built for `wasm32-wasip2`
-//! against the WIT package `l2d2:plugin@0.2.0` (this crate's `wit/since_v0.2.0/`). You write
+//! against the WIT package `l2d2:plugin@0.3.0` (this crate's `wit/since_v0.3.0/`). You write
 //! plain Rust against the traits below; the generated bindings stay inside this crate.
 //!
 //! | kind | implement | export with |
@@ -24,7 +24,7 @@
 //! name = "my-task"       # must equal the name the plugin reports in info()
 //! kind = "task"          # task | dynamics | segmenter | baseline
 //! version = "0.1.0"      # the plugin's own version
-//! interface = "0.2.0"    # the l2d2:plugin version it was built against (this SDK's)
+//! interface = "0.3.0"    # the l2d2:plugin version it was built against (this SDK's)
 //! description = "What it does, in one line."
 //! capabilities = []      # e.g. ["clock"]; the user must grant each one
 //! ```
@@ -35,8 +35,9 @@
 //! ## Versions
 //!
 //! For 0.x the minor number is the major one: the engine loads components built against
-//! every `0.MINOR.*` it supports (today 0.1 and 0.2), whatever the patch. Plugins built
-//! against SDK 0.1 keep loading unchanged.
+//! every `0.MINOR.*` it supports (today 0.1, 0.2 and 0.3), whatever the patch. Plugins built
+//! against SDK 0.1 or 0.2 keep loading unchanged. 0.3 added convolutional learned models
+//! ([`host::LearnedModel::create_conv`]); nothing else changed.
 //!
 //! ## A task
 //!
@@ -152,8 +153,9 @@
 //!    (their guesses, with a person's error), their second drawing made on its own.
 //! 3. The engine rolls each trajectory out on the robot from that scene and records the
 //!    demonstration; the policy (the same for every method) learns from the recordings.
-//!    `rollout_required: true` adds the scene reset and robot time to the method's teaching
-//!    time, as a rollout on a real robot would.
+//!    Each sketch costs the teacher its drawings and a scene reset (it is drawn on a photo of
+//!    a scene set up by hand); `rollout_required: true` adds the robot time, as a rollout on a
+//!    real robot would.
 //!
 //! A complete one, mapping each drawn point to 3D with an engine-trained network:
 //!
@@ -204,7 +206,25 @@
 //! ```
 //!
 //! `l2d2 plugins new --kind baseline NAME` writes this crate; `plugins/baselines/rt-traj` in
-//! the l2d2 repository is a fuller one (heights, resampling, a sequence transformer).
+//! the l2d2 repository is a fuller one (heights, resampling, a sequence transformer), and
+//! `plugins/baselines/s2s` one that reads images: two views rasterised to 64 x 64 sketches and
+//! encoded by a convolutional model, made like this:
+//!
+//! ```no_run
+//! use l2d2_sdk::prelude::*;
+//! # fn f() -> Result<()> {
+//! let spec = host::ConvSpec {
+//!     views: 2, channels: 2, height: 64, width: 64,   // a row: 2 views x 2 x 64 x 64 numbers
+//!     filters: vec![8, 16, 32],                         // stride-2 3x3 convolutions: 32, 16, 8 px
+//!     shared_encoder: true,                             // one encoder for both views
+//!     head: host::ConvHead::Vector(host::VectorHead { latent: 128, hidden: vec![256], outputs: 60 }),
+//! };
+//! let model = host::LearnedModel::create_conv(&spec, 7)?;
+//! # let _ = model; Ok(()) }
+//! ```
+//!
+//! `ConvHead::Dense(classes)` instead gives class probabilities for every pixel of one view
+//! (targets: one-hot masks, `classes` x `height` x `width` a row), for a learned segmenter.
 //!
 //! Build with `cargo build --release --target wasm32-wasip2`, put `NAME.wasm` and its
 //! manifest as `NAME.toml` in a folder, and run `l2d2 --plugins FOLDER plugins check NAME`.
@@ -215,7 +235,7 @@
 #[allow(missing_docs, clippy::all)]
 pub mod task_bindings {
     wit_bindgen::generate!({
-        path: "wit/since_v0.2.0",
+        path: "wit/since_v0.3.0",
         world: "task",
         pub_export_macro: true,
         additional_derives: [PartialEq],
@@ -227,13 +247,13 @@ pub mod task_bindings {
 #[allow(missing_docs, clippy::all)]
 pub mod dynamics_bindings {
     wit_bindgen::generate!({
-        path: "wit/since_v0.2.0",
+        path: "wit/since_v0.3.0",
         world: "dynamics",
         pub_export_macro: true,
         default_bindings_module: "$crate::dynamics_bindings",
         with: {
-            "l2d2:plugin/types@0.2.0": crate::task_bindings::l2d2::plugin::types,
-            "l2d2:plugin/host@0.2.0": crate::task_bindings::l2d2::plugin::host,
+            "l2d2:plugin/types@0.3.0": crate::task_bindings::l2d2::plugin::types,
+            "l2d2:plugin/host@0.3.0": crate::task_bindings::l2d2::plugin::host,
         },
     });
 }
@@ -242,13 +262,13 @@ pub mod dynamics_bindings {
 #[allow(missing_docs, clippy::all)]
 pub mod segmenter_bindings {
     wit_bindgen::generate!({
-        path: "wit/since_v0.2.0",
+        path: "wit/since_v0.3.0",
         world: "segmenter",
         pub_export_macro: true,
         default_bindings_module: "$crate::segmenter_bindings",
         with: {
-            "l2d2:plugin/types@0.2.0": crate::task_bindings::l2d2::plugin::types,
-            "l2d2:plugin/host@0.2.0": crate::task_bindings::l2d2::plugin::host,
+            "l2d2:plugin/types@0.3.0": crate::task_bindings::l2d2::plugin::types,
+            "l2d2:plugin/host@0.3.0": crate::task_bindings::l2d2::plugin::host,
         },
     });
 }
@@ -257,13 +277,13 @@ pub mod segmenter_bindings {
 #[allow(missing_docs, clippy::all)]
 pub mod baseline_bindings {
     wit_bindgen::generate!({
-        path: "wit/since_v0.2.0",
+        path: "wit/since_v0.3.0",
         world: "baseline",
         pub_export_macro: true,
         default_bindings_module: "$crate::baseline_bindings",
         with: {
-            "l2d2:plugin/types@0.2.0": crate::task_bindings::l2d2::plugin::types,
-            "l2d2:plugin/host@0.2.0": crate::task_bindings::l2d2::plugin::host,
+            "l2d2:plugin/types@0.3.0": crate::task_bindings::l2d2::plugin::types,
+            "l2d2:plugin/host@0.3.0": crate::task_bindings::l2d2::plugin::host,
         },
     });
 }
@@ -323,6 +343,7 @@ pub mod host {
 pub mod prelude {
     pub use crate::geometry::*;
     pub use crate::host;
+    pub use crate::math::QuatMean;
     pub use crate::plan::*;
     pub use crate::rng::SplitMix;
     pub use crate::types::*;

@@ -87,6 +87,37 @@ impl Neg for Vec3 {
     }
 }
 
+/// The average of several rotations: their quaternions summed in one hemisphere (q and -q are
+/// the same rotation) and normalised. Good for rotations that are close to each other, such as
+/// one demonstration step's orientation across demonstrations.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct QuatMean {
+    sum: [f64; 4],
+    count: usize,
+}
+
+impl QuatMean {
+    /// Adds one rotation.
+    pub fn add(&mut self, q: Quat) {
+        let [x, y, z, w] = self.sum;
+        let sign = if self.count > 0 && x * q.x + y * q.y + z * q.z + w * q.w < 0.0 { -1.0 } else { 1.0 };
+        self.sum = [x + sign * q.x, y + sign * q.y, z + sign * q.z, w + sign * q.w];
+        self.count += 1;
+    }
+
+    /// How many rotations were added.
+    pub fn count(&self) -> usize {
+        self.count
+    }
+
+    /// The mean, or `None` when nothing (or rotations that cancel out) was added.
+    pub fn mean(&self) -> Option<Quat> {
+        let [x, y, z, w] = self.sum;
+        let n = (x * x + y * y + z * z + w * w).sqrt();
+        (self.count > 0 && n > 1e-12).then(|| Quat { x: x / n, y: y / n, z: z / n, w: w / n })
+    }
+}
+
 impl Quat {
     /// No rotation.
     pub const IDENTITY: Quat = Quat { x: 0.0, y: 0.0, z: 0.0, w: 1.0 };

@@ -19,8 +19,8 @@ pub struct NewArgs {
     #[arg(default_value = ".")]
     dir: PathBuf,
     /// Where the SDK comes from: a path to its folder (`sdk/` of an l2d2 checkout) or a version
-    /// requirement for the registry (e.g. 0.2). Default: this build's own SDK folder when it
-    /// exists on this machine, else version 0.2.
+    /// requirement for the registry (e.g. 0.3). Default: this build's own SDK folder when it
+    /// exists on this machine, else version 0.3.
     #[arg(long, value_name = "PATH|VERSION")]
     sdk: Option<String>,
     /// Print JSON: {"name", "kind", "dir", "files", "sdk"}.
@@ -91,13 +91,13 @@ struct NewOk {
 }
 
 /// The `l2d2-sdk = ...` dependency line for `--sdk` (a folder or a version), or this build's
-/// own SDK folder when it is on this machine, else the registry's 0.2.
+/// own SDK folder when it is on this machine, else the registry's 0.3.
 fn sdk_dependency(sdk: Option<&str>) -> Result<String, CliError> {
     let sdk = match sdk {
         Some(s) => s.to_string(),
         None => match Path::new(env!("CARGO_MANIFEST_DIR")).join("../sdk").canonicalize() {
             Ok(p) if p.join("Cargo.toml").is_file() => p.display().to_string(),
-            _ => "0.2".to_string(),
+            _ => "0.3".to_string(),
         },
     };
     if sdk.starts_with(|c: char| c.is_ascii_digit()) {

@@ -15,8 +15,11 @@ use crate::scene::Scene;
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum Experiment {
-    /// Section 5.1: Lift and Push; L2D2, L2D2-D, Teleop, Teleop-min and RT-Traj.
+    /// Section 5.1: Lift and Push; L2D2, L2D2-D, Teleop, Teleop-min, RT-Traj and S2S.
     ShortHorizon,
+    /// Section 5.2: Pick-and-Place and Scooping; 12 simulated first-time users, 5
+    /// demonstrations each with L2D2, Teleop, RT-Traj and S2S, pooled.
+    UserStudy,
     /// Section 5.3: Set-table; L2D2 (100 drawings + 25 physical) and Teleop (125 physical).
     LongHorizon,
 }
@@ -51,6 +54,7 @@ pub enum PerceptionArg {
 #[command(after_help = "Examples:\n  \
 l2d2 reproduce --experiment short-horizon --quick --out out/short-horizon\n  \
 l2d2 reproduce --experiment short-horizon --train-seeds 5 --out out/five-seeds\n  \
+l2d2 reproduce --experiment user-study --quick --out out/user-study\n  \
 l2d2 reproduce --master-seeds 5 --methods teleop --tasks lift,push,pick-place,scoop,set-table --out out/learner")]
 pub struct ReproduceArgs {
     /// Which experiment.
@@ -74,14 +78,20 @@ pub struct ReproduceArgs {
     #[arg(long, value_enum, default_value = "rendered")]
     images: ImagesArg,
     /// Who teaches (drawer, tele-operator and height typist; their parameters are in the
-    /// report's configuration).
-    #[arg(long, value_enum, default_value = "expert")]
-    teachers: TeachersArg,
+    /// report's configuration). Default: the experiment's (experts; novices in the user
+    /// study, where each participant is also a person of their own).
+    #[arg(long, value_enum)]
+    teachers: Option<TeachersArg>,
+    /// Participants of the user study (default 12; with more methods or other counts, the
+    /// Latin square still gives every method each position equally often when this is a
+    /// multiple of the number of methods).
+    #[arg(long, value_name = "N")]
+    users: Option<usize>,
     /// Only these tasks (comma-separated; default: the experiment's, lift and push).
     #[arg(long, value_name = "TASK,...", value_delimiter = ',')]
     tasks: Vec<String>,
-    /// Only these methods, by name (comma-separated, any case; default: L2D2, Teleop, L2D2-D,
-    /// Teleop-min and RT-Traj). L2D2-S adds stage-aware grounding (beyond the paper). Any
+    /// Only these methods, by name (comma-separated, any case; default: the experiment's, for
+    /// the short horizon L2D2, Teleop, L2D2-D, Teleop-min, RT-Traj and S2S). L2D2-S adds stage-aware grounding (beyond the paper). Any
     /// installed baseline plugin runs by its name (a lab's own, from `--plugins`).
     #[arg(long, value_name = "METHOD,...", value_delimiter = ',')]
     methods: Vec<String>,
@@ -154,6 +164,8 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     let mut cfg = match a.experiment {
         Experiment::ShortHorizon if a.quick => ExperimentConfig::quick(),
         Experiment::ShortHorizon => ExperimentConfig::short_horizon(),
+        Experiment::UserStudy if a.quick => ExperimentConfig::user_study().quickened(),
+        Experiment::UserStudy => ExperimentConfig::user_study(),
         Experiment::LongHorizon if a.quick => ExperimentConfig::long_horizon().quickened(),
         Experiment::LongHorizon => ExperimentConfig::long_horizon(),
     };
@@ -173,10 +185,28 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
         ImagesArg::Rendered => crate::eval::experiment::ImageSource::Rendered,
         ImagesArg::Synthetic => crate::eval::experiment::ImageSource::Synthetic,
     };
-    if let TeachersArg::Novice = a.teachers {
-        cfg.drawer = crate::teacher::DrawerProfile::novice();
-        cfg.operator = crate::teacher::OperatorProfile::novice();
-        cfg.heights = crate::teacher::HeightProfile::novice();
+    match a.teachers {
+        Some(TeachersArg::Novice) => {
+            cfg.drawer = crate::teacher::DrawerProfile::novice();
+            cfg.operator = crate::teacher::OperatorProfile::novice();
+            cfg.heights = crate::teacher::HeightProfile::novice();
+        }
+        Some(TeachersArg::Expert) => {
+            cfg.drawer = crate::teacher::DrawerProfile::expert();
+            cfg.operator = crate::teacher::OperatorProfile::expert();
+            cfg.heights = crate::teacher::HeightProfile::expert();
+        }
+        None => {}
+    }
+    if let Some(n) = a.users {
+        let Some(study) = cfg.study.as_mut() else {
+            return Err(CliError::usage("--users: only --experiment user-study has participants"));
+        };
+        study.users = n;
+        study.validate().map_err(|e| CliError::usage(format!("--users: {e}")))?;
+        cfg.drawings = n * study.l2d2_drawings;
+        cfg.physical_few = n * (study.demos_per_method - study.l2d2_drawings);
+        cfg.physical_all = n * study.demos_per_method;
     }
     if !a.tasks.is_empty() {
         cfg.tasks = a.tasks.clone();

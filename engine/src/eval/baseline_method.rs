@@ -49,6 +49,10 @@ pub struct BaselineReport {
     /// Mean absolute error of the typed heights against the heights the teacher meant, mm
     /// (none when the method asks for no heights).
     pub height_error_mm: Option<f64>,
+    /// Teaching time of each sketch, s, in `TeachingData::sketches` order (for a user study's
+    /// per-participant times; not reported).
+    #[serde(skip)]
+    pub sketch_times_s: Vec<f64>,
 }
 
 /// Fits baseline plugin `name` on `task`, reconstructs the teacher's sketches in `data`
@@ -88,9 +92,16 @@ pub fn train_baseline(
     let mut second_rng = Rng::derive(cfg.seed ^ train_seed, &format!("teach-baseline-second-{name}-{task}"));
     let bias = cfg.heights.person_bias(&mut rng);
     let asks = |i: TeacherInput| info.inputs.contains(&i);
-    let (mut recorded, mut teaching_time, mut height_error, mut heights_typed) = (Vec::new(), 0.0, 0.0, 0usize);
+    let (mut recorded, mut height_error, mut heights_typed) = (Vec::new(), 0.0, 0usize);
+    let mut sketch_times_s = Vec::with_capacity(data.sketches.len());
     for (i, sd) in data.sketches.iter().enumerate() {
         let scene = scene_seed(train_seed, 1, i);
+        // A user study's participant, or the experiment's one teacher.
+        let (drawer, heights_profile, bias) = match data.sketch_people.get(i) {
+            Some(p) => (&p.drawer, &p.heights, p.height_bias),
+            None => (&cfg.drawer, &cfg.heights, bias),
+        };
+        let mut teaching_time = 0.0;
         let mut drawing = sd.drawing.clone();
         if !asks(TeacherInput::Rotations) {
             drawing.rotations.clear();
@@ -100,7 +111,7 @@ pub fn train_baseline(
         }
         teaching_time += ctx.time.drawing_s(&drawing);
         let heights = if asks(TeacherInput::KeypointHeights) {
-            let typed = type_heights(&cfg.heights, &sd.intent.keypoints, bias, &mut rng);
+            let typed = type_heights(heights_profile, &sd.intent.keypoints, bias, &mut rng);
             for (t, k) in typed.iter().zip(&sd.intent.keypoints) {
                 height_error += (t.1 - k.1).abs();
             }
@@ -112,7 +123,7 @@ pub fn train_baseline(
         };
         let second_drawing = match &second {
             Some((cam_name, cam)) => {
-                let d = draw_second_view(&mut env, &sd.scene, cam_name, cam, cfg, task, scene, &mut second_rng)?;
+                let d = draw_second_view(&mut env, &sd.scene, cam_name, cam, drawer, task, scene, &mut second_rng)?;
                 teaching_time += ctx.time.drawing_s(&d);
                 Some(d)
             }
@@ -123,9 +134,15 @@ pub fn train_baseline(
         let demo = execute(&mut env, sd.scene.clone(), &trajectory)?;
         if info.rollout_required {
             teaching_time += ctx.time.physical_s(1, demo.robot_time_s) - ctx.time.teleop_overhead_s;
+        } else {
+            // The sketch is drawn on a photo of the scene, which someone set up by hand (only
+            // L2D2's synthetic images spare the reset).
+            teaching_time += ctx.time.reset_s;
         }
+        sketch_times_s.push(teaching_time);
         recorded.push(demo);
     }
+    let teaching_time: f64 = sketch_times_s.iter().sum();
     let taught_s = started.elapsed().as_secs_f64();
     let demo_success = recorded.iter().map(|d| d.success).sum::<f64>() / recorded.len().max(1) as f64;
     // 4. The same policy as every method.
@@ -157,6 +174,7 @@ pub fn train_baseline(
         fit_loss,
         demo_success,
         height_error_mm: (heights_typed > 0).then(|| height_error / heights_typed as f64 * 1e3),
+        sketch_times_s,
     };
     Ok((trained, report))
 }
@@ -327,7 +345,7 @@ fn draw_second_view(
     objects: &[ObjectState],
     cam_name: &str,
     cam: &Camera,
-    cfg: &ExperimentConfig,
+    drawer: &crate::teacher::DrawerProfile,
     task: &str,
     scene: u64,
     rng: &mut Rng,
@@ -341,7 +359,7 @@ fn draw_second_view(
         height: cam.intrinsics.height,
     };
     let start = GripperAction::holding(obs.robot.gripper_closed);
-    draw(&cfg.drawer, cam, image, &obs.robot.tcp, start, &plan, rng).map_err(|e| {
+    draw(drawer, cam, image, &obs.robot.tcp, start, &plan, rng).map_err(|e| {
         EngineError::Teaching(format!("the simulated drawer failed on {task} seed {scene}, camera {cam_name}: {e}"))
     })
 }

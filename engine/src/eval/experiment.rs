@@ -85,6 +85,10 @@ pub struct ExperimentConfig {
     /// The images the drawer draws on.
     #[serde(default)]
     pub images: ImageSource,
+    /// A user study's participants (`--experiment user-study`): each method learns from
+    /// every participant's demonstrations, pooled, instead of one teacher's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub study: Option<super::user_study::StudyConfig>,
     /// Save every trained policy and mapping here (burn records with their configs).
     #[serde(skip)]
     pub checkpoints: Option<std::path::PathBuf>,
@@ -92,7 +96,8 @@ pub struct ExperimentConfig {
 
 impl ExperimentConfig {
     /// The paper's protocol: 50 drawings + 10 physical (L2D2), 60 physical (Teleop), 60
-    /// sketches (RT-Traj), 10 held-out configurations, 3 training seeds.
+    /// sketches (RT-Traj), 60 demonstrations drawn in two views (S2S, 120 drawings), 10
+    /// held-out configurations, 3 training seeds.
     pub fn short_horizon() -> Self {
         Self {
             experiment: "short-horizon".into(),
@@ -100,7 +105,7 @@ impl ExperimentConfig {
             methods: Method::PAPER
                 .iter()
                 .map(|&m| MethodId::from(m))
-                .chain([MethodId::Baseline("rt-traj".into())])
+                .chain(crate::method::PAPER_BASELINES.iter().map(|(name, _)| MethodId::Baseline((*name).into())))
                 .collect(),
             drawings: 50,
             physical_few: 10,
@@ -124,6 +129,7 @@ impl ExperimentConfig {
             segmenter: "color".into(),
             perception_check: true,
             images: ImageSource::Rendered,
+            study: None,
             checkpoints: None,
         }
         .labelled()
@@ -140,6 +146,34 @@ impl ExperimentConfig {
             drawings: 100,
             physical_few: 25,
             physical_all: 125,
+            ..Self::short_horizon()
+        }
+        .labelled()
+    }
+
+    /// The user study (Section 5.2): Pick-and-Place and Scooping, 12 simulated first-time
+    /// users (novice drawer, tele-operator and height typist, each person at their own
+    /// distance from the expert, with a practice effect), 5 demonstrations each per method
+    /// (Teleop 5 physical, RT-Traj 5 sketches, S2S 5 sketches in two views, L2D2 4 drawings + 1
+    /// physical) in a Latin-square order, pooled across users; 10 held-out configurations, 3
+    /// training seeds.
+    pub fn user_study() -> Self {
+        let study = super::user_study::StudyConfig::default();
+        Self {
+            experiment: "user-study".into(),
+            tasks: vec!["pick-place".into(), "scoop".into()],
+            methods: [Method::L2d2, Method::Teleop]
+                .into_iter()
+                .map(MethodId::from)
+                .chain(crate::method::PAPER_BASELINES.iter().map(|(name, _)| MethodId::Baseline((*name).into())))
+                .collect(),
+            drawings: study.users * study.l2d2_drawings,
+            physical_few: study.users * (study.demos_per_method - study.l2d2_drawings),
+            physical_all: study.users * study.demos_per_method,
+            drawer: DrawerProfile::novice(),
+            operator: OperatorProfile::novice(),
+            heights: HeightProfile::novice(),
+            study: Some(study),
             ..Self::short_horizon()
         }
         .labelled()
@@ -227,6 +261,8 @@ pub struct MethodResult {
     pub diagnostics: Vec<ReconstructionDiagnostics>,
     /// Per training seed, for a baseline plugin: its fit and recorded demonstrations.
     pub baselines: Vec<BaselineReport>,
+    /// In a user study, per (master seed, training seed): each participant's teaching time.
+    pub user_times_s: Vec<(u64, u64, Vec<f64>)>,
 }
 
 /// f_phi's quality for one camera.
@@ -348,7 +384,7 @@ pub fn teach_into(
     }
     let sketches = drawings[..sketch_draws].to_vec();
     drawings.truncate(l2d2_draws);
-    Ok(TeachingData { drawings, physical, few: cfg.physical_few, sketches })
+    Ok(TeachingData { drawings, physical, few: cfg.physical_few, sketches, sketch_people: Vec::new() })
 }
 
 /// Writes a drawing with its image and the image's metadata into `folder` (named by the
@@ -545,6 +581,9 @@ pub struct JobMethod {
     /// For a baseline plugin: its fit and the demonstrations it recorded.
     #[serde(default)]
     pub baseline: Option<BaselineReport>,
+    /// In a user study: each participant's teaching time with this method, s.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub user_times_s: Vec<f64>,
 }
 
 /// What one (master seed, task, training seed) job produced.
@@ -619,7 +658,13 @@ fn run_job(
     let seed = cfg.job_seed(train_seed);
     let mapping =
         train_mapping(scene, camera, &cfg.mapping, seed).map_err(|e| EngineError::learning("the mapping", e))?;
-    let data = teach(bench, task, cfg, train_seed)?;
+    // A user study pools its participants' demonstrations per method; otherwise one teacher
+    // gives every method its data.
+    let study = match &cfg.study {
+        Some(s) => Some((s, super::user_study::teach(bench, task, cfg, s, train_seed)?)),
+        None => None,
+    };
+    let shared_data = if study.is_none() { teach(bench, task, cfg, train_seed)? } else { TeachingData::default() };
     tick();
     let mut env = bench.env(task)?;
     let parts = TaskParts::of(&mut env, eval_seed(cfg.seed, 0))?;
@@ -628,11 +673,12 @@ fn run_job(
     let mut segmenter = bench.segmenter(&cfg.segmenter)?;
     let renderer = Renderer::new(scene, *camera);
     let mut out = Vec::new();
-    for method in &cfg.methods {
+    for (k, method) in cfg.methods.iter().enumerate() {
+        let data = study.as_ref().map_or(&shared_data, |(_, s)| &s.methods[k].1);
         let (trained, baseline) = match method {
-            MethodId::Builtin(m) => (ctx.train(*m, &data)?, None),
+            MethodId::Builtin(m) => (ctx.train(*m, data)?, None),
             MethodId::Baseline(name) => {
-                let (t, r) = super::baseline_method::train_baseline(bench, &ctx, cfg, &data, task, name, train_seed)?;
+                let (t, r) = super::baseline_method::train_baseline(bench, &ctx, cfg, data, task, name, train_seed)?;
                 (t, Some(r))
             }
         };
@@ -683,10 +729,24 @@ fn run_job(
         } else {
             None
         };
+        let user_times_s = match &study {
+            Some((config, s)) => {
+                let (m, d, owners) = &s.methods[k];
+                let sketch_times = baseline.as_ref().map_or(&[][..], |b| b.sketch_times_s.as_slice());
+                super::user_study::user_times(config, &s.participants, m, d, owners, sketch_times, ctx.time)
+            }
+            None => Vec::new(),
+        };
         out.push(JobMethod {
             method: method.clone(),
             rollouts,
-            teaching_time_s: trained.teaching_time_s,
+            // A user study's teaching time is per participant.
+            teaching_time_s: if user_times_s.is_empty() {
+                trained.teaching_time_s
+            } else {
+                super::stats::mean(&user_times_s)
+            },
+            user_times_s,
             demonstrations: trained.demonstrations,
             diagnostics: trained.diagnostics,
             other_perception,
@@ -842,7 +902,7 @@ pub fn assemble(
     let mut by_seed: Vec<Vec<(u64, Vec<f64>, f64)>> = Vec::new();
     let mut perception_check = None;
     for job in done {
-        let JobOutcome { master, task, methods, .. } = job;
+        let JobOutcome { master, task, methods, train_seed, .. } = job;
         for j in methods {
             let mean_success = super::stats::mean(&j.rollouts.iter().map(|o| o.success).collect::<Vec<_>>());
             if let Some(other) = j.other_perception {
@@ -864,6 +924,7 @@ pub fn assemble(
                         demonstrations: j.demonstrations,
                         diagnostics: Vec::new(),
                         baselines: Vec::new(),
+                        user_times_s: Vec::new(),
                     });
                     by_seed.push(Vec::new());
                     per.len() - 1
@@ -875,6 +936,9 @@ pub fn assemble(
             m.teaching_time_s.push(j.teaching_time_s);
             m.diagnostics.extend(j.diagnostics);
             m.baselines.extend(j.baseline);
+            if !j.user_times_s.is_empty() {
+                m.user_times_s.push((master, train_seed, j.user_times_s));
+            }
         }
     }
     for (m, jobs) in per.iter_mut().zip(&by_seed) {

@@ -7,6 +7,7 @@ pub mod report;
 pub mod rollout;
 pub mod stats;
 pub mod synthetic_scenes;
+pub mod user_study;
 
 pub use experiment::{ExperimentConfig, ExperimentOutcome, run};
 pub use rollout::{RolloutConfig, RolloutOutcome, rollout};

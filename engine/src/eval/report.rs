@@ -8,7 +8,9 @@ use plotters::prelude::*;
 use serde::Serialize;
 
 use super::experiment::{ExperimentOutcome, SeedResult};
-use super::stats::{Anova, Pairwise, RmAnova, mean, mean_ci, one_way_anova, pairwise_holm, rm_anova, sem, welch_p};
+use super::stats::{
+    Anova, Pairwise, RmAnova, holm, mean, mean_ci, one_way_anova, paired_t, pairwise_holm, rm_anova, sem, welch_p,
+};
 use crate::method::{Method, ReconstructionDiagnostics};
 use crate::plot::{PlotError, render_png};
 
@@ -90,6 +92,125 @@ pub struct Report {
     pub perception_check: Option<(String, String, f64, f64)>,
     /// The configuration.
     pub config: super::experiment::ExperimentConfig,
+    /// The user study's tests, when the run was one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub study: Option<StudyReport>,
+}
+
+/// The user study's tests (Section 5.2), as the paper ran them.
+#[derive(Debug, Clone, Serialize)]
+pub struct StudyReport {
+    /// Participants.
+    pub users: usize,
+    /// Per task: success across methods over every rollout.
+    pub success: Vec<StudySuccess>,
+    /// Per replicate of the whole study (master seed, training seed): each participant's
+    /// teaching time summed over the tasks, across methods.
+    pub time: Vec<StudyTime>,
+}
+
+/// Success in the user study on one task.
+#[derive(Debug, Clone, Serialize)]
+pub struct StudySuccess {
+    /// Task.
+    pub task: String,
+    /// One-way ANOVA of success across methods, each rollout one sample (the paper's F(5, 54)
+    /// over 10 rollouts a method; here every training and master seed's rollouts).
+    pub anova: Option<Anova>,
+    /// Post-hoc Welch t-tests for every pair, Holm-corrected.
+    pub pairwise: Vec<Pairwise>,
+}
+
+/// Teaching time in one replicate of the user study.
+#[derive(Debug, Clone, Serialize)]
+pub struct StudyTime {
+    /// Master seed.
+    pub master: u64,
+    /// Training seed.
+    pub train_seed: u64,
+    /// Methods, in the configuration's order.
+    pub methods: Vec<String>,
+    /// Mean time per participant over the tasks, s, per method.
+    pub mean_s: Vec<f64>,
+    /// Its SEM over participants.
+    pub sem_s: Vec<f64>,
+    /// Repeated-measures ANOVA (participants the subjects) with Greenhouse-Geisser.
+    pub rm_anova: Option<RmAnova>,
+    /// L2D2 against each other method: (method, mean difference L2D2 - method, paired t-test
+    /// p, Holm-corrected p).
+    pub vs_l2d2: Vec<(String, f64, f64, f64)>,
+}
+
+/// The user-study section of the report, from each result's per-participant times.
+fn study_report(o: &ExperimentOutcome) -> Option<StudyReport> {
+    let study = o.config.study.as_ref()?;
+    let success = o
+        .config
+        .tasks
+        .iter()
+        .map(|task| {
+            let rows: Vec<(&str, Vec<f64>)> = o
+                .results
+                .iter()
+                .filter(|m| &m.task == task)
+                .map(|m| (m.method.label(), m.rollouts.iter().map(|x| x.success).collect()))
+                .collect();
+            let groups: Vec<&[f64]> = rows.iter().map(|(_, v)| v.as_slice()).collect();
+            let named: Vec<(&str, &[f64])> = rows.iter().map(|(n, v)| (*n, v.as_slice())).collect();
+            StudySuccess { task: task.clone(), anova: one_way_anova(&groups), pairwise: pairwise_holm(&named) }
+        })
+        .collect();
+    let methods: Vec<&crate::method::MethodId> = o.config.methods.iter().collect();
+    // Replicates: every (master, training seed) the first method has times for.
+    let mut replicates: Vec<(u64, u64)> =
+        o.results.iter().flat_map(|m| m.user_times_s.iter().map(|(a, b, _)| (*a, *b))).collect();
+    replicates.sort_unstable();
+    replicates.dedup();
+    let time = replicates
+        .into_iter()
+        .map(|(master, train_seed)| {
+            // per_method[j][u]: participant u's time with method j, summed over the tasks.
+            let per_method: Vec<Vec<f64>> = methods
+                .iter()
+                .map(|m| {
+                    let mut total = vec![0.0; study.users];
+                    for r in o.results.iter().filter(|r| &&r.method == m) {
+                        for (_, _, t) in r.user_times_s.iter().filter(|(a, b, _)| (*a, *b) == (master, train_seed)) {
+                            for (x, y) in total.iter_mut().zip(t) {
+                                *x += y;
+                            }
+                        }
+                    }
+                    total
+                })
+                .collect();
+            let data: Vec<Vec<f64>> = (0..study.users).map(|u| per_method.iter().map(|t| t[u]).collect()).collect();
+            let names: Vec<String> = methods.iter().map(|m| m.label().to_string()).collect();
+            let base = names.iter().position(|n| n == "L2D2");
+            let mut vs: Vec<(String, f64, f64, f64)> = Vec::new();
+            if let Some(b) = base {
+                for (j, n) in names.iter().enumerate().filter(|(j, _)| *j != b) {
+                    if let Some(t) = paired_t(&per_method[b], &per_method[j]) {
+                        vs.push((n.clone(), mean(&per_method[b]) - mean(&per_method[j]), t.p, f64::NAN));
+                    }
+                }
+                let adjusted = holm(&vs.iter().map(|v| v.2).collect::<Vec<_>>());
+                for (v, p) in vs.iter_mut().zip(adjusted) {
+                    v.3 = p;
+                }
+            }
+            StudyTime {
+                master,
+                train_seed,
+                mean_s: per_method.iter().map(|t| mean(t)).collect(),
+                sem_s: per_method.iter().map(|t| sem(t)).collect(),
+                methods: names,
+                rm_anova: rm_anova(&data),
+                vs_l2d2: vs,
+            }
+        })
+        .collect();
+    Some(StudyReport { users: study.users, success, time })
 }
 
 /// Builds the report rows.
@@ -170,6 +291,7 @@ pub fn report(o: &ExperimentOutcome) -> Report {
         mapping: o.mapping.clone(),
         perception_check: o.perception_check.clone(),
         config: o.config.clone(),
+        study: study_report(o),
     }
 }
 
@@ -304,6 +426,7 @@ fn average_baseline(
         fit_loss: mean(&v.iter().map(|b| b.fit_loss).collect::<Vec<_>>()),
         demo_success: mean(&v.iter().map(|b| b.demo_success).collect::<Vec<_>>()),
         height_error_mm: (!heights.is_empty()).then(|| mean(&heights)),
+        sketch_times_s: Vec::new(),
     })
 }
 
@@ -398,6 +521,105 @@ fn comparison_markdown(r: &Report, s: &mut String) {
     }
 }
 
+/// The user study's section: the design, the paper's tests and whether its hypotheses hold.
+fn study_markdown(r: &Report, s: &mut String) {
+    let (Some(st), Some(cfg)) = (&r.study, &r.config.study) else { return };
+    let _ = writeln!(s, "## User study (Section 5.2)\n");
+    let _ = writeln!(
+        s,
+        "{} simulated first-time users, each at a distance of their own from the expert profiles (log-normal around the \
+         novice profile, sd {:.2}), each giving {} demonstrations per method (L2D2: {} drawings + {} physical; Teleop: \
+         physical; the sketch baselines: one sketch per demonstration, S2S in two views) in the order of a row of a \
+         balanced Latin square; each method already used takes {:.0}% of a participant's remaining extra error away and \
+         saves {:.0}% of their time (practice). Every method learns from all participants' demonstrations, pooled. Teaching \
+         time is per participant, summed over the tasks.\n",
+        st.users,
+        cfg.person_sd,
+        cfg.demos_per_method,
+        cfg.l2d2_drawings,
+        cfg.demos_per_method - cfg.l2d2_drawings,
+        cfg.skill_gain * 100.0,
+        cfg.time_gain * 100.0,
+    );
+    for t in &st.success {
+        match &t.anova {
+            Some(a) => {
+                let _ = writeln!(
+                    s,
+                    "- **{}** success, one-way ANOVA over rollouts: F({:.0}, {:.0}) = {:.2}, p {}.",
+                    t.task,
+                    a.df_between,
+                    a.df_within,
+                    a.f,
+                    p_text(a.p)
+                );
+            }
+            None => {
+                let _ = writeln!(s, "- **{}** success: ANOVA not defined.", t.task);
+            }
+        }
+        for p in t.pairwise.iter().filter(|p| p.a == "L2D2" || p.b == "L2D2") {
+            let _ = writeln!(
+                s,
+                "  - {} vs {}: difference {:+.2}, p {} (Holm {}).",
+                p.a,
+                p.b,
+                p.mean_diff,
+                p_text(p.p),
+                p_text(p.p_holm)
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\n| replicate (master, training seed) | {} | RM-ANOVA (GG) |",
+        st.time.first().map_or(String::new(), |t| t.methods.join(" | "))
+    );
+    let _ = writeln!(s, "|---|{}---|", "---|".repeat(st.time.first().map_or(0, |t| t.methods.len())));
+    for t in &st.time {
+        let cells: Vec<String> = t.mean_s.iter().zip(&t.sem_s).map(|(m, e)| format!("{m:.0} +- {e:.0} s")).collect();
+        let anova = t.rm_anova.as_ref().map_or("-".to_string(), |a| {
+            format!("F({:.2}, {:.2}) = {:.1}, p {}", a.df1_gg, a.df2_gg, a.f, p_text(a.p_gg))
+        });
+        let _ = writeln!(s, "| {}, {} | {} | {anova} |", t.master, t.train_seed, cells.join(" | "));
+    }
+    // The paper's hypotheses, judged on this run.
+    let mut h1 = Vec::new();
+    for t in &st.success {
+        for p in t.pairwise.iter().filter(|p| p.a == "L2D2" || p.b == "L2D2") {
+            let (other, diff) = if p.a == "L2D2" { (&p.b, p.mean_diff) } else { (&p.a, -p.mean_diff) };
+            let holds = if other == "Teleop" { p.p_holm >= 0.05 } else { p.p_holm < 0.05 && diff > 0.0 };
+            h1.push(format!(
+                "{}: L2D2 vs {other} {} ({})",
+                t.task,
+                if diff >= 0.0 { format!("+{diff:.2}") } else { format!("{diff:.2}") },
+                if holds { "holds" } else { "does not hold" }
+            ));
+        }
+    }
+    let h2_all = !st.time.is_empty()
+        && st
+            .time
+            .iter()
+            .all(|t| !t.vs_l2d2.is_empty() && t.vs_l2d2.iter().all(|(_, d, _, ph)| *d < 0.0 && *ph < 0.05));
+    let _ = writeln!(
+        s,
+        "\n- **H1** (L2D2 as good as Teleop, better than the sketch baselines; paper: holds on both tasks): {}.",
+        if h1.is_empty() { "no L2D2 comparison in this run".to_string() } else { h1.join("; ") }
+    );
+    let _ = writeln!(
+        s,
+        "- **H2** (less teaching time with L2D2 than with every baseline; paper: F(1.42, 15.63) = 119.99, p < 0.05, L2D2 \
+         below all): {} in {} of {} replicates (paired t-tests, Holm-corrected).\n",
+        if h2_all { "holds" } else { "does not hold" },
+        st.time
+            .iter()
+            .filter(|t| !t.vs_l2d2.is_empty() && t.vs_l2d2.iter().all(|(_, d, _, ph)| *d < 0.0 && *ph < 0.05))
+            .count(),
+        st.time.len()
+    );
+}
+
 /// `report.md`.
 pub fn markdown(r: &Report) -> String {
     let mut s = String::new();
@@ -405,10 +627,19 @@ pub fn markdown(r: &Report) -> String {
     let _ = writeln!(s, "# L2D2 reproduction: {} experiment\n", r.experiment);
     let _ = writeln!(
         s,
-        "Simulated UR10 workcell; drawings by a simulated expert drawer on the `{}` camera; physical demonstrations by a \
+        "Simulated UR10 workcell; drawings by a simulated {} drawer on the `{}` camera; physical demonstrations by a \
          simulated tele-operator. {} drawings + {} physical demonstrations for L2D2, {} physical for Teleop; each policy \
          evaluated on the same {} held-out configurations per task, over {} training seeds, for each of {} master seeds \
          (from {}). Perception: {}. Drawings on {} images.\n",
+        if c.study.is_some() {
+            "first-time (user-study)"
+        } else if c.drawer == crate::teacher::DrawerProfile::expert() {
+            "expert"
+        } else if c.drawer == crate::teacher::DrawerProfile::novice() {
+            "novice"
+        } else {
+            "custom"
+        },
         r.camera,
         c.drawings,
         c.physical_few,
@@ -449,6 +680,7 @@ pub fn markdown(r: &Report) -> String {
     }
     let _ = writeln!(s, "\n![success](success.png)\n\n![teaching time](teaching_time.png)\n");
     tests_markdown(r, &mut s);
+    study_markdown(r, &mut s);
     comparison_markdown(r, &mut s);
     let _ = writeln!(s, "\n## Why: what survives of the drawings\n");
     let _ = writeln!(

@@ -88,6 +88,25 @@ pub fn student_t_independent(a: &[f64], b: &[f64]) -> Option<TTest> {
     Some(TTest { t, df, p: t_two_sided(t, df)? })
 }
 
+/// Paired t-test of `a[i] - b[i]` (the same subjects under two conditions), df = n - 1. `None`
+/// unless both have the same length of at least two and every value is finite. With no
+/// variance in the differences, p is 1 if they are all zero and 0 otherwise.
+pub fn paired_t(a: &[f64], b: &[f64]) -> Option<TTest> {
+    if a.len() != b.len() || a.len() < 2 || !all_finite(a) || !all_finite(b) {
+        return None;
+    }
+    let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+    let n = d.len() as f64;
+    let m = mean(&d);
+    let ss = ss_about(&d, m);
+    let df = n - 1.0;
+    if negligible(ss, raw_ss(a) + raw_ss(b)) {
+        return Some(no_variance(m, df, a, b));
+    }
+    let t = m / (ss / df / n).sqrt();
+    Some(TTest { t, df, p: t_two_sided(t, df)? })
+}
+
 /// Result of a one-way (between-subjects) ANOVA.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Anova {
@@ -388,6 +407,20 @@ mod tests {
         assert!(mean(&[]).is_nan());
         assert_eq!(std_dev(&[1.0]), 0.0);
         assert_eq!(sem(&[]), 0.0);
+    }
+
+    #[test]
+    fn paired_t_is_a_one_sample_test_of_the_differences() {
+        // Differences 1, 2, 3: t = 2 sqrt(3), df 2, and for df 2 the two-sided p is
+        // 1 - t / sqrt(2 + t^2) in closed form.
+        let (a, b) = ([2.0, 4.0, 6.0], [1.0, 2.0, 3.0]);
+        let r = paired_t(&a, &b).unwrap();
+        let t = 2.0 * 3f64.sqrt();
+        close(r.t, t, 1e-12);
+        assert_eq!(r.df, 2.0);
+        close(r.p, 1.0 - t / (2.0 + t * t).sqrt(), 1e-9);
+        assert_eq!(paired_t(&a, &a).unwrap().p, 1.0);
+        assert!(paired_t(&a, &b[..2]).is_none());
     }
 
     #[test]

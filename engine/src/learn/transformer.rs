@@ -7,7 +7,9 @@
 //! zero is padding (the first token of a row always counts, so every row has one).
 
 use super::error::LearnError;
-use burn::module::{Module, ModuleMapper, Param};
+use burn::module::{Module, Param};
+
+use super::init::SeededInit;
 use burn::nn::transformer::{TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput};
 use burn::nn::{Linear, LinearConfig};
 use burn::optim::{AdamConfig, GradientsParams};
@@ -106,7 +108,7 @@ impl SequenceTransformer {
                 .init(device),
             head: LinearConfig::new(d, cfg.outputs).init(device),
         };
-        model.map(&mut SeededInit { rng: Rng::derive(seed, "transformer-init"), path: Vec::new() })
+        model.map(&mut SeededInit::new(seed, "transformer-init"))
     }
 
     /// `tokens`: `[B, L, inputs]`, `pad`: `[B, L]` (true = padding) to `[B, outputs]`.
@@ -118,41 +120,6 @@ impl SequenceTransformer {
         let keep = pad.bool_not().float().reshape([b, l, 1]);
         let pooled = (h * keep.clone()).sum_dim(1) / keep.sum_dim(1);
         self.head.forward(pooled.reshape([b, d]))
-    }
-}
-
-/// Re-initialises every parameter from a seeded generator: linear weights uniform in
-/// +-1/sqrt(fan-in) (PyTorch's default), biases and layer-norm shifts zero, layer-norm scales
-/// one, positions uniform in +-0.02.
-struct SeededInit {
-    rng: Rng,
-    path: Vec<String>,
-}
-
-impl ModuleMapper for SeededInit {
-    fn enter_module(&mut self, name: &str, _container_type: &str) {
-        self.path.push(name.to_string());
-    }
-
-    fn exit_module(&mut self, _name: &str, _container_type: &str) {
-        self.path.pop();
-    }
-
-    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
-        let shape = param.lazy_shape();
-        let device = param.lazy_device();
-        let n = shape.num_elements();
-        let dims = shape.dims::<D>();
-        let values: Vec<f32> = match self.path.last().map(String::as_str) {
-            Some("gamma") => vec![1.0; n],
-            Some("beta") | Some("bias") => vec![0.0; n],
-            Some("position") => (0..n).map(|_| self.rng.range(-0.02, 0.02) as f32).collect(),
-            _ => {
-                let bound = 1.0 / (dims[0].max(1) as f64).sqrt();
-                (0..n).map(|_| self.rng.range(-bound, bound) as f32).collect()
-            }
-        };
-        Param::from_data(TensorData::new(values, dims), &device)
     }
 }
 

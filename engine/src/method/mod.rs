@@ -213,7 +213,7 @@ pub fn diagnose(drawings: &[DrawnScene], demos: &[Demonstration]) -> Reconstruct
 }
 
 /// What the teachers produced for one task.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct TeachingData {
     /// Drawings (L2D2, L2D2-D).
     pub drawings: Vec<DrawnScene>,
@@ -225,6 +225,8 @@ pub struct TeachingData {
     /// The sketch baselines' drawings (the same person drawing the same scenes as L2D2's,
     /// as many as Teleop gets physical demonstrations).
     pub sketches: Vec<DrawnScene>,
+    /// Who drew each sketch (a user study's participants); empty: the experiment's one teacher.
+    pub sketch_people: Vec<crate::teacher::Person>,
 }
 
 /// Everything the methods share for one task and training seed.

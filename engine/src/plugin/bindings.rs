@@ -2,13 +2,14 @@
 //! every interface version the engine supports (`sdk/wit/since_vX.Y.Z/`). The current
 //! version's `types` and `host` are generated once (in `task`) and shared by its worlds; the
 //! older versions reuse the current `types` (unchanged since 0.1, so one set of conversions
-//! serves all) and get a `host` of their own (its instance name carries the version).
+//! serves all) and get a `host` of their own (its instance name carries the version), answered
+//! by the current implementation.
 
 #![allow(missing_docs, clippy::all)]
 
 pub mod task {
     wasmtime::component::bindgen!({
-        path: "../sdk/wit/since_v0.2.0",
+        path: "../sdk/wit/since_v0.3.0",
         world: "task",
         with: {
             "l2d2:plugin/host.learned-model": crate::plugin::models::ModelHandle,
@@ -18,7 +19,7 @@ pub mod task {
 
 pub mod dynamics {
     wasmtime::component::bindgen!({
-        path: "../sdk/wit/since_v0.2.0",
+        path: "../sdk/wit/since_v0.3.0",
         world: "dynamics",
         with: {
             "l2d2:plugin/types": crate::plugin::bindings::task::l2d2::plugin::types,
@@ -29,7 +30,7 @@ pub mod dynamics {
 
 pub mod segmenter {
     wasmtime::component::bindgen!({
-        path: "../sdk/wit/since_v0.2.0",
+        path: "../sdk/wit/since_v0.3.0",
         world: "segmenter",
         with: {
             "l2d2:plugin/types": crate::plugin::bindings::task::l2d2::plugin::types,
@@ -40,7 +41,7 @@ pub mod segmenter {
 
 pub mod baseline {
     wasmtime::component::bindgen!({
-        path: "../sdk/wit/since_v0.2.0",
+        path: "../sdk/wit/since_v0.3.0",
         world: "baseline",
         with: {
             "l2d2:plugin/types": crate::plugin::bindings::task::l2d2::plugin::types,
@@ -91,6 +92,55 @@ pub mod v0_1 {
             with: {
                 "l2d2:plugin/types": crate::plugin::bindings::task::l2d2::plugin::types,
                 "l2d2:plugin/host": crate::plugin::bindings::v0_1::task::l2d2::plugin::host,
+            },
+        });
+    }
+
+    pub use task::l2d2::plugin::host as wit_host;
+}
+
+/// The worlds of `l2d2:plugin@0.2.0`.
+pub mod v0_2 {
+    pub mod task {
+        wasmtime::component::bindgen!({
+            path: "../sdk/wit/since_v0.2.0",
+            world: "task",
+            with: {
+                "l2d2:plugin/types": crate::plugin::bindings::task::l2d2::plugin::types,
+                "l2d2:plugin/host.learned-model": crate::plugin::models::ModelHandle,
+            },
+        });
+    }
+
+    pub mod dynamics {
+        wasmtime::component::bindgen!({
+            path: "../sdk/wit/since_v0.2.0",
+            world: "dynamics",
+            with: {
+                "l2d2:plugin/types": crate::plugin::bindings::task::l2d2::plugin::types,
+                "l2d2:plugin/host": crate::plugin::bindings::v0_2::task::l2d2::plugin::host,
+            },
+        });
+    }
+
+    pub mod segmenter {
+        wasmtime::component::bindgen!({
+            path: "../sdk/wit/since_v0.2.0",
+            world: "segmenter",
+            with: {
+                "l2d2:plugin/types": crate::plugin::bindings::task::l2d2::plugin::types,
+                "l2d2:plugin/host": crate::plugin::bindings::v0_2::task::l2d2::plugin::host,
+            },
+        });
+    }
+
+    pub mod baseline {
+        wasmtime::component::bindgen!({
+            path: "../sdk/wit/since_v0.2.0",
+            world: "baseline",
+            with: {
+                "l2d2:plugin/types": crate::plugin::bindings::task::l2d2::plugin::types,
+                "l2d2:plugin/host": crate::plugin::bindings::v0_2::task::l2d2::plugin::host,
             },
         });
     }

@@ -8,7 +8,7 @@ use super::error::PluginError;
 
 /// The newest interface version this engine implements (`l2d2:plugin@...`): what
 /// `l2d2-sdk` builds against and `plugins new` writes into manifests.
-pub const INTERFACE_VERSION: &str = "0.2.0";
+pub const INTERFACE_VERSION: &str = "0.3.0";
 
 /// The interface versions the engine loads. For 0.x the minor number is the major one: a
 /// component built against any `0.MINOR.PATCH` of a supported minor loads, whatever the patch
@@ -19,30 +19,34 @@ pub enum InterfaceVersion {
     V0_1,
     /// `l2d2:plugin@0.2.*`: fallible task calls, rule claims, no task budget.
     V0_2,
+    /// `l2d2:plugin@0.3.*`: convolutional learned models.
+    V0_3,
 }
 
 impl InterfaceVersion {
     /// Every supported version, oldest first.
-    pub const SUPPORTED: [InterfaceVersion; 2] = [Self::V0_1, Self::V0_2];
+    pub const SUPPORTED: [InterfaceVersion; 3] = [Self::V0_1, Self::V0_2, Self::V0_3];
 
     /// The supported version a dotted version string belongs to, if any.
     pub fn of(version: &str) -> Option<Self> {
         match parse_version(version)? {
             (0, 1, _) => Some(Self::V0_1),
             (0, 2, _) => Some(Self::V0_2),
+            (0, 3, _) => Some(Self::V0_3),
             _ => None,
         }
     }
 
-    /// `0.1.*` or `0.2.*`, for messages.
+    /// `0.1.*`, `0.2.*` or `0.3.*`, for messages.
     pub fn as_str(&self) -> &'static str {
         match self {
             Self::V0_1 => "0.1.*",
             Self::V0_2 => "0.2.*",
+            Self::V0_3 => "0.3.*",
         }
     }
 
-    /// The supported versions, for messages: "0.1.*, 0.2.*".
+    /// The supported versions, for messages: "0.1.*, 0.2.*, 0.3.*".
     pub fn supported_list() -> String {
         Self::SUPPORTED.iter().map(|v| v.as_str()).collect::<Vec<_>>().join(", ")
     }
@@ -276,10 +280,11 @@ mod tests {
         assert_eq!(InterfaceVersion::of("0.1.7"), Some(InterfaceVersion::V0_1));
         assert_eq!(InterfaceVersion::of("0.2.0"), Some(InterfaceVersion::V0_2));
         assert_eq!(InterfaceVersion::of("0.2.13"), Some(InterfaceVersion::V0_2));
-        for v in ["0.3.0", "1.0.0", "0.0.9", "abc"] {
+        assert_eq!(InterfaceVersion::of("0.3.1"), Some(InterfaceVersion::V0_3));
+        for v in ["0.4.0", "1.0.0", "0.0.9", "abc"] {
             assert_eq!(InterfaceVersion::of(v), None, "{v}");
         }
-        assert_eq!(InterfaceVersion::of(INTERFACE_VERSION), Some(InterfaceVersion::V0_2));
+        assert_eq!(InterfaceVersion::of(INTERFACE_VERSION), Some(InterfaceVersion::V0_3));
         let m = Manifest::parse(&GOOD.replace("interface = \"0.1.0\"", "interface = \"0.1.7\""), "x.toml").unwrap();
         assert_eq!(m.interface, "0.1.7");
     }

@@ -81,6 +81,45 @@ pub struct TransformerSpec {
     pub max_length: usize,
 }
 
+/// What a convolutional model outputs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ConvHeadSpec {
+    /// `outputs` values a row from the views' concatenated latents, through an MLP.
+    Vector {
+        /// Values each view's features are projected to.
+        latent: usize,
+        /// Hidden widths of the MLP (ReLU).
+        hidden: Vec<usize>,
+        /// Outputs a row.
+        outputs: usize,
+    },
+    /// `classes` probabilities per input pixel (one view).
+    Dense {
+        /// Classes per pixel.
+        classes: usize,
+    },
+}
+
+/// A convolutional image model: each row is `views` images of `channels` x `height` x
+/// `width`, each encoded by stride-2 3 x 3 convolutions (`filters` channels per layer).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ConvSpec {
+    /// Images a row.
+    pub views: usize,
+    /// Channels of an image.
+    pub channels: usize,
+    /// Image height.
+    pub height: usize,
+    /// Image width.
+    pub width: usize,
+    /// Channels after each convolution.
+    pub filters: Vec<usize>,
+    /// One encoder for every view, or one each.
+    pub shared_encoder: bool,
+    /// The head.
+    pub head: ConvHeadSpec,
+}
+
 /// What a plugin may ask for.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ModelRequest {
@@ -88,6 +127,8 @@ pub enum ModelRequest {
     Mlp(MlpSpec),
     /// A sequence transformer encoder.
     Transformer(TransformerSpec),
+    /// A convolutional image model.
+    Conv(ConvSpec),
 }
 
 /// How one `fit` trains.

@@ -9,6 +9,8 @@ use super::bindings::baseline::exports::l2d2::plugin::baseline_api as bapi;
 use super::bindings::dynamics::exports::l2d2::plugin::dynamics_api as dapi;
 use super::bindings::v0_1;
 use super::bindings::v0_1::baseline::exports::l2d2::plugin::baseline_api as bapi1;
+use super::bindings::v0_2;
+use super::bindings::v0_2::baseline::exports::l2d2::plugin::baseline_api as bapi2;
 use super::bindings::{self, wit};
 use super::convert::{self, Invalid};
 use super::error::PluginError;
@@ -66,10 +68,11 @@ fn check_text(what: &str, text: &str, max: usize) -> Result<(), Invalid> {
     Ok(())
 }
 
-/// A task component of either supported interface version.
+/// A task component of any supported interface version.
 enum TaskWorld {
     V0_1(Sandboxed<v0_1::task::Task>),
-    V0_2(Sandboxed<bindings::task::Task>),
+    V0_2(Sandboxed<v0_2::task::Task>),
+    V0_3(Sandboxed<bindings::task::Task>),
 }
 
 /// A task component.
@@ -183,10 +186,16 @@ impl WasmTask {
                 (TaskWorld::V0_1(sb), raw)
             }
             InterfaceVersion::V0_2 => {
-                let mut sb = host.instantiate::<bindings::task::Task>(entry, ctx, grants)?;
+                let mut sb = host.instantiate::<v0_2::task::Task>(entry, ctx, grants)?;
                 let i = reported(sb.call("info", false, |w, s| w.l2d2_plugin_task_api().call_info(s))?, &name, "info")?;
                 let raw = raw_task_info!(i);
                 (TaskWorld::V0_2(sb), raw)
+            }
+            InterfaceVersion::V0_3 => {
+                let mut sb = host.instantiate::<bindings::task::Task>(entry, ctx, grants)?;
+                let i = reported(sb.call("info", false, |w, s| w.l2d2_plugin_task_api().call_info(s))?, &name, "info")?;
+                let raw = raw_task_info!(i);
+                (TaskWorld::V0_3(sb), raw)
             }
         };
         check_identity(&name, &raw.name, &entry.origin())?;
@@ -195,12 +204,16 @@ impl WasmTask {
     }
 }
 
-/// Calls a task-api function on either version: 0.1 returns the value, 0.2 a result.
+/// Calls a task-api function on any version: 0.1 returns the value, 0.2 and later a result.
 macro_rules! task_call {
     ($self:ident, $call:literal, $method:ident ( $($arg:expr),* )) => {
         match &mut $self.world {
             TaskWorld::V0_1(sb) => sb.call($call, false, |w, s| w.l2d2_plugin_task_api().$method(s, $($arg),*)),
             TaskWorld::V0_2(sb) => {
+                let r = sb.call($call, false, |w, s| w.l2d2_plugin_task_api().$method(s, $($arg),*))?;
+                reported(r, &$self.name, $call)
+            }
+            TaskWorld::V0_3(sb) => {
                 let r = sb.call($call, false, |w, s| w.l2d2_plugin_task_api().$method(s, $($arg),*))?;
                 reported(r, &$self.name, $call)
             }
@@ -246,10 +259,11 @@ impl Task for WasmTask {
     }
 }
 
-/// A dynamics-rule component of either supported interface version.
+/// A dynamics-rule component of any supported interface version.
 enum DynamicsWorld {
     V0_1(Sandboxed<v0_1::dynamics::Dynamics>),
-    V0_2(Sandboxed<bindings::dynamics::Dynamics>),
+    V0_2(Sandboxed<v0_2::dynamics::Dynamics>),
+    V0_3(Sandboxed<bindings::dynamics::Dynamics>),
 }
 
 /// Calls a `rule` method that has the same signature in every version.
@@ -258,6 +272,7 @@ macro_rules! rule_call {
         match &mut $self.world {
             DynamicsWorld::V0_1(sb) => sb.call($call, $hot, |w, s| w.l2d2_plugin_dynamics_api().rule().$method(s, $($arg),*)),
             DynamicsWorld::V0_2(sb) => sb.call($call, $hot, |w, s| w.l2d2_plugin_dynamics_api().rule().$method(s, $($arg),*)),
+            DynamicsWorld::V0_3(sb) => sb.call($call, $hot, |w, s| w.l2d2_plugin_dynamics_api().rule().$method(s, $($arg),*)),
         }
     };
 }
@@ -285,9 +300,14 @@ impl WasmDynamics {
                 (DynamicsWorld::V0_1(sb), i.name)
             }
             InterfaceVersion::V0_2 => {
+                let mut sb = host.instantiate::<v0_2::dynamics::Dynamics>(entry, ctx, grants)?;
+                let i = sb.call("info", false, |w, s| w.l2d2_plugin_dynamics_api().call_info(s))?;
+                (DynamicsWorld::V0_2(sb), i.name)
+            }
+            InterfaceVersion::V0_3 => {
                 let mut sb = host.instantiate::<bindings::dynamics::Dynamics>(entry, ctx, grants)?;
                 let i: dapi::RuleInfo = sb.call("info", false, |w, s| w.l2d2_plugin_dynamics_api().call_info(s))?;
-                (DynamicsWorld::V0_2(sb), i.name)
+                (DynamicsWorld::V0_3(sb), i.name)
             }
         };
         let name = entry.manifest.name.clone();
@@ -299,6 +319,7 @@ impl WasmDynamics {
         match &self.world {
             DynamicsWorld::V0_1(sb) => sb.was_reset(),
             DynamicsWorld::V0_2(sb) => sb.was_reset(),
+            DynamicsWorld::V0_3(sb) => sb.was_reset(),
         }
     }
 
@@ -332,6 +353,7 @@ impl DynamicsRule for WasmDynamics {
             match &mut self.world {
                 DynamicsWorld::V0_1(sb) => sb.call("drop", false, |_, s| old.resource_drop(s))?,
                 DynamicsWorld::V0_2(sb) => sb.call("drop", false, |_, s| old.resource_drop(s))?,
+                DynamicsWorld::V0_3(sb) => sb.call("drop", false, |_, s| old.resource_drop(s))?,
             }
         }
         let c = convert::workcell(cell);
@@ -343,6 +365,11 @@ impl DynamicsRule for WasmDynamics {
                 sb.call("start", false, |w, s| w.l2d2_plugin_dynamics_api().rule().call_constructor(s, c, &sp, &st, r))?
             }
             DynamicsWorld::V0_2(sb) => {
+                let made =
+                    sb.call("start", false, |w, s| w.l2d2_plugin_dynamics_api().rule().call_create(s, c, &sp, &st, r))?;
+                reported(made, &self.name, "start")?
+            }
+            DynamicsWorld::V0_3(sb) => {
                 let made =
                     sb.call("start", false, |w, s| w.l2d2_plugin_dynamics_api().rule().call_create(s, c, &sp, &st, r))?;
                 reported(made, &self.name, "start")?
@@ -375,6 +402,11 @@ impl DynamicsRule for WasmDynamics {
                 let o = reported(o, &self.name, "step")?;
                 Ok(StepOutcome { changed: o.changed, claimed: o.claimed })
             }
+            DynamicsWorld::V0_3(sb) => {
+                let o = sb.call("step", true, |w, s| w.l2d2_plugin_dynamics_api().rule().call_step(s, h, r, dt))?;
+                let o = reported(o, &self.name, "step")?;
+                Ok(StepOutcome { changed: o.changed, claimed: o.claimed })
+            }
         }
     }
 
@@ -386,10 +418,11 @@ impl DynamicsRule for WasmDynamics {
     }
 }
 
-/// A segmenter component of either supported interface version.
+/// A segmenter component of any supported interface version.
 enum SegmenterWorld {
     V0_1(Sandboxed<v0_1::segmenter::Segmenter>),
-    V0_2(Sandboxed<bindings::segmenter::Segmenter>),
+    V0_2(Sandboxed<v0_2::segmenter::Segmenter>),
+    V0_3(Sandboxed<bindings::segmenter::Segmenter>),
 }
 
 /// A segmenter component.
@@ -412,9 +445,14 @@ impl WasmSegmenter {
                 (SegmenterWorld::V0_1(sb), i.name)
             }
             InterfaceVersion::V0_2 => {
-                let mut sb = host.instantiate::<bindings::segmenter::Segmenter>(entry, ctx, grants)?;
+                let mut sb = host.instantiate::<v0_2::segmenter::Segmenter>(entry, ctx, grants)?;
                 let i = sb.call("info", false, |w, s| w.l2d2_plugin_segmenter_api().call_info(s))?;
                 (SegmenterWorld::V0_2(sb), i.name)
+            }
+            InterfaceVersion::V0_3 => {
+                let mut sb = host.instantiate::<bindings::segmenter::Segmenter>(entry, ctx, grants)?;
+                let i = sb.call("info", false, |w, s| w.l2d2_plugin_segmenter_api().call_info(s))?;
+                (SegmenterWorld::V0_3(sb), i.name)
             }
         };
         let name = entry.manifest.name.clone();
@@ -465,6 +503,9 @@ impl Segmenter for WasmSegmenter {
             SegmenterWorld::V0_2(sb) => {
                 sb.call("segment", false, |w, s| w.l2d2_plugin_segmenter_api().call_segment(s, &img, prompts))?
             }
+            SegmenterWorld::V0_3(sb) => {
+                sb.call("segment", false, |w, s| w.l2d2_plugin_segmenter_api().call_segment(s, &img, prompts))?
+            }
         };
         let dets = reported(raw, &self.name, "segment")?;
         dets.into_iter()
@@ -483,10 +524,11 @@ impl Segmenter for WasmSegmenter {
     }
 }
 
-/// A baseline component of either supported interface version.
+/// A baseline component of any supported interface version.
 enum BaselineWorld {
     V0_1(Sandboxed<v0_1::baseline::Baseline>),
-    V0_2(Sandboxed<bindings::baseline::Baseline>),
+    V0_2(Sandboxed<v0_2::baseline::Baseline>),
+    V0_3(Sandboxed<bindings::baseline::Baseline>),
 }
 
 /// A baseline component.
@@ -566,7 +608,8 @@ macro_rules! baseline_records {
     };
 }
 
-baseline_records!(bapi, teacher_inputs, examples_v0_2, baseline_info);
+baseline_records!(bapi, teacher_inputs, examples_of, baseline_info);
+baseline_records!(bapi2, teacher_inputs_v0_2, examples_v0_2, baseline_info_v0_2);
 baseline_records!(bapi1, teacher_inputs_v0_1, examples_v0_1, baseline_info_v0_1);
 
 impl WasmBaseline {
@@ -584,9 +627,14 @@ impl WasmBaseline {
                 (BaselineWorld::V0_1(sb), baseline_info_v0_1(i))
             }
             InterfaceVersion::V0_2 => {
+                let mut sb = host.instantiate::<v0_2::baseline::Baseline>(entry, ctx, grants)?;
+                let i = sb.call("info", false, |w, s| w.l2d2_plugin_baseline_api().call_info(s))?;
+                (BaselineWorld::V0_2(sb), baseline_info_v0_2(i))
+            }
+            InterfaceVersion::V0_3 => {
                 let mut sb = host.instantiate::<bindings::baseline::Baseline>(entry, ctx, grants)?;
                 let i = sb.call("info", false, |w, s| w.l2d2_plugin_baseline_api().call_info(s))?;
-                (BaselineWorld::V0_2(sb), baseline_info(i))
+                (BaselineWorld::V0_3(sb), baseline_info(i))
             }
         };
         check_identity(&name, &info.name, &entry.origin())?;
@@ -604,6 +652,7 @@ impl WasmBaseline {
         match &self.world {
             BaselineWorld::V0_1(sb) => sb.was_reset(),
             BaselineWorld::V0_2(sb) => sb.was_reset(),
+            BaselineWorld::V0_3(sb) => sb.was_reset(),
         }
     }
 }
@@ -620,6 +669,7 @@ impl Baseline for WasmBaseline {
             match &mut self.world {
                 BaselineWorld::V0_1(sb) => sb.call("drop", false, |_, s| old.resource_drop(s))?,
                 BaselineWorld::V0_2(sb) => sb.call("drop", false, |_, s| old.resource_drop(s))?,
+                BaselineWorld::V0_3(sb) => sb.call("drop", false, |_, s| old.resource_drop(s))?,
             }
         }
         let name = self.name.clone();
@@ -640,6 +690,17 @@ impl Baseline for WasmBaseline {
                 let h = reported(h, &name, "new")?;
                 self.method = Some(h);
                 let ex = examples_v0_2(examples);
+                reported(
+                    sb.call("fit", false, |w, s| w.l2d2_plugin_baseline_api().method().call_fit(s, h, &ex))?,
+                    &name,
+                    "fit",
+                )?
+            }
+            BaselineWorld::V0_3(sb) => {
+                let h = sb.call("new", false, |w, s| w.l2d2_plugin_baseline_api().method().call_create(s, seed))?;
+                let h = reported(h, &name, "new")?;
+                self.method = Some(h);
+                let ex = examples_of(examples);
                 reported(
                     sb.call("fit", false, |w, s| w.l2d2_plugin_baseline_api().method().call_fit(s, h, &ex))?,
                     &name,
@@ -667,6 +728,10 @@ impl Baseline for WasmBaseline {
                 sb.call("reconstruct", false, |w, s| w.l2d2_plugin_baseline_api().method().call_reconstruct(s, h, &t))?
             }
             BaselineWorld::V0_2(sb) => {
+                let t = teacher_inputs_v0_2(inputs);
+                sb.call("reconstruct", false, |w, s| w.l2d2_plugin_baseline_api().method().call_reconstruct(s, h, &t))?
+            }
+            BaselineWorld::V0_3(sb) => {
                 let t = teacher_inputs(inputs);
                 sb.call("reconstruct", false, |w, s| w.l2d2_plugin_baseline_api().method().call_reconstruct(s, h, &t))?
             }

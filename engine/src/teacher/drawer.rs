@@ -54,6 +54,23 @@ impl DrawerProfile {
             spacing_px: (2.0, 9.0),
         }
     }
+
+    /// A drawer `level` of the way from this profile to `other` (0: this one, 1: `other`; above
+    /// 1 shakier than `other`): every error scales, the correlation and point spacing follow.
+    pub fn toward(&self, other: &Self, level: f64) -> Self {
+        let l = |a: f64, b: f64| (a + level * (b - a)).max(0.0);
+        Self {
+            jitter_px: l(self.jitter_px, other.jitter_px),
+            drift_px: l(self.drift_px, other.drift_px),
+            drift_correlation: l(self.drift_correlation, other.drift_correlation).min(0.999),
+            slider_noise_deg: l(self.slider_noise_deg, other.slider_noise_deg),
+            button_slip_points: l(self.button_slip_points, other.button_slip_points),
+            spacing_px: (
+                l(self.spacing_px.0, other.spacing_px.0).max(0.5),
+                l(self.spacing_px.1, other.spacing_px.1).max(1.0),
+            ),
+        }
+    }
 }
 
 /// A point of the intended path, densely sampled.

@@ -35,6 +35,17 @@ impl HeightProfile {
     pub fn person_bias(&self, rng: &mut Rng) -> f64 {
         self.bias_m * rng.normal()
     }
+
+    /// A typist `level` of the way from this profile to `other` (0: this one, 1: `other`; above
+    /// 1 worse than `other`).
+    pub fn toward(&self, other: &Self, level: f64) -> Self {
+        let l = |a: f64, b: f64| (a + level * (b - a)).max(0.0);
+        Self {
+            noise_m: l(self.noise_m, other.noise_m),
+            bias_m: l(self.bias_m, other.bias_m),
+            round_m: l(self.round_m, other.round_m),
+        }
+    }
 }
 
 /// The heights a person types at the key points `intended` ((stroke point, height above the

@@ -13,6 +13,17 @@ pub use heights::{HeightProfile, type_heights};
 pub use teleop::{OperatorProfile, PhysicalDemo, Recorded, settle_and_score, teleoperate};
 pub use time::TimeModel;
 
+/// One person's hand and eye for sketch methods: how they draw and how they judge heights.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Person {
+    /// How they draw.
+    pub drawer: DrawerProfile,
+    /// How well they judge heights from an image.
+    pub heights: HeightProfile,
+    /// Their constant height error, m (drawn once per person).
+    pub height_bias: f64,
+}
+
 use crate::demo::{DemoState, Demonstration, Source};
 use crate::learn::mapping::MappingNet;
 use crate::perception::Perception;

@@ -50,6 +50,19 @@ impl OperatorProfile {
             max_attempts: 4,
         }
     }
+
+    /// An operator `level` of the way from this profile to `other` (0: this one, 1: `other`;
+    /// above 1 clumsier than `other`).
+    pub fn toward(&self, other: &Self, level: f64) -> Self {
+        let l = |a: f64, b: f64| a + level * (b - a);
+        Self {
+            aim_error_m: l(self.aim_error_m, other.aim_error_m).max(0.0),
+            speed_scale: l(self.speed_scale, other.speed_scale).clamp(0.2, 1.5),
+            velocity_noise: l(self.velocity_noise, other.velocity_noise).max(0.0),
+            correction_probability: l(self.correction_probability, other.correction_probability).clamp(0.0, 0.95),
+            max_attempts: l(self.max_attempts as f64, other.max_attempts as f64).round().clamp(1.0, 10.0) as usize,
+        }
+    }
 }
 
 /// One recorded moment of a physical demonstration.

@@ -1,4 +1,4 @@
-//! The sketch baselines as plugins in the experiment (RT-Traj).
+//! The sketch baselines as plugins in the experiment (RT-Traj, S2S) and the user study.
 
 use crate::{l2d2, temp_dir};
 
@@ -51,4 +51,58 @@ fn an_unknown_method_names_the_methods_and_installed_baselines() {
         "{}",
         r.stderr
     );
+}
+
+/// The user study: simulated first-time users in a Latin-square order, every method's
+/// demonstrations pooled across them, per-participant teaching time and the paper's tests.
+#[test]
+fn the_user_study_pools_participants_and_tests_time_across_them() {
+    let out = temp_dir("user-study");
+    let r = l2d2(&[
+        "reproduce",
+        "--experiment",
+        "user-study",
+        "--quick",
+        "--users",
+        "6",
+        "--tasks",
+        "scoop",
+        "--methods",
+        "l2d2,teleop,rt-traj",
+        "--train-seeds",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let j = r.json();
+    let c = &j["config"];
+    // 6 participants x 5 demonstrations, L2D2's 4 + 1.
+    assert_eq!((c["drawings"].as_u64(), c["physical_few"].as_u64()), (Some(24), Some(6)));
+    assert_eq!(c["study"]["users"], 6);
+    assert_eq!(c["drawer"]["jitter_px"], 3.5, "novices by default");
+    let study = &j["study"];
+    let times = study["time"].as_array().unwrap();
+    assert_eq!(times.len(), 1, "one replicate: master seed 0, training seed 0");
+    let t = &times[0];
+    assert_eq!(t["methods"], serde_json::json!(["L2D2", "Teleop", "RT-Traj"]));
+    let mean: Vec<f64> = t["mean_s"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    // Per participant: 4 drawings and 1 physical take less than 5 physical, which take less
+    // than 5 sketches with typed heights, each rolled out.
+    assert!(mean[0] < mean[1] && mean[1] < mean[2], "{mean:?}");
+    let a = &t["rm_anova"];
+    assert_eq!((a["df1"].as_f64(), a["df2"].as_f64()), (Some(2.0), Some(10.0)), "{a}");
+    assert!(a["p_gg"].as_f64().unwrap() < 0.05, "{a}");
+    assert_eq!(t["vs_l2d2"].as_array().unwrap().len(), 2);
+    let s = &study["success"][0];
+    assert_eq!(s["task"], "scoop");
+    assert_eq!(s["anova"]["df_between"], 2.0);
+    assert_eq!(s["anova"]["df_within"], 27.0, "30 rollouts, 3 methods");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("## User study (Section 5.2)") && md.contains("**H2**"), "{md}");
+    // Participants only exist in the user study.
+    let r = l2d2(&["reproduce", "--quick", "--users", "4", "--out", temp_dir("no-study").to_str().unwrap()]);
+    assert_eq!(r.code, 2);
+    assert!(r.stderr.contains("--users: only --experiment user-study"), "{}", r.stderr);
 }

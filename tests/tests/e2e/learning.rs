@@ -37,7 +37,7 @@ fn a_seeded_quick_reproduction_is_deterministic_and_writes_its_report() {
     let (ja, jb) = (read(&a), read(&b));
     assert_eq!(ja["experiment"], "short-horizon");
     let results = ja["results"].as_array().unwrap();
-    assert_eq!(results.len(), 5);
+    assert_eq!(results.len(), 6);
     for r in results {
         for key in ["task", "method", "success_mean", "success_sem", "n_rollouts", "teaching_time_s"] {
             assert!(r.get(key).is_some(), "{key} missing in {r}");
@@ -47,9 +47,16 @@ fn a_seeded_quick_reproduction_is_deterministic_and_writes_its_report() {
         assert!((0.0..=1.0).contains(&s));
     }
     let methods: Vec<&str> = results.iter().map(|r| r["method"].as_str().unwrap()).collect();
-    for m in ["L2D2", "L2D2-D", "Teleop", "Teleop-min", "RT-Traj"] {
+    for m in ["L2D2", "L2D2-D", "Teleop", "Teleop-min", "RT-Traj", "S2S"] {
         assert!(methods.contains(&m), "{m} missing: {methods:?}");
     }
+    // S2S: fitted on 160 two-view demonstrations, no heights typed, and each of its 60
+    // demonstrations cost two drawings and a scene reset.
+    let s2s = results.iter().find(|r| r["method"] == "S2S").unwrap();
+    assert_eq!(s2s["baseline"]["training_demos"], 160);
+    assert!(s2s["baseline"]["height_error_mm"].is_null());
+    assert!(s2s["baseline"]["demo_success"].as_f64().unwrap() > 0.0, "{s2s}");
+    assert!(s2s["teaching_time_s"].as_f64().unwrap() > 60.0 * (2.0 * 8.0 + 10.0), "{s2s}");
     assert_eq!(ja["results"], jb["results"], "the same seed gives the same numbers");
     for f in ["report.md", "success.png", "teaching_time.png"] {
         assert!(a.join(f).is_file(), "{f} written");
@@ -194,7 +201,7 @@ fn reproduce_refuses_bad_settings_before_any_work() {
         (vec!["--camera", "nowhere"], "--camera: no camera 'nowhere' in scene"),
         (
             vec!["--methods", "teleop,nope"],
-            "--methods: no method or baseline plugin named 'nope' (methods: L2D2, Teleop, L2D2-D, Teleop-min, L2D2-S, RT-Traj)",
+            "--methods: no method or baseline plugin named 'nope' (methods: L2D2, Teleop, L2D2-D, Teleop-min, L2D2-S, RT-Traj, S2S)",
         ),
         (vec!["--master-seeds", "0"], "--master-seeds must be within 1..=100, found 0"),
     ] {

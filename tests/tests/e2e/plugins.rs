@@ -57,7 +57,7 @@ fn list_shows_the_builtin_plugins() {
             .find(|r| r["name"] == name && r["kind"] == kind)
             .unwrap_or_else(|| panic!("{name} ({kind}) missing"));
         assert_eq!(row["source"], "builtin");
-        assert_eq!(row["interface"], "0.2.0");
+        assert_eq!(row["interface"], "0.3.0");
         assert!(row["version"].is_string());
     }
 }
@@ -101,7 +101,7 @@ fn every_fixture_fails_with_its_own_named_error() {
     assert!(msg("loop-forever").contains("400 ms deadline"));
     assert!(msg("alloc-unbounded").contains("64.0 MiB cap"));
     let m = msg("other-interface");
-    assert!(m.contains("1.0.0") && m.contains("0.1.*, 0.2.*"), "{m}");
+    assert!(m.contains("1.0.0") && m.contains("0.1.*, 0.2.*, 0.3.*"), "{m}");
     assert!(msg("wrong-world").contains("wrong world"));
     assert!(msg("not-a-component").contains("not a component"));
     assert!(msg("nan-output").contains("not finite"));

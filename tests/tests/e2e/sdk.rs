@@ -1,4 +1,4 @@
-//! SDK 0.2 and the platform around it: plugins built against 0.1.0 keep loading, the version
+//! SDK 0.3 and the platform around it: plugins built against 0.1.0 and 0.2.0 keep loading, the version
 //! rule and identity checks, errors a plugin reports, rule claims against gravity, the
 //! stacking task, `plugins new` for every kind, `plugins check --strict` and traces.
 
@@ -12,21 +12,26 @@ use l2d2::world::ObjectState;
 
 use crate::{install_fixture, l2d2, root, temp_dir};
 
-/// The plugins built against SDK 0.1.0 that tests/data/sdk-v0.1 holds.
+/// The plugins built against SDK 0.1.0 (and 0.2.0) that tests/data/sdk-v0.1 (sdk-v0.2) holds.
 const V0_1: [&str; 4] = ["lift", "grasp-attach", "color", "fixture-learned-baseline"];
 /// The built-ins those replace.
 const V0_1_OVERRIDES: [&str; 3] = ["lift", "grasp-attach", "color"];
 
-/// A folder with some of the plugins built against SDK 0.1.0.
-fn v0_1_folder(name: &str, plugins: &[&str]) -> PathBuf {
+/// A folder with some of the plugins built against SDK `version` (0.1 or 0.2).
+fn old_sdk_folder(version: &str, name: &str, plugins: &[&str]) -> PathBuf {
     let dir = temp_dir(name);
     for p in plugins {
         for ext in ["wasm", "toml"] {
             let file = format!("{p}.{ext}");
-            std::fs::copy(root().join("tests/data/sdk-v0.1").join(&file), dir.join(&file)).unwrap();
+            std::fs::copy(root().join(format!("tests/data/sdk-v{version}")).join(&file), dir.join(&file)).unwrap();
         }
     }
     dir
+}
+
+/// A folder with some of the plugins built against SDK 0.1.0.
+fn v0_1_folder(name: &str, plugins: &[&str]) -> PathBuf {
+    old_sdk_folder("0.1", name, plugins)
 }
 
 fn plugins_in(dir: &Path, overrides: &[&str]) -> Plugins {
@@ -45,7 +50,19 @@ fn plugins_in(dir: &Path, overrides: &[&str]) -> Plugins {
 
 #[test]
 fn plugins_built_against_sdk_0_1_still_load_and_run() {
-    let dir = v0_1_folder("v01", &V0_1);
+    old_plugins_load_and_run("0.1");
+}
+
+#[test]
+fn plugins_built_against_sdk_0_2_still_load_and_run() {
+    old_plugins_load_and_run("0.2");
+}
+
+/// The task, rule, segmenter and baseline built against SDK `version` replace the built-ins
+/// and work as they do.
+fn old_plugins_load_and_run(version: &str) {
+    let tag = version.replace('.', "");
+    let dir = old_sdk_folder(version, &format!("v{tag}"), &V0_1);
     let d = dir.to_str().unwrap();
     // The 0.1 lift task with the 0.1 grasp rule replace the built-ins, and the expert succeeds.
     let r = l2d2(&[
@@ -82,20 +99,20 @@ fn plugins_built_against_sdk_0_1_still_load_and_run() {
     let rows = r.json();
     for name in ["lift", "grasp-attach", "color", "fixture-learned-baseline"] {
         let row = rows.as_array().unwrap().iter().find(|x| x["name"] == name && x["source"] != "builtin").unwrap();
-        assert_eq!(row["interface"], "0.1.0", "{name}");
+        assert_eq!(row["interface"], format!("{version}.0"), "{name}");
     }
     // Each kind passes its self-test.
     for name in ["lift", "grasp-attach", "color", "fixture-learned-baseline"] {
         let wasm = dir.join(format!("{name}.wasm"));
         let r = l2d2(&["plugins", "check", wasm.to_str().unwrap(), "--json"]);
         assert_eq!(r.code, 0, "{name}: {}{}", r.stdout, r.stderr);
-        assert_eq!(r.json()["interface"], "0.1.0");
+        assert_eq!(r.json()["interface"], format!("{version}.0"));
     }
-    // The 0.1 segmenter finds what the 0.2 one finds.
+    // The old segmenter finds what the current one finds.
     let plugins = plugins_in(&dir, &V0_1_OVERRIDES);
     let scene = Scene::builtin_default();
     let mut old = plugins.segmenter("color", Arc::new(l2d2::workbench::host_context(&scene))).unwrap();
-    let builtin = plugins_in(&temp_dir("v01-empty"), &[]);
+    let builtin = plugins_in(&temp_dir(&format!("v{tag}-empty")), &[]);
     let mut new = builtin.segmenter("color", Arc::new(l2d2::workbench::host_context(&scene))).unwrap();
     let (img, prompts, n) = l2d2::render::test_pattern(320, 240);
     let (a, b) = (old.segment(&img, &prompts).unwrap(), new.segment(&img, &prompts).unwrap());
@@ -103,8 +120,12 @@ fn plugins_built_against_sdk_0_1_still_load_and_run() {
     for (x, y) in a.iter().zip(&b) {
         assert_eq!((x.prompt_index, x.mask.area()), (y.prompt_index, y.mask.area()));
     }
-    // The 0.1 baseline fits and reconstructs through the 0.1 host imports.
-    crate::plugins::baseline_fits_and_reconstructs(&v0_1_folder("v01-baseline", &["fixture-learned-baseline"]));
+    // The old baseline fits and reconstructs through its version's host imports.
+    crate::plugins::baseline_fits_and_reconstructs(&old_sdk_folder(
+        version,
+        &format!("v{tag}-baseline"),
+        &["fixture-learned-baseline"],
+    ));
 }
 
 #[test]
@@ -123,14 +144,14 @@ fn a_manifest_that_disagrees_with_its_component_names_the_field_once() {
     );
     assert_eq!(r.stderr.matches("field `interface`").count(), 1, "printed once: {}", r.stderr);
     // An unsupported version is refused at the manifest, naming the field and what loads.
-    let text = std::fs::read_to_string(&toml).unwrap().replace("interface = \"0.2.0\"", "interface = \"0.3.0\"");
+    let text = std::fs::read_to_string(&toml).unwrap().replace("interface = \"0.2.0\"", "interface = \"0.4.0\"");
     std::fs::write(&toml, text).unwrap();
     let r = l2d2(&["plugins", "check", dir.join("lift.wasm").to_str().unwrap(), "--json"]);
     assert_eq!(r.code, 1);
     let e = r.json();
     assert_eq!(e["error"]["kind"], "incompatible");
     let m = e["error"]["message"].as_str().unwrap();
-    assert!(m.contains("field `interface`") && m.contains("0.3.0") && m.contains("0.1.*, 0.2.*"), "{m}");
+    assert!(m.contains("field `interface`") && m.contains("0.4.0") && m.contains("0.1.*, 0.2.*, 0.3.*"), "{m}");
 }
 
 #[test]
@@ -296,10 +317,10 @@ fn plugins_new_writes_a_crate_of_every_kind_that_builds_and_passes_its_check() {
     assert_eq!(mine["n_rollouts"], 10);
     assert_eq!(mine["baseline"]["training_demos"], 20);
     assert!(mine["baseline"]["fit_loss"].as_f64().unwrap().is_finite());
-    // 60 drawings of about 10 s (stroke and gripper marks), no rollout: the template asks
-    // for none.
+    // 60 drawings of about 10 s (stroke and gripper marks), each on a photo of a scene reset
+    // by hand (10 s), no rollout: the template asks for none.
     let t = mine["teaching_time_s"].as_f64().unwrap();
-    assert!((500.0..800.0).contains(&t), "{mine}");
+    assert!((1100.0..1400.0).contains(&t), "{mine}");
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("| lift | my-map | 20 |"), "{md}");
     // Refuses to write over an existing folder, and bad names.

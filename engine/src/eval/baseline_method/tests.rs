@@ -58,6 +58,52 @@ fn rt_traj_reconstructs_held_out_sketches_whose_rollouts_do_the_task() {
     assert!(reconstructed >= 8.0, "{reconstructed} of 10 reconstructions lift the cube");
 }
 
+/// S2S on Lift: the scene's second view is near-orthogonal to the main one; fitted on 160
+/// two-view hindsight sketches, it reconstructs held-out ones (a B-spline of 100 points) close
+/// to the demonstrated path, and their rollouts do the task.
+#[test]
+fn s2s_reconstructs_held_out_two_view_sketches_whose_rollouts_do_the_task() {
+    let bench = Workbench::new(Scene::builtin_default(), Plugins::new(&PluginsOptions::default()).unwrap());
+    let (_, camera) = bench.drawing_camera().unwrap();
+    let mut env = bench.env("lift").unwrap();
+    let mut plugin = bench.baseline("s2s").unwrap();
+    let info = plugin.info().clone();
+    assert_eq!((info.training_demos, info.second_camera.as_deref()), (160, Some("second")));
+    assert!(!info.inputs.contains(&TeacherInput::Rotations) && !info.inputs.contains(&TeacherInput::KeypointHeights));
+    let second = second_camera(&bench, &info).unwrap().unwrap();
+    // The two lines of sight (camera z axes in the robot frame) are within 30 degrees of square.
+    let axis = |c: &Camera| c.t_cr.rotation.inverse() * nalgebra::Vector3::z();
+    let angle = axis(&camera).angle(&axis(&second.1)).to_degrees();
+    assert!((60.0..=120.0).contains(&angle), "the views are {angle:.0} degrees apart");
+    let train = (0..160u64)
+        .map(|i| hindsight_example(&mut env, &camera, Some(&second), &info, 50_000 + i))
+        .collect::<Result<Vec<_>, _>>()
+        .unwrap();
+    let e = &train[0];
+    let views = e.inputs.second_drawing.as_ref().expect("a second view");
+    assert_eq!(views.stroke.len(), e.inputs.drawing.stroke.len());
+    assert_ne!(views.stroke[0], e.inputs.drawing.stroke[0]);
+    let loss = plugin.fit(3, &train).unwrap();
+    assert!(loss.is_finite(), "fit loss {loss}");
+    let (mut errors, mut reconstructed) = (Vec::new(), 0.0);
+    for i in 0..10u64 {
+        let seed = 90_000 + i;
+        let held_out = hindsight_example(&mut env, &camera, Some(&second), &info, seed).unwrap();
+        let objects = env.reset(seed).unwrap().objects;
+        let trajectory = plugin.reconstruct(&held_out.inputs).unwrap();
+        assert_eq!(trajectory.len(), 100);
+        errors.push(path_error(&trajectory, &held_out.trajectory));
+        reconstructed += execute(&mut env, objects, &trajectory).unwrap().success;
+    }
+    let mean_error = errors.iter().sum::<f64>() / errors.len() as f64;
+    eprintln!(
+        "s2s, held-out two-view lift sketches: fit loss {loss:.4}, points {:.1} mm from the path, {reconstructed} of 10 rollouts lift",
+        mean_error * 1e3
+    );
+    assert!(mean_error < 0.02, "reconstructed points lie {:.1} mm from the demonstrated path", mean_error * 1e3);
+    assert!(reconstructed >= 7.0, "{reconstructed} of 10 reconstructions lift the cube");
+}
+
 /// A method that asks for a second view names a camera the scene has, or fails saying so.
 #[test]
 fn a_second_view_needs_a_camera_of_the_scene() {

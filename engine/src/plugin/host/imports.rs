@@ -1,5 +1,5 @@
 //! The host imports plugins call (logging, cameras, kinematics, learned models), for the current
-//! interface and, by delegation, for 0.1.
+//! interface and, by delegation, for 0.1 and 0.2.
 
 use wasmtime::component::Resource;
 
@@ -8,8 +8,8 @@ use crate::camera::{Pixel, Projection};
 use crate::log::{self, Level};
 use crate::plugin::bindings::{self, wit, wit_host};
 use crate::plugin::models::{
-    FitSettings, MAX_PLUGIN_FIT_WORK, MAX_PLUGIN_MODELS, MAX_PLUGIN_PARAMETERS, MlpSpec, ModelHandle, ModelRequest,
-    TransformerSpec,
+    ConvHeadSpec, ConvSpec, FitSettings, MAX_PLUGIN_FIT_WORK, MAX_PLUGIN_MODELS, MAX_PLUGIN_PARAMETERS, MlpSpec,
+    ModelHandle, ModelRequest, TransformerSpec,
 };
 
 impl wit::Host for HostState {}
@@ -92,6 +92,26 @@ impl wit_host::Host for HostState {
     }
 }
 
+impl HostState {
+    /// Makes a model for the plugin, within the limits on what one plugin may hold.
+    fn new_model(&mut self, request: ModelRequest, seed: u64) -> Result<Resource<ModelHandle>, String> {
+        let backend = self.ctx.models.clone().ok_or("this engine offers no learned models to plugins")?;
+        let handle = ModelHandle::create(&*backend, request, seed)?;
+        // The engine's memory a plugin holds across calls: bounded in total, not per model.
+        let p = handle.parameters();
+        let u = &mut self.models;
+        if u.live + 1 > MAX_PLUGIN_MODELS || u.parameters + p > MAX_PLUGIN_PARAMETERS {
+            return Err(format!(
+                "this plugin holds {} models with {} parameters; with this one ({p}) it would pass the limit of {MAX_PLUGIN_MODELS} models and {MAX_PLUGIN_PARAMETERS} parameters a plugin: drop a model first",
+                u.live, u.parameters
+            ));
+        }
+        u.live += 1;
+        u.parameters += p;
+        self.table.push(handle).map_err(|e| e.to_string())
+    }
+}
+
 impl wit_host::HostLearnedModel for HostState {
     fn create(&mut self, spec: wit::ModelSpec, seed: u64) -> Result<Resource<ModelHandle>, String> {
         let request = match spec {
@@ -111,20 +131,28 @@ impl wit_host::HostLearnedModel for HostState {
                 max_length: t.max_length as usize,
             }),
         };
-        let backend = self.ctx.models.clone().ok_or("this engine offers no learned models to plugins")?;
-        let handle = ModelHandle::create(&*backend, request, seed)?;
-        // The engine's memory a plugin holds across calls: bounded in total, not per model.
-        let p = handle.parameters();
-        let u = &mut self.models;
-        if u.live + 1 > MAX_PLUGIN_MODELS || u.parameters + p > MAX_PLUGIN_PARAMETERS {
-            return Err(format!(
-                "this plugin holds {} models with {} parameters; with this one ({p}) it would pass the limit of {MAX_PLUGIN_MODELS} models and {MAX_PLUGIN_PARAMETERS} parameters a plugin: drop a model first",
-                u.live, u.parameters
-            ));
-        }
-        u.live += 1;
-        u.parameters += p;
-        self.table.push(handle).map_err(|e| e.to_string())
+        self.new_model(request, seed)
+    }
+
+    fn create_conv(&mut self, spec: wit_host::ConvSpec, seed: u64) -> Result<Resource<ModelHandle>, String> {
+        let sizes = |v: &[u32]| v.iter().map(|x| *x as usize).collect();
+        let request = ModelRequest::Conv(ConvSpec {
+            views: spec.views as usize,
+            channels: spec.channels as usize,
+            height: spec.height as usize,
+            width: spec.width as usize,
+            filters: sizes(&spec.filters),
+            shared_encoder: spec.shared_encoder,
+            head: match spec.head {
+                wit_host::ConvHead::Vector(v) => ConvHeadSpec::Vector {
+                    latent: v.latent as usize,
+                    hidden: sizes(&v.hidden),
+                    outputs: v.outputs as usize,
+                },
+                wit_host::ConvHead::Dense(classes) => ConvHeadSpec::Dense { classes: classes as usize },
+            },
+        });
+        self.new_model(request, seed)
     }
 
     fn fit(
@@ -176,54 +204,66 @@ impl wit_host::HostLearnedModel for HostState {
     }
 }
 
-// Plugins built against 0.1 import `l2d2:plugin/host@0.1.0`: the same functions over the same
-// records, answered by the current implementation.
-impl bindings::v0_1::wit_host::Host for HostState {
-    fn log(&mut self, level: bindings::v0_1::wit_host::LogLevel, message: String) {
-        use bindings::v0_1::wit_host::LogLevel as Old;
-        let level = match level {
-            Old::Debug => wit_host::LogLevel::Debug,
-            Old::Info => wit_host::LogLevel::Info,
-            Old::Warn => wit_host::LogLevel::Warn,
-            Old::Error => wit_host::LogLevel::Error,
-        };
-        wit_host::Host::log(self, level, message)
-    }
-    fn cameras(&mut self) -> Vec<wit::CameraInfo> {
-        wit_host::Host::cameras(self)
-    }
-    fn project(&mut self, camera: String, point: wit::Vec3) -> Option<wit::Pixel> {
-        wit_host::Host::project(self, camera, point)
-    }
-    fn unproject(&mut self, camera: String, pixel: wit::Pixel, depth: f64) -> Result<wit::Vec3, String> {
-        wit_host::Host::unproject(self, camera, pixel, depth)
-    }
-    fn forward_kinematics(&mut self, joints: Vec<f64>) -> Result<wit::Pose, String> {
-        wit_host::Host::forward_kinematics(self, joints)
-    }
-    fn inverse_kinematics(&mut self, tcp: wit::Pose, seed: Vec<f64>) -> Result<Vec<f64>, String> {
-        wit_host::Host::inverse_kinematics(self, tcp, seed)
-    }
+/// Plugins built against an older version import its `host` (`l2d2:plugin/host@0.1.0`,
+/// `@0.2.0`): the same functions over the same records, answered by the current implementation.
+macro_rules! older_host {
+    ($v:ident) => {
+        impl bindings::$v::wit_host::Host for HostState {
+            fn log(&mut self, level: bindings::$v::wit_host::LogLevel, message: String) {
+                use bindings::$v::wit_host::LogLevel as Old;
+                let level = match level {
+                    Old::Debug => wit_host::LogLevel::Debug,
+                    Old::Info => wit_host::LogLevel::Info,
+                    Old::Warn => wit_host::LogLevel::Warn,
+                    Old::Error => wit_host::LogLevel::Error,
+                };
+                wit_host::Host::log(self, level, message)
+            }
+            fn cameras(&mut self) -> Vec<wit::CameraInfo> {
+                wit_host::Host::cameras(self)
+            }
+            fn project(&mut self, camera: String, point: wit::Vec3) -> Option<wit::Pixel> {
+                wit_host::Host::project(self, camera, point)
+            }
+            fn unproject(&mut self, camera: String, pixel: wit::Pixel, depth: f64) -> Result<wit::Vec3, String> {
+                wit_host::Host::unproject(self, camera, pixel, depth)
+            }
+            fn forward_kinematics(&mut self, joints: Vec<f64>) -> Result<wit::Pose, String> {
+                wit_host::Host::forward_kinematics(self, joints)
+            }
+            fn inverse_kinematics(&mut self, tcp: wit::Pose, seed: Vec<f64>) -> Result<Vec<f64>, String> {
+                wit_host::Host::inverse_kinematics(self, tcp, seed)
+            }
+        }
+
+        impl bindings::$v::wit_host::HostLearnedModel for HostState {
+            fn create(&mut self, spec: wit::ModelSpec, seed: u64) -> Result<Resource<ModelHandle>, String> {
+                wit_host::HostLearnedModel::create(self, spec, seed)
+            }
+            fn fit(
+                &mut self,
+                model: Resource<ModelHandle>,
+                inputs: Vec<f32>,
+                targets: Vec<f32>,
+                rows: u32,
+                options: wit::FitOptions,
+            ) -> Result<wit::FitReport, String> {
+                wit_host::HostLearnedModel::fit(self, model, inputs, targets, rows, options)
+            }
+            fn predict(
+                &mut self,
+                model: Resource<ModelHandle>,
+                inputs: Vec<f32>,
+                rows: u32,
+            ) -> Result<Vec<f32>, String> {
+                wit_host::HostLearnedModel::predict(self, model, inputs, rows)
+            }
+            fn drop(&mut self, model: Resource<ModelHandle>) -> wasmtime::Result<()> {
+                wit_host::HostLearnedModel::drop(self, model)
+            }
+        }
+    };
 }
 
-impl bindings::v0_1::wit_host::HostLearnedModel for HostState {
-    fn create(&mut self, spec: wit::ModelSpec, seed: u64) -> Result<Resource<ModelHandle>, String> {
-        wit_host::HostLearnedModel::create(self, spec, seed)
-    }
-    fn fit(
-        &mut self,
-        model: Resource<ModelHandle>,
-        inputs: Vec<f32>,
-        targets: Vec<f32>,
-        rows: u32,
-        options: wit::FitOptions,
-    ) -> Result<wit::FitReport, String> {
-        wit_host::HostLearnedModel::fit(self, model, inputs, targets, rows, options)
-    }
-    fn predict(&mut self, model: Resource<ModelHandle>, inputs: Vec<f32>, rows: u32) -> Result<Vec<f32>, String> {
-        wit_host::HostLearnedModel::predict(self, model, inputs, rows)
-    }
-    fn drop(&mut self, model: Resource<ModelHandle>) -> wasmtime::Result<()> {
-        wit_host::HostLearnedModel::drop(self, model)
-    }
-}
+older_host!(v0_1);
+older_host!(v0_2);

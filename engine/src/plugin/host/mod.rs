@@ -300,35 +300,19 @@ macro_rules! world_binding {
     };
 }
 
-use InterfaceVersion::{V0_1, V0_2};
-world_binding!(bindings::task::Task, bindings::task::TaskPre<HostState>, PluginKind::Task, V0_2);
-world_binding!(bindings::dynamics::Dynamics, bindings::dynamics::DynamicsPre<HostState>, PluginKind::Dynamics, V0_2);
-world_binding!(
-    bindings::segmenter::Segmenter,
-    bindings::segmenter::SegmenterPre<HostState>,
-    PluginKind::Segmenter,
-    V0_2
-);
-world_binding!(bindings::baseline::Baseline, bindings::baseline::BaselinePre<HostState>, PluginKind::Baseline, V0_2);
-world_binding!(bindings::v0_1::task::Task, bindings::v0_1::task::TaskPre<HostState>, PluginKind::Task, V0_1);
-world_binding!(
-    bindings::v0_1::dynamics::Dynamics,
-    bindings::v0_1::dynamics::DynamicsPre<HostState>,
-    PluginKind::Dynamics,
-    V0_1
-);
-world_binding!(
-    bindings::v0_1::segmenter::Segmenter,
-    bindings::v0_1::segmenter::SegmenterPre<HostState>,
-    PluginKind::Segmenter,
-    V0_1
-);
-world_binding!(
-    bindings::v0_1::baseline::Baseline,
-    bindings::v0_1::baseline::BaselinePre<HostState>,
-    PluginKind::Baseline,
-    V0_1
-);
+use InterfaceVersion::{V0_1, V0_2, V0_3};
+/// The world bindings of one version: `(module path prefix, version)`.
+macro_rules! version_bindings {
+    ($($m:ident)::*, $v:expr) => {
+        world_binding!($($m)::*::task::Task, $($m)::*::task::TaskPre<HostState>, PluginKind::Task, $v);
+        world_binding!($($m)::*::dynamics::Dynamics, $($m)::*::dynamics::DynamicsPre<HostState>, PluginKind::Dynamics, $v);
+        world_binding!($($m)::*::segmenter::Segmenter, $($m)::*::segmenter::SegmenterPre<HostState>, PluginKind::Segmenter, $v);
+        world_binding!($($m)::*::baseline::Baseline, $($m)::*::baseline::BaselinePre<HostState>, PluginKind::Baseline, $v);
+    };
+}
+version_bindings!(bindings, V0_3);
+version_bindings!(bindings::v0_2, V0_2);
+version_bindings!(bindings::v0_1, V0_1);
 
 struct Shared {
     engine: Engine,
@@ -357,6 +341,15 @@ fn host_error(call: &str, e: impl std::fmt::Display) -> PluginError {
     PluginError::invalid("engine", call, e.to_string())
 }
 
+/// Adds one world's imports for every supported interface version to a linker.
+macro_rules! link_every_version {
+    ($l:ident, $world:ident :: $ty:ident) => {
+        bindings::$world::$ty::add_to_linker::<HostState, HasSelf<HostState>>(&mut $l, |s| s)
+            .and_then(|_| bindings::v0_2::$world::$ty::add_to_linker::<HostState, HasSelf<HostState>>(&mut $l, |s| s))
+            .and_then(|_| bindings::v0_1::$world::$ty::add_to_linker::<HostState, HasSelf<HostState>>(&mut $l, |s| s))
+    };
+}
+
 impl PluginHost {
     /// Starts a host with these limits (and its epoch ticker thread).
     pub fn new(config: SandboxConfig) -> Result<Self, PluginError> {
@@ -370,37 +363,10 @@ impl PluginHost {
             wasmtime_wasi::p2::add_to_linker_sync(&mut l).map_err(|e| host_error("start", e))?;
             // Every supported version's imports, side by side (their instance names differ).
             let r = match kind {
-                PluginKind::Task => bindings::task::Task::add_to_linker::<HostState, HasSelf<HostState>>(&mut l, |s| s)
-                    .and_then(|_| {
-                        bindings::v0_1::task::Task::add_to_linker::<HostState, HasSelf<HostState>>(&mut l, |s| s)
-                    }),
-                PluginKind::Dynamics => {
-                    bindings::dynamics::Dynamics::add_to_linker::<HostState, HasSelf<HostState>>(&mut l, |s| s)
-                        .and_then(|_| {
-                            bindings::v0_1::dynamics::Dynamics::add_to_linker::<HostState, HasSelf<HostState>>(
-                                &mut l,
-                                |s| s,
-                            )
-                        })
-                }
-                PluginKind::Segmenter => {
-                    bindings::segmenter::Segmenter::add_to_linker::<HostState, HasSelf<HostState>>(&mut l, |s| s)
-                        .and_then(|_| {
-                            bindings::v0_1::segmenter::Segmenter::add_to_linker::<HostState, HasSelf<HostState>>(
-                                &mut l,
-                                |s| s,
-                            )
-                        })
-                }
-                PluginKind::Baseline => {
-                    bindings::baseline::Baseline::add_to_linker::<HostState, HasSelf<HostState>>(&mut l, |s| s)
-                        .and_then(|_| {
-                            bindings::v0_1::baseline::Baseline::add_to_linker::<HostState, HasSelf<HostState>>(
-                                &mut l,
-                                |s| s,
-                            )
-                        })
-                }
+                PluginKind::Task => link_every_version!(l, task::Task),
+                PluginKind::Dynamics => link_every_version!(l, dynamics::Dynamics),
+                PluginKind::Segmenter => link_every_version!(l, segmenter::Segmenter),
+                PluginKind::Baseline => link_every_version!(l, baseline::Baseline),
             };
             r.map_err(|e| host_error("start", e))?;
             linkers.insert(kind, l);

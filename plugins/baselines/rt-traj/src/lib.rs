@@ -82,7 +82,7 @@ impl Baseline for RtTraj {
     fn fit(&mut self, examples: &[Example]) -> Result<FitReport> {
         ensure!(!examples.is_empty(), "RT-Traj needs training demonstrations; got none");
         let (mut x, mut y) = (Vec::new(), Vec::new());
-        let mut orientation = vec![(Quat::IDENTITY, 0usize); POINTS];
+        let mut orientation = vec![QuatMean::default(); POINTS];
         let mut open_width: f64 = 0.0;
         for (k, e) in examples.iter().enumerate() {
             let d = &e.inputs.drawing;
@@ -99,13 +99,7 @@ impl Baseline for RtTraj {
                 let (a, b) = (&e.trajectory[anchors[s.a].source], &e.trajectory[anchors[s.b].source]);
                 let p = a.tcp.position.lerp(b.tcp.position, s.t);
                 y.extend([p.x as f32, p.y as f32, p.z as f32]);
-                let q = a.tcp.orientation;
-                let (sum, n) = &mut orientation[i];
-                // q and -q are the same rotation: add each in the hemisphere of the first.
-                let sign = if *n > 0 && dot(*sum, q) < 0.0 { -1.0 } else { 1.0 };
-                *sum =
-                    Quat { x: sum.x + sign * q.x, y: sum.y + sign * q.y, z: sum.z + sign * q.z, w: sum.w + sign * q.w };
-                *n += 1;
+                orientation[i].add(a.tcp.orientation);
             }
             for s in &e.trajectory {
                 open_width = open_width.max(s.gripper_opening);
@@ -128,8 +122,7 @@ impl Baseline for RtTraj {
             examples.len(),
             report.final_loss
         ));
-        let orientation =
-            orientation.into_iter().map(|(q, n)| if n == 0 { Quat::DOWN } else { normalized(q) }).collect();
+        let orientation = orientation.iter().map(|m| m.mean().unwrap_or(Quat::DOWN)).collect();
         self.fitted = Some(Fitted { model, orientation, open_width });
         Ok(report)
     }
@@ -154,15 +147,6 @@ impl Baseline for RtTraj {
             })
             .collect())
     }
-}
-
-fn dot(a: Quat, b: Quat) -> f64 {
-    a.x * b.x + a.y * b.y + a.z * b.z + a.w * b.w
-}
-
-fn normalized(q: Quat) -> Quat {
-    let n = dot(q, q).sqrt();
-    if n < 1e-12 { Quat::DOWN } else { Quat { x: q.x / n, y: q.y / n, z: q.z / n, w: q.w / n } }
 }
 
 /// Step 1: a height for every stroke point (several points where several were typed at one).
