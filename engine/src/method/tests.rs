@@ -265,6 +265,9 @@ fn a_seeded_experiment_repeats_exactly() {
     cfg.mapping.steps = 60;
     cfg.policy.steps = 60;
     cfg.threads = 1;
+    // S2S's fit costs a minute a run; its determinism is checked end to end
+    // (`a_seeded_quick_reproduction_is_deterministic_and_writes_its_report`).
+    cfg.methods.retain(|m| m != &super::MethodId::Baseline("s2s".into()));
     let run = || {
         let bench = Workbench::new(s.clone(), Plugins::new(&PluginsOptions::default()).unwrap());
         crate::eval::run(&bench, &cfg, &|| {}).unwrap()
