@@ -185,6 +185,11 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
         ImagesArg::Rendered => crate::eval::experiment::ImageSource::Rendered,
         ImagesArg::Synthetic => crate::eval::experiment::ImageSource::Synthetic,
     };
+    if cfg.study.is_some() && cfg.images == crate::eval::experiment::ImageSource::Synthetic {
+        return Err(CliError::usage(
+            "--images synthetic: the user study's participants draw on rendered images of their own scenes (synthetic images are not built into the study yet)",
+        ));
+    }
     match a.teachers {
         Some(TeachersArg::Novice) => {
             cfg.drawer = crate::teacher::DrawerProfile::novice();

@@ -760,8 +760,20 @@ struct Bars<'a> {
     values: Vec<(usize, usize, f64, Option<f64>)>,
 }
 
+/// The methods that keep one colour in every chart, in palette order.
+const CHART_METHODS: [&str; 7] = ["L2D2", "Teleop", "L2D2-D", "Teleop-min", "RT-Traj", "S2S", "L2D2-S"];
+
+/// The palette slot of method `mi` of `methods`: a known method's own, so it looks the same in
+/// every report; other methods (a lab's baselines) take the slots after them in turn.
+fn colour_slot(methods: &[&str], mi: usize) -> usize {
+    match CHART_METHODS.iter().position(|m| *m == methods[mi]) {
+        Some(k) => k,
+        None => CHART_METHODS.len() + methods[..mi].iter().filter(|m| !CHART_METHODS.contains(m)).count(),
+    }
+}
+
 fn grouped_bars(path: &Path, tasks: &[String], methods: &[&str], bars: Bars<'_>) -> Result<(), PlotError> {
-    // One colour a method, for up to eight methods (the paper's six and two more).
+    // One colour a method: the paper's six, L2D2-S and one more before colours repeat.
     let colours = [
         RGBColor(230, 97, 1),
         RGBColor(94, 60, 153),
@@ -791,7 +803,7 @@ fn grouped_bars(path: &Path, tasks: &[String], methods: &[&str], bars: Bars<'_>)
             .draw()?;
         let width = 0.8 / methods.len().max(1) as f64;
         for (mi, m) in methods.iter().enumerate() {
-            let c = colours[mi % colours.len()];
+            let c = colours[colour_slot(methods, mi) % colours.len()];
             let at = |ti: usize| ti as f64 - 0.4 + width * (mi as f64 + 0.5);
             let mine: Vec<(f64, f64, Option<f64>)> =
                 bars.values.iter().filter(|v| v.0 == mi).map(|&(_, ti, y, e)| (at(ti), y, e)).collect();
@@ -863,7 +875,11 @@ pub fn charts(r: &Report, dir: &Path) -> Result<(), PlotError> {
         &tasks,
         &methods,
         Bars {
-            title: "Teaching time per method (time model, mean over training seeds)".into(),
+            title: if r.study.is_some() {
+                "Teaching time per participant (time model, mean over participants and seeds)".into()
+            } else {
+                "Teaching time per method (time model, mean over training seeds)".into()
+            },
             y_desc: "minutes",
             y_max: top,
             legend: SeriesLabelPosition::UpperLeft,
@@ -882,4 +898,22 @@ pub fn write(o: &ExperimentOutcome, dir: &Path) -> Result<Report, String> {
         .map_err(|e| format!("writing {}: {e}", dir.join("report.md").display()))?;
     charts(&r, dir).map_err(|e| e.to_string())?;
     Ok(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::colour_slot;
+
+    #[test]
+    fn a_method_keeps_its_colour_whatever_else_runs() {
+        let study = ["L2D2", "Teleop", "RT-Traj", "S2S"];
+        let short = ["L2D2", "L2D2-D", "Teleop", "Teleop-min", "RT-Traj", "S2S"];
+        let slot = |ms: &[&str], m: &str| colour_slot(ms, ms.iter().position(|x| *x == m).unwrap());
+        for m in study {
+            assert_eq!(slot(&study, m), slot(&short, m), "{m}");
+        }
+        // A lab's baselines take the slots after the known methods, in turn.
+        let labs = ["my-map", "L2D2", "other"];
+        assert_eq!((colour_slot(&labs, 0), colour_slot(&labs, 1), colour_slot(&labs, 2)), (7, 0, 8));
+    }
 }

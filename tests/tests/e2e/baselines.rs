@@ -105,4 +105,15 @@ fn the_user_study_pools_participants_and_tests_time_across_them() {
     let r = l2d2(&["reproduce", "--quick", "--users", "4", "--out", temp_dir("no-study").to_str().unwrap()]);
     assert_eq!(r.code, 2);
     assert!(r.stderr.contains("--users: only --experiment user-study"), "{}", r.stderr);
+    let r = l2d2(&[
+        "reproduce",
+        "--experiment",
+        "user-study",
+        "--images",
+        "synthetic",
+        "--out",
+        temp_dir("study-synthetic").to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 2);
+    assert!(r.stderr.contains("--images synthetic: the user study"), "{}", r.stderr);
 }
