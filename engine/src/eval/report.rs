@@ -583,20 +583,30 @@ fn study_markdown(r: &Report, s: &mut String) {
         });
         let _ = writeln!(s, "| {}, {} | {} | {anova} |", t.master, t.train_seed, cells.join(" | "));
     }
-    // The paper's hypotheses, judged on this run.
+    // The paper's hypotheses: over master seeds (each seed's mean one sample, Holm-corrected)
+    // when the run has two or more, else over rollouts as the paper tested.
+    let seeds = r.config.master_seeds.max(1);
     let mut h1 = Vec::new();
     for t in &st.success {
-        for p in t.pairwise.iter().filter(|p| p.a == "L2D2" || p.b == "L2D2") {
+        let across = r.tests.iter().find(|x| x.task == t.task && seeds >= 2 && !x.success_pairwise.is_empty());
+        let pairs = across.map_or(&t.pairwise, |x| &x.success_pairwise);
+        for p in pairs.iter().filter(|p| p.a == "L2D2" || p.b == "L2D2") {
             let (other, diff) = if p.a == "L2D2" { (&p.b, p.mean_diff) } else { (&p.a, -p.mean_diff) };
             let holds = if other == "Teleop" { p.p_holm >= 0.05 } else { p.p_holm < 0.05 && diff > 0.0 };
             h1.push(format!(
-                "{}: L2D2 vs {other} {} ({})",
+                "{}: L2D2 vs {other} {} (Holm p {}: {})",
                 t.task,
                 if diff >= 0.0 { format!("+{diff:.2}") } else { format!("{diff:.2}") },
+                p_text(p.p_holm),
                 if holds { "holds" } else { "does not hold" }
             ));
         }
     }
+    let h1_over = if seeds >= 2 {
+        format!("judged across {seeds} master seeds")
+    } else {
+        "judged over rollouts: one master seed, use --master-seeds to judge across seeds".to_string()
+    };
     let h2_all = !st.time.is_empty()
         && st
             .time
@@ -604,7 +614,7 @@ fn study_markdown(r: &Report, s: &mut String) {
             .all(|t| !t.vs_l2d2.is_empty() && t.vs_l2d2.iter().all(|(_, d, _, ph)| *d < 0.0 && *ph < 0.05));
     let _ = writeln!(
         s,
-        "\n- **H1** (L2D2 as good as Teleop, better than the sketch baselines; paper: holds on both tasks): {}.",
+        "\n- **H1** (L2D2 as good as Teleop, better than the sketch baselines; paper: holds on both tasks; {h1_over}): {}.",
         if h1.is_empty() { "no L2D2 comparison in this run".to_string() } else { h1.join("; ") }
     );
     let _ = writeln!(

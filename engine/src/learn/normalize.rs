@@ -46,6 +46,16 @@ impl Standardizer {
         out
     }
 
+    /// Raises every standard deviation to at least `floor`: a column that barely varies in the
+    /// data fitted to is then scaled by `floor`, so a small change of it later (noise in a
+    /// column the data held constant) stays a small input instead of a huge one.
+    pub fn with_floor(mut self, floor: f32) -> Self {
+        for s in &mut self.std {
+            *s = s.max(floor);
+        }
+        self
+    }
+
     /// The identity transform for `cols` columns.
     pub fn identity(cols: usize) -> Self {
         Self { mean: vec![0.0; cols], std: vec![1.0; cols] }

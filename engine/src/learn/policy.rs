@@ -148,6 +148,20 @@ impl PolicyConfig {
     }
 }
 
+/// The least standard deviation of an input column: about the perception noise (1.5 px is
+/// 0.0028 of the image's half-width; 3 mm, 3 mrad). A column the training rows hold constant,
+/// such as a fixed bin's pixel or a slider nobody moved, would otherwise be scaled by 1e-6,
+/// and that noise on it at test time (or in the physical data of L2D2's second stage) would
+/// reach the net as an input thousands of deviations wide: on pick-place it took L2D2 from
+/// 0.97 to 0.00. A larger floor (0.01) also compressed the noisy columns of the sketch
+/// baselines' rolled-out data, and RT-Traj lost two thirds of its pick-place success.
+pub const INPUT_STD_FLOOR: f32 = 3e-3;
+
+/// The least standard deviation of a target column (1 mm or 1 mrad per look-ahead): a
+/// rotation the drawings never asked for must not weigh a million times more in the loss
+/// when the physical data hold a little of it.
+pub const TARGET_STD_FLOOR: f32 = 1e-3;
+
 impl Policy {
     /// Trains a policy on `rows` from scratch (fitting the standardisation to them).
     pub fn train(
@@ -156,13 +170,30 @@ impl Policy {
         seed: u64,
         progress: impl FnMut(usize),
     ) -> Result<(Self, TrainReport), LearnError> {
-        if rows.rows == 0 {
+        Self::untrained(&[rows], config, seed)?.fine_tune(rows, config.steps, config.learning_rate, seed, progress)
+    }
+
+    /// A freshly initialised policy whose standardisation is fitted to all of `fit_to`
+    /// together: the rows of every stage it will be trained on, so that a later stage's data
+    /// (L2D2's physical demonstrations after the drawings) is scaled as the first stage's is.
+    pub fn untrained(fit_to: &[&Rows], config: &PolicyConfig, seed: u64) -> Result<Self, LearnError> {
+        let total: usize = fit_to.iter().map(|r| r.rows).sum();
+        if total == 0 {
             return Err(LearnError::Data("no demonstration rows to train the policy on".into()));
         }
         config.validate()?;
-        let inputs = rows.inputs.len() / rows.rows;
-        let x_norm = Standardizer::fit(&rows.inputs, inputs, &[]);
-        let y_norm = Standardizer::fit(&rows.targets, 7, &[6]);
+        let inputs = fit_to.iter().find(|r| r.rows > 0).map_or(0, |r| r.inputs.len() / r.rows);
+        if let Some(r) = fit_to.iter().find(|r| r.rows > 0 && r.inputs.len() / r.rows != inputs) {
+            return Err(LearnError::Data(format!(
+                "rows of one policy have {inputs} and {} inputs",
+                r.inputs.len() / r.rows
+            )));
+        }
+        let x: Vec<f32> = fit_to.iter().flat_map(|r| r.inputs.iter().copied()).collect();
+        let y: Vec<f32> = fit_to.iter().flat_map(|r| r.targets.iter().copied()).collect();
+        let x_norm = Standardizer::fit(&x, inputs, &[]).with_floor(INPUT_STD_FLOOR);
+        // The gripper's logit (column 6) passes through unscaled.
+        let y_norm = Standardizer::fit(&y, 7, &[6]).with_floor(TARGET_STD_FLOOR);
         let mlp = MlpConfig {
             inputs,
             hidden: config.hidden.clone(),
@@ -171,8 +202,7 @@ impl Policy {
             ensemble: config.ensemble,
         };
         mlp.validate()?;
-        let shell = Self { config: config.clone(), x_norm, y_norm, weights: Some(MlpWeights::init(&mlp, seed)) };
-        shell.fine_tune(rows, config.steps, config.learning_rate, seed, progress)
+        Ok(Self { config: config.clone(), x_norm, y_norm, weights: Some(MlpWeights::init(&mlp, seed)) })
     }
 
     /// Continues training on `rows` (Eq. 11's second step), keeping the standardisation.

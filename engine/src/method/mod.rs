@@ -425,17 +425,16 @@ impl Context<'_> {
                 let physical = self.physical(few, &grounded)?;
                 // The paper's code spent about 40% of its updates fine-tuning on the physical
                 // data (500 epochs at minibatch 128 after 1000 epochs at N/10), same rate.
-                let stage1 = PolicyConfig { steps: cfg.steps * 3 / 5, ..cfg.clone() };
-                let (theta1, _) =
-                    Policy::train(&Rows::of(&drawn, image, &cfg.rows(seed)), &stage1, seed, |_| {}).map_err(err)?;
+                // Both stages' rows set the standardisation: the physical data hold what the
+                // drawings keep constant (perception noise on a fixed object's pixel).
+                let stage1_steps = cfg.steps * 3 / 5;
+                let drawn_rows = Rows::of(&drawn, image, &cfg.rows(seed));
+                let physical_rows = Rows::of(&physical, image, &cfg.rows(seed ^ 1));
+                let (theta1, _) = Policy::untrained(&[&drawn_rows, &physical_rows], cfg, seed)
+                    .and_then(|p| p.fine_tune(&drawn_rows, stage1_steps, cfg.learning_rate, seed, |_| {}))
+                    .map_err(err)?;
                 let (theta2, _) = theta1
-                    .fine_tune(
-                        &Rows::of(&physical, image, &cfg.rows(seed ^ 1)),
-                        cfg.steps - stage1.steps,
-                        cfg.learning_rate,
-                        seed,
-                        |_| {},
-                    )
+                    .fine_tune(&physical_rows, cfg.steps - stage1_steps, cfg.learning_rate, seed, |_| {})
                     .map_err(err)?;
                 Ok(Trained {
                     policy: theta2,

@@ -189,8 +189,8 @@ fn toy_demos() -> Vec<Demonstration> {
         .collect()
 }
 
-#[test]
-fn behaviour_cloning_fits_a_small_dataset_and_checkpoints_round_trip() {
+/// A small policy's settings and the toy demonstrations' rows for it.
+fn toy_rows() -> (PolicyConfig, Rows) {
     let image = ImageSize { width: 1080.0, height: 810.0 };
     let cfg = PolicyConfig {
         hidden: vec![64, 64],
@@ -202,6 +202,43 @@ fn behaviour_cloning_fits_a_small_dataset_and_checkpoints_round_trip() {
         ..PolicyConfig::default()
     };
     let rows = Rows::of(&toy_demos(), image, &cfg.rows(0));
+    (cfg, rows)
+}
+
+#[test]
+fn columns_the_rows_hold_constant_do_not_amplify_noise() {
+    // The toy object's image row v (input 9) and its y and z never change, as a fixed bin's
+    // pixel never changes in drawings. Perception noise of 1.5 px on it later must move the
+    // action by little: before the floor on standard deviations it reached the net 3700
+    // deviations wide.
+    let (cfg, rows) = toy_rows();
+    let ni = rows.inputs.len() / rows.rows;
+    let (policy, _) = Policy::train(&rows, &cfg, 3, |_| {}).unwrap();
+    assert!(policy.x_norm.std[9] >= crate::learn::policy::INPUT_STD_FLOOR, "{:?}", policy.x_norm.std);
+    let mut sc = PolicyScratch::default();
+    let mut worst = 0.0f64;
+    for r in 0..rows.rows {
+        let mut x = rows.inputs[r * ni..(r + 1) * ni].to_vec();
+        x[9] += if r % 2 == 0 { 1.5 } else { -1.5 } * 2.0 / 810.0;
+        let a = policy.act(&x, &mut sc);
+        worst = worst.max((a.displacement[0] - f64::from(rows.targets[r * 7])).abs());
+    }
+    assert!(worst < 0.015, "largest x error {worst} m with 1.5 px of noise on a constant column (steps are 5 mm)");
+    // A policy trained in two stages is standardised over both stages' rows.
+    let mut second = rows.clone();
+    for r in 0..second.rows {
+        second.inputs[r * ni + 9] += 0.01 * (r % 3) as f32;
+    }
+    let both = Policy::untrained(&[&rows, &second], &cfg, 3).unwrap();
+    let mean9 = (0..rows.rows).map(|r| rows.inputs[r * ni + 9] + second.inputs[r * ni + 9]).sum::<f32>()
+        / (2 * rows.rows) as f32;
+    assert!((both.x_norm.mean[9] - mean9).abs() < 1e-5, "{} vs {mean9}", both.x_norm.mean[9]);
+    assert_eq!(both.x_norm.mean[0], policy.x_norm.mean[0]);
+}
+
+#[test]
+fn behaviour_cloning_fits_a_small_dataset_and_checkpoints_round_trip() {
+    let (cfg, rows) = toy_rows();
     let (policy, report) = Policy::train(&rows, &cfg, 3, |_| {}).unwrap();
     assert!(report.final_loss < 0.05, "loss {}", report.final_loss);
     let mut sc = PolicyScratch::default();

@@ -101,6 +101,7 @@ fn the_user_study_pools_participants_and_tests_time_across_them() {
     assert_eq!(s["anova"]["df_within"], 27.0, "30 rollouts, 3 methods");
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("## User study (Section 5.2)") && md.contains("**H2**"), "{md}");
+    assert!(md.contains("judged over rollouts: one master seed"), "{md}");
     // Participants only exist in the user study.
     let r = l2d2(&["reproduce", "--quick", "--users", "4", "--out", temp_dir("no-study").to_str().unwrap()]);
     assert_eq!(r.code, 2);

@@ -113,12 +113,15 @@ fn bad_drawings_are_rejected_with_the_field() {
 fn behaviour_cloning_masters_a_three_stage_task_from_sixty_physical_demonstrations() {
     // Pick-and-place needs a precise grasp, a carry and a release in the bin: the learner
     // before the lookahead, the perturbed copies and the memory of gripper changes reached
-    // 0.84 here (0.32 on set-table).
+    // 0.84 here (0.32 on set-table). L2D2 learns it from 50 drawings and 10 physical
+    // demonstrations: before the floor on the policy's standard deviations the fixed bin's
+    // pixel, constant in the drawings, turned perception noise into inputs thousands of
+    // deviations wide and L2D2 scored 0.00 here (0.53 since).
     let out = temp_dir("repro-pick");
     let r = l2d2(&[
         "reproduce",
         "--methods",
-        "teleop",
+        "teleop,l2d2",
         "--tasks",
         "pick-place",
         "--train-seeds",
@@ -131,10 +134,14 @@ fn behaviour_cloning_masters_a_three_stage_task_from_sixty_physical_demonstratio
     ]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     let j: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
-    let row = &j["results"][0];
-    assert_eq!(row["method"], "Teleop");
-    let s = row["success_mean"].as_f64().unwrap();
+    let success = |method: &str| {
+        let row = j["results"].as_array().unwrap().iter().find(|r| r["method"] == method).unwrap();
+        row["success_mean"].as_f64().unwrap()
+    };
+    let s = success("Teleop");
     assert!(s >= 0.9, "Teleop on pick-place: {s} over 10 held-out configurations");
+    let s = success("L2D2");
+    assert!(s >= 0.4, "L2D2 on pick-place: {s} over 10 held-out configurations");
 }
 
 #[test]
