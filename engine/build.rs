@@ -26,7 +26,7 @@ fn main() {
     }
     for m in &members {
         let dir = plugins.join(m);
-        for f in ["src", "Cargo.toml", "plugin.toml", "wit"] {
+        for f in ["src", "Cargo.toml", "plugin.toml", "wit", "model"] {
             if dir.join(f).exists() {
                 println!("cargo:rerun-if-changed={}", dir.join(f).display());
             }

@@ -246,5 +246,7 @@ impl MaskScore {
     }
 }
 
+pub mod fcn;
+
 #[cfg(test)]
 mod tests;

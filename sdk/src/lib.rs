@@ -134,6 +134,14 @@
 //! l2d2_sdk::export_segmenter!(Nothing);
 //! ```
 //!
+//! A backend that labels pixels turns each prompt's pixels into detections with [`blobs`]
+//! (4-connected blobs of a mask) and [`blob_detection`] (mask, box and centroid of one blob, as
+//! the engine expects them); `color` and `learned` (`plugins/segmenters/`) do. A plugin that
+//! runs a model of its own reads it from a folder beside it granted by the manifest
+//! (`capabilities = ["read:model"]`, then `std::fs::read("model/...")`; the user passes
+//! `--grant NAME`): `learned` runs the engine's checkpoints that way, and
+//! `l2d2 segment-eval --segmenter NAME` measures any backend against ground-truth masks.
+//!
 //! ## A baseline method
 //!
 //! A baseline is a sketch method: it says which inputs it asks of the teacher
@@ -302,7 +310,7 @@ pub mod task;
 pub use baseline::{Baseline, BaselineInfo, Example, KeypointHeight, TeacherInput, TeacherInputs};
 pub use error::{Context, Error, Result};
 pub use rule::{Claims, DynamicsRule, RuleInfo, StepOutcome};
-pub use segmenter::{Segmenter, SegmenterInfo};
+pub use segmenter::{Segmenter, SegmenterInfo, blob_detection, blobs};
 pub use task::{SegmentInfo, Task, TaskInfo};
 
 /// What the export macros expand to; not an API.

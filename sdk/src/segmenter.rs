@@ -54,3 +54,80 @@ macro_rules! export_segmenter {
         };
     };
 }
+
+/// The 4-connected blobs of a row-major `width` x `height` mask, each as its pixel indices
+/// (row-major, `y * width + x`), in the order their first pixel is met.
+pub fn blobs(mask: &[bool], width: usize, height: usize) -> Vec<Vec<usize>> {
+    let mut seen = vec![false; mask.len()];
+    let mut out = Vec::new();
+    let mut stack = Vec::new();
+    for start in 0..mask.len().min(width * height) {
+        if !mask[start] || seen[start] {
+            continue;
+        }
+        let mut blob = Vec::new();
+        seen[start] = true;
+        stack.push(start);
+        while let Some(i) = stack.pop() {
+            blob.push(i);
+            let (x, y) = (i % width, i / width);
+            let mut visit = |j: usize| {
+                if mask[j] && !seen[j] {
+                    seen[j] = true;
+                    stack.push(j);
+                }
+            };
+            if x > 0 {
+                visit(i - 1);
+            }
+            if x + 1 < width {
+                visit(i + 1);
+            }
+            if y > 0 {
+                visit(i - width);
+            }
+            if y + 1 < height {
+                visit(i + width);
+            }
+        }
+        out.push(blob);
+    }
+    out
+}
+
+/// The detection of one blob (pixel indices as [`blobs`] gives them) answering prompt
+/// `prompt_index`: its mask over the whole `width` x `height` image, its box (pixel edges) and
+/// its centroid (pixel centres).
+pub fn blob_detection(
+    blob: &[usize],
+    prompt_index: usize,
+    prompt: &str,
+    score: f64,
+    width: u32,
+    height: u32,
+) -> Detection {
+    use crate::types::{Bbox, Mask, Pixel};
+    let w = width as usize;
+    let mut data = vec![0u8; w * height as usize];
+    let (mut su, mut sv) = (0.0f64, 0.0f64);
+    let (mut u0, mut v0, mut u1, mut v1) = (usize::MAX, usize::MAX, 0usize, 0usize);
+    for &i in blob {
+        data[i] = 1;
+        let (x, y) = (i % w, i / w);
+        su += x as f64 + 0.5;
+        sv += y as f64 + 0.5;
+        u0 = u0.min(x);
+        v0 = v0.min(y);
+        u1 = u1.max(x + 1);
+        v1 = v1.max(y + 1);
+    }
+    let n = (blob.len() as f64).max(1.0);
+    Detection {
+        prompt_index: prompt_index as u32,
+        label: prompt.to_string(),
+        score,
+        mask: Mask { width, height, data },
+        centroid: Pixel::new(su / n, sv / n),
+        bbox: Bbox { min: Pixel::new(u0.min(u1) as f64, v0.min(v1) as f64), max: Pixel::new(u1 as f64, v1 as f64) },
+    }
+}

@@ -113,6 +113,8 @@ enum Command {
     Segment(segment_cmd::SegmentArgs),
     /// Measure a segmenter against the renderer's ground-truth masks (IoU, centroid error, time).
     SegmentEval(segment_cmd::SegmentEvalArgs),
+    /// Train the learned segmenter on rendered scenes and their ground-truth masks, as a folder plugin.
+    SegmentTrain(segment_cmd::SegmentTrainArgs),
     /// Synthetic variations of one image: the prompted objects moved to new places on the table.
     Synth(synth_cmd::SynthArgs),
     /// Train the 2D-to-3D mapping f_phi for a camera (from W or recorded pairs) and save it.
@@ -158,6 +160,7 @@ pub fn main() -> ExitCode {
         Command::Expert(a) => sim_cmd::expert(a, &cli.plugin_args),
         Command::Segment(a) => segment_cmd::segment(a, &cli.plugin_args),
         Command::SegmentEval(a) => segment_cmd::segment_eval(a, &cli.plugin_args),
+        Command::SegmentTrain(a) => segment_cmd::segment_train(a, &cli.plugin_args),
         Command::Synth(a) => synth_cmd::synth(a, &cli.plugin_args),
         Command::Mapping(c) => mapping_cmd::run(c),
         Command::Reproduce(a) => reproduce_cmd::reproduce(a, &cli.plugin_args),

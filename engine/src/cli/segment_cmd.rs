@@ -16,6 +16,7 @@ use crate::render::photo::PhotoStyle;
 use crate::render::raster::object_instance;
 use crate::render::{Pose3d, Renderer};
 use crate::scene::Scene;
+use crate::segmentation::fcn::{FcnTrainConfig, LabelledImage, TrainingSet};
 use crate::segmentation::{Choice, DetectionRow, Mask, MaskScore, choose, overlay};
 
 /// Arguments of `l2d2 segment`.
@@ -249,28 +250,8 @@ pub fn segment_eval(a: SegmentEvalArgs, pa: &PluginArgs) -> CliResult {
         for &style in &a.styles {
             let mut acc = Accumulator::default();
             for seed in a.seed..a.seed + a.scenes {
-                let obs = env.reset(seed).map_err(CliError::domain)?;
-                let tracked = crate::perception::tracked_objects(&obs.objects);
-                let canvas = renderer.render(&Pose3d {
-                    q: &obs.q,
-                    gripper_opening: obs.robot.gripper_opening,
-                    specs: &specs,
-                    objects: &obs.objects,
-                });
-                let img = match style {
-                    ImageStyle::Flat => canvas.to_rgba(),
-                    ImageStyle::Photo => PhotoStyle::sample(seed).apply(&canvas.to_rgba(), seed),
-                };
-                let prompts: Vec<String> = tracked.iter().map(|&j| specs[j].prompt.clone()).collect();
-                let truths: Vec<Mask> = tracked
-                    .iter()
-                    .map(|&j| Mask {
-                        width: canvas.width,
-                        height: canvas.height,
-                        data: canvas.instance_pixels(object_instance(j)),
-                    })
-                    .collect();
-                acc.image(seg.as_mut(), &img, &prompts, &truths)
+                let li = labelled_scene(&mut env, &renderer, &specs, seed, style)?;
+                acc.image(seg.as_mut(), &li.image, &li.prompts, &li.truths)
                     .map_err(|e| CliError::domain(format!("{task} seed {seed}: {e}")))?;
                 bar.inc(1);
             }
@@ -316,6 +297,35 @@ pub fn segment_eval(a: SegmentEvalArgs, pa: &PluginArgs) -> CliResult {
         );
     }
     Ok(())
+}
+
+/// Scene `seed` of a task rendered from the drawing camera in `style`, with the prompts and
+/// ground-truth masks (the visible pixels) of its tracked objects.
+fn labelled_scene(
+    env: &mut crate::sim::Env,
+    renderer: &Renderer,
+    specs: &[crate::world::ObjectSpec],
+    seed: u64,
+    style: ImageStyle,
+) -> Result<LabelledImage, CliError> {
+    let obs = env.reset(seed).map_err(CliError::domain)?;
+    let tracked = crate::perception::tracked_objects(&obs.objects);
+    let canvas = renderer.render(&Pose3d {
+        q: &obs.q,
+        gripper_opening: obs.robot.gripper_opening,
+        specs,
+        objects: &obs.objects,
+    });
+    let image = match style {
+        ImageStyle::Flat => canvas.to_rgba(),
+        ImageStyle::Photo => PhotoStyle::sample(seed).apply(&canvas.to_rgba(), seed),
+    };
+    let prompts = tracked.iter().map(|&j| specs[j].prompt.clone()).collect();
+    let truths = tracked
+        .iter()
+        .map(|&j| Mask { width: canvas.width, height: canvas.height, data: canvas.instance_pixels(object_instance(j)) })
+        .collect();
+    Ok(LabelledImage { image, prompts, truths })
 }
 
 /// Sums over the images of one row.
@@ -378,4 +388,214 @@ impl Accumulator {
             ms_per_image: if self.images == 0 { 0.0 } else { self.seconds * 1000.0 / self.images as f64 },
         }
     }
+}
+
+/// Arguments of `l2d2 segment-train`.
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:\n  \
+l2d2 segment-train --out my-seg                       # a folder plugin named my-seg\n  \
+l2d2 --plugins . --grant my-seg segment --image photo.png --prompts \"red cube\" --segmenter my-seg\n  \
+l2d2 --plugins . --grant my-seg segment-eval --segmenter my-seg --scenes 50\n  \
+l2d2 segment-train --model-only --out plugins/segmenters/learned/model   # refresh the built-in model\n\n\
+Each scene seed of each task is rendered from the drawing camera in each style, and its\n\
+tracked objects' ground-truth masks label the pixels; crops around every visible object and\n\
+anywhere in the image train a small U-Net (the engine's dense convolutional model) with\n\
+per-pixel cross-entropy. The scene seeds start at 1000000 by default, apart from the seeds\n\
+`segment-eval` measures on (0..).")]
+pub struct SegmentTrainArgs {
+    /// The folder plugin to write (plugin.toml, NAME.wasm, model/fcn.json and model/fcn.bin);
+    /// with --model-only, the folder of fcn.json and fcn.bin.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// The segmenter's name (what --segmenter takes).
+    #[arg(long, default_value = "learned")]
+    name: String,
+    /// Write only the checkpoint (fcn.json, fcn.bin), not a plugin around it.
+    #[arg(long)]
+    model_only: bool,
+    /// Tasks whose objects it learns, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "lift,push,pick-place,scoop,set-table,stack")]
+    tasks: Vec<String>,
+    /// Scenes per task and style.
+    #[arg(long, default_value_t = 60)]
+    scenes: u64,
+    /// First scene seed.
+    #[arg(long, default_value_t = 1_000_000)]
+    scene_seed: u64,
+    /// Image styles, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "flat,photo")]
+    styles: Vec<ImageStyle>,
+    /// Shrink the images by this factor before the network (1 to 8; 2 runs 4 times faster
+    /// than 1 and blurs the masks' edges by about a pixel).
+    #[arg(long, default_value_t = FcnTrainConfig::default().scale)]
+    scale: usize,
+    /// Gradient steps.
+    #[arg(long, default_value_t = FcnTrainConfig::default().steps)]
+    steps: usize,
+    /// Channels after each encoder layer, comma-separated (each layer halves the size).
+    #[arg(long, value_delimiter = ',', default_values_t = FcnTrainConfig::default().filters)]
+    filters: Vec<usize>,
+    /// Side of the square training crops, pixels (a multiple of 2^layers).
+    #[arg(long, default_value_t = FcnTrainConfig::default().crop)]
+    crop: usize,
+    /// Crops a gradient step.
+    #[arg(long, default_value_t = FcnTrainConfig::default().batch_size)]
+    batch_size: usize,
+    /// Adam's learning rate.
+    #[arg(long, default_value_t = FcnTrainConfig::default().learning_rate)]
+    learning_rate: f64,
+    /// Seed of the weights, crops and minibatches.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Scene file (default: the built-in UR10 workcell).
+    #[arg(long, value_name = "FILE")]
+    scene: Option<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Serialize)]
+struct TrainOut<'a> {
+    name: &'a str,
+    out: &'a std::path::Path,
+    classes: &'a [String],
+    images: usize,
+    crops: usize,
+    steps: usize,
+    final_loss: f64,
+    parameters: usize,
+    seconds: f64,
+}
+
+/// Runs `l2d2 segment-train`.
+pub fn segment_train(a: SegmentTrainArgs, pa: &PluginArgs) -> CliResult {
+    if a.scenes == 0 || a.scenes > 100_000 {
+        return Err(CliError::usage(format!("--scenes must be within 1..=100000, found {}", a.scenes)));
+    }
+    let valid_name = !a.name.is_empty()
+        && a.name.len() <= 64
+        && a.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+    if !valid_name {
+        return Err(CliError::usage(format!("--name \"{}\": expected 1 to 64 letters, digits, '-' or '_'", a.name)));
+    }
+    if !(1..=8).contains(&a.scale) {
+        return Err(CliError::usage(format!("--scale {}: expected 1 to 8", a.scale)));
+    }
+    let cfg = FcnTrainConfig {
+        scale: a.scale,
+        filters: a.filters.clone(),
+        crop: a.crop,
+        steps: a.steps,
+        batch_size: a.batch_size,
+        learning_rate: a.learning_rate,
+        seed: a.seed,
+        ..FcnTrainConfig::default()
+    };
+    let scale = 1usize << cfg.filters.len().min(16);
+    if cfg.crop == 0 || !cfg.crop.is_multiple_of(scale) || cfg.crop > 512 {
+        return Err(CliError::usage(format!(
+            "--crop {}: expected a multiple of {scale} (2^layers of --filters) up to 512",
+            cfg.crop
+        )));
+    }
+    // The network's shape, steps and learning rate, before minutes of rendering.
+    cfg.validate(2)
+        .map_err(|e| CliError::usage(format!("--filters, --steps, --batch-size or --learning-rate: {e}")))?;
+    let scene = Scene::load_or_default(a.scene.as_deref()).map_err(CliError::domain)?;
+    scene.check_for_tasks()?;
+    let bench = pa.workbench(scene)?;
+    for t in &a.tasks {
+        PluginArgs::require(bench.plugins(), PluginKind::Task, t, "--tasks")?;
+    }
+    // The component the folder plugin runs: the built-in `learned` plugin's.
+    let component = if a.model_only {
+        None
+    } else {
+        let entry = crate::plugin::Registry::builtin()
+            .find(PluginKind::Segmenter, "learned")
+            .map_err(CliError::domain)?
+            .clone();
+        Some(entry.wasm_bytes(usize::MAX).map_err(CliError::domain)?.into_owned())
+    };
+    let (_, camera) = bench.drawing_camera()?;
+    let renderer = Renderer::new(bench.scene(), camera);
+    let started = Instant::now();
+    // The classes: the background, then every task's tracked objects' prompts in task order.
+    let mut classes = vec![crate::segmentation::fcn::BACKGROUND.to_string()];
+    let mut envs = Vec::new();
+    for task in &a.tasks {
+        let mut env = bench.env(task).map_err(CliError::domain)?;
+        let specs = env.info().objects.clone();
+        let first = env.reset(a.scene_seed).map_err(CliError::domain)?;
+        for j in crate::perception::tracked_objects(&first.objects) {
+            if !classes.iter().any(|c| c.eq_ignore_ascii_case(&specs[j].prompt)) {
+                classes.push(specs[j].prompt.clone());
+            }
+        }
+        envs.push((env, specs));
+    }
+    let mut set = TrainingSet::new(classes, cfg).map_err(CliError::domain)?;
+    let bar = progress(a.tasks.len() as u64 * a.styles.len() as u64 * a.scenes, "rendering", a.json);
+    for (env, specs) in &mut envs {
+        for &style in &a.styles {
+            for seed in a.scene_seed..a.scene_seed + a.scenes {
+                set.add(&labelled_scene(env, &renderer, specs, seed, style)?).map_err(CliError::domain)?;
+                bar.inc(1);
+            }
+        }
+    }
+    bar.finish_and_clear();
+    let classes = set.classes().to_vec();
+    let styles: Vec<&str> = a.styles.iter().map(|s| if *s == ImageStyle::Flat { "flat" } else { "photo" }).collect();
+    let images = a.tasks.len() * a.styles.len() * a.scenes as usize;
+    let source = format!(
+        "{} scenes each of {} ({} renders, seeds {}..{})",
+        a.scenes,
+        a.tasks.join(", "),
+        styles.join(" and "),
+        a.scene_seed,
+        a.scene_seed + a.scenes
+    );
+    let spinner = progress(1, &format!("training on {} crops of {images} images", set.crops()), a.json);
+    let (checkpoint, report) = set.train(&a.name, &source).map_err(CliError::domain)?;
+    spinner.finish_and_clear();
+    match &component {
+        Some(wasm) => checkpoint.write_plugin(&a.out, wasm),
+        None => checkpoint.write(&a.out),
+    }
+    .map_err(CliError::domain)?;
+    let parameters: usize = checkpoint.weights.tensors.iter().map(|(_, _, v)| v.len()).sum();
+    let out = TrainOut {
+        name: &a.name,
+        out: &a.out,
+        classes: &classes,
+        images,
+        crops: checkpoint.trained.crops,
+        steps: report.steps,
+        final_loss: report.final_loss,
+        parameters,
+        seconds: started.elapsed().as_secs_f64(),
+    };
+    if a.json {
+        return print_json(&out);
+    }
+    println!(
+        "trained '{}' ({} parameters) on {} crops of {} images in {:.0} s: final loss {:.4}",
+        out.name, out.parameters, out.crops, out.images, out.seconds, out.final_loss
+    );
+    println!("classes: {}", classes[1..].join(", "));
+    if a.model_only {
+        println!("checkpoint: {}/fcn.json, fcn.bin", a.out.display());
+    } else {
+        let parent = a.out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+        println!(
+            "plugin: {} (use it with --plugins {} --grant {} --segmenter {})",
+            a.out.display(),
+            parent.display(),
+            a.name,
+            a.name
+        );
+    }
+    Ok(())
 }

@@ -771,14 +771,23 @@ struct Bars<'a> {
 }
 
 /// The methods that keep one colour in every chart, in palette order.
-const CHART_METHODS: [&str; 7] = ["L2D2", "Teleop", "L2D2-D", "Teleop-min", "RT-Traj", "S2S", "L2D2-S"];
+fn chart_methods() -> Vec<&'static str> {
+    Method::PAPER
+        .iter()
+        .map(Method::label)
+        .chain(crate::method::PAPER_BASELINES.iter().map(|(_, label)| *label))
+        .chain([Method::L2d2Staged.label()])
+        .collect()
+}
 
-/// The palette slot of method `mi` of `methods`: a known method's own, so it looks the same in
-/// every report; other methods (a lab's baselines) take the slots after them in turn.
+/// The palette slot of method `mi` of `methods`: a known method's own (the paper's built-in
+/// four, its two sketch baselines, L2D2-S), so it looks the same in every report; other methods
+/// (a lab's baselines) take the slots after them in turn.
 fn colour_slot(methods: &[&str], mi: usize) -> usize {
-    match CHART_METHODS.iter().position(|m| *m == methods[mi]) {
+    let known = chart_methods();
+    match known.iter().position(|m| *m == methods[mi]) {
         Some(k) => k,
-        None => CHART_METHODS.len() + methods[..mi].iter().filter(|m| !CHART_METHODS.contains(m)).count(),
+        None => known.len() + methods[..mi].iter().filter(|m| !known.contains(m)).count(),
     }
 }
 

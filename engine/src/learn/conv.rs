@@ -541,5 +541,55 @@ impl ConvModel {
     }
 }
 
+/// A dense model's weights in plain arrays, for runtimes without burn (the `learned`
+/// segmenter plugin's forward pass): the input standardisation and every tensor in the order
+/// the forward pass uses them.
+#[derive(Debug, Clone)]
+pub struct DenseWeights {
+    /// Per-channel mean of the training inputs.
+    pub mean: Vec<f32>,
+    /// Per-channel standard deviation of the training inputs.
+    pub sd: Vec<f32>,
+    /// `(name, shape, values)`: `encoder.i.weight` `[out, in, 3, 3]` and `.bias`, then
+    /// `decoder.j.weight` `[in, out, 2, 2]` and `.bias` (deepest first), then
+    /// `classifier.weight` `[classes, filters[0], 1, 1]` and `.bias`.
+    pub tensors: Vec<(String, Vec<usize>, Vec<f32>)>,
+}
+
+impl ConvModel {
+    /// The weights of a dense model (one view, one encoder), or why there are none.
+    pub fn dense_weights(&self) -> Result<DenseWeights, LearnError> {
+        if !matches!(self.config.head, ConvHead::Dense { .. }) {
+            return Err(LearnError::Config("only a dense head's weights are exported".into()));
+        }
+        let read = |t: Tensor<4>| t.into_data().try_to_vec::<f32>().map_err(|e| LearnError::Backend(format!("{e:?}")));
+        let read1 = |t: Tensor<1>| t.into_data().try_to_vec::<f32>().map_err(|e| LearnError::Backend(format!("{e:?}")));
+        let mut tensors = Vec::new();
+        let mut push =
+            |name: String, w: &burn::module::Param<Tensor<4>>, b: &Option<burn::module::Param<Tensor<1>>>| {
+                let shape = w.val().dims().to_vec();
+                tensors.push((format!("{name}.weight"), shape.clone(), read(w.val())?));
+                let bias = match b {
+                    Some(b) => read1(b.val())?,
+                    None => vec![0.0; if name.starts_with("decoder") { shape[1] } else { shape[0] }],
+                };
+                tensors.push((format!("{name}.bias"), vec![bias.len()], bias));
+                Ok::<(), LearnError>(())
+            };
+        for (i, l) in self.model.encoders[0].layers.iter().enumerate() {
+            push(format!("encoder.{i}"), &l.weight, &l.bias)?;
+        }
+        for (j, l) in self.model.decoder.iter().enumerate() {
+            push(format!("decoder.{j}"), &l.weight, &l.bias)?;
+        }
+        push("classifier".into(), &self.model.classifier[0].weight, &self.model.classifier[0].bias)?;
+        Ok(DenseWeights {
+            mean: self.x_norm.mean.clone(),
+            sd: self.x_norm.inv_sd.iter().map(|s| 1.0 / s).collect(),
+            tensors,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests;

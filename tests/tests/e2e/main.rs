@@ -4,6 +4,7 @@ mod bad_inputs;
 mod baselines;
 mod camera;
 mod kinematics;
+mod learned_segmenter;
 mod learning;
 mod limits;
 mod perception;

@@ -50,6 +50,7 @@ fn list_shows_the_builtin_plugins() {
         ("push-contact", "dynamics"),
         ("scoop", "dynamics"),
         ("color", "segmenter"),
+        ("learned", "segmenter"),
         ("stack", "task"),
     ] {
         let row = rows

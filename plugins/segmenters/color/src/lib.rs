@@ -76,45 +76,6 @@ fn matches(c: &Named, (h, s, v): (f32, f32, f32)) -> bool {
     }
 }
 
-/// The 4-connected blobs of `mask`, each as its pixel indices.
-fn blobs(mask: &[bool], width: usize, height: usize) -> Vec<Vec<usize>> {
-    let mut seen = vec![false; mask.len()];
-    let mut out = Vec::new();
-    let mut stack = Vec::new();
-    for start in 0..mask.len() {
-        if !mask[start] || seen[start] {
-            continue;
-        }
-        let mut blob = Vec::new();
-        seen[start] = true;
-        stack.push(start);
-        while let Some(i) = stack.pop() {
-            blob.push(i);
-            let (x, y) = (i % width, i / width);
-            let mut visit = |j: usize| {
-                if mask[j] && !seen[j] {
-                    seen[j] = true;
-                    stack.push(j);
-                }
-            };
-            if x > 0 {
-                visit(i - 1);
-            }
-            if x + 1 < width {
-                visit(i + 1);
-            }
-            if y > 0 {
-                visit(i - width);
-            }
-            if y + 1 < height {
-                visit(i + width);
-            }
-        }
-        out.push(blob);
-    }
-    out
-}
-
 /// One pass of a (2r+1)-wide square max (`dilate`) or min filter along rows or columns;
 /// outside the image counts as unset for a max and as set for a min, so closing keeps objects
 /// that touch the border.
@@ -317,7 +278,7 @@ impl Segmenter for Color {
             let sealed = holes(&close(&mask, w, h, SEAL_RADIUS), w, h);
             let filled: Vec<bool> =
                 close(&mask, w, h, CLOSE_RADIUS).iter().zip(&sealed).map(|(m, hole)| *m || *hole).collect();
-            let mut found: Vec<Vec<usize>> = merge_overlapping(blobs(&filled, w, h), w)
+            let mut found: Vec<Vec<usize>> = merge_overlapping(l2d2_sdk::blobs(&filled, w, h), w)
                 .into_iter()
                 .filter(|b| b.len() >= MIN_AREA)
                 .map(|b| with_contents(b, &pixels, w))
@@ -325,37 +286,11 @@ impl Segmenter for Color {
             found.sort_by_key(|b| std::cmp::Reverse(b.len()));
             let Some(largest) = found.first().map(Vec::len) else { continue };
             for blob in found.iter().filter(|b| b.len() as f64 >= largest as f64 * MIN_SHARE_OF_LARGEST) {
-                out.push(detection(blob, k, prompt, image.width, image.height));
+                let score = 1.0 - (-(blob.len() as f64) / 150.0).exp();
+                out.push(l2d2_sdk::blob_detection(blob, k, prompt, score, image.width, image.height));
             }
         }
         Ok(out)
-    }
-}
-
-/// The detection of one blob for prompt `k`.
-fn detection(blob: &[usize], k: usize, prompt: &str, width: u32, height: u32) -> Detection {
-    let w = width as usize;
-    let mut data = vec![0u8; w * height as usize];
-    let (mut su, mut sv) = (0.0f64, 0.0f64);
-    let (mut u0, mut v0, mut u1, mut v1) = (usize::MAX, usize::MAX, 0usize, 0usize);
-    for &i in blob {
-        data[i] = 1;
-        let (x, y) = (i % w, i / w);
-        su += x as f64 + 0.5;
-        sv += y as f64 + 0.5;
-        u0 = u0.min(x);
-        v0 = v0.min(y);
-        u1 = u1.max(x + 1);
-        v1 = v1.max(y + 1);
-    }
-    let n = blob.len() as f64;
-    Detection {
-        prompt_index: k as u32,
-        label: prompt.to_string(),
-        score: 1.0 - (-n / 150.0).exp(),
-        mask: Mask { width, height, data },
-        centroid: Pixel::new(su / n, sv / n),
-        bbox: Bbox { min: Pixel::new(u0 as f64, v0 as f64), max: Pixel::new(u1 as f64, v1 as f64) },
     }
 }
 
