@@ -411,6 +411,9 @@ fn paper_finding(task: &str, method: &str) -> Option<&'static str> {
         ("push", "RT-Traj") => Some("as good"),
         ("lift" | "push", "S2S") => Some("better"),
         ("set-table", "Teleop") => Some("as good"),
+        // The user study (Section 5.2), with first-time users.
+        ("pick-place" | "scoop", "Teleop") => Some("as good"),
+        ("pick-place" | "scoop", "RT-Traj" | "S2S") => Some("better"),
         _ => None,
     }
 }
@@ -491,6 +494,12 @@ fn comparison_markdown(r: &Report, s: &mut String) {
         found.push_str(
             "The paper ran Set-table as its long-horizon task (Section 5.3): L2D2 (100 drawings + 25 physical) as good as \
              Teleop (125 physical), independent t-test p = 0.441. ",
+        );
+    }
+    if with_l2d2.iter().any(|t| *t == "pick-place" || *t == "scoop") {
+        found.push_str(
+            "The paper ran Pick-and-Place and Scooping in its user study with first-time users (Section 5.2): L2D2 as \
+             good as Teleop on both (post-hoc p = 0.14 and 0.69) and better than RT-Traj and S2S on both. ",
         );
     }
     if found.is_empty() {

@@ -6,31 +6,9 @@ use crate::{l2d2, temp_dir};
 #[test]
 fn the_learned_segmenter_meets_its_targets_against_ground_truth() {
     // Scene seeds 0.. are apart from the 1000000.. the built-in model was trained on.
-    let r = l2d2(&[
-        "segment-eval",
-        "--segmenter",
-        "learned",
-        "--tasks",
-        "lift,pick-place,scoop",
-        "--scenes",
-        "4",
-        "--json",
-    ]);
-    assert_eq!(r.code, 0, "{}", r.stderr);
-    let j = r.json();
+    let args = ["--segmenter", "learned", "--tasks", "lift,pick-place,scoop", "--scenes", "4"];
+    let j = crate::perception::segment_eval_meets_targets(&args, 6, 4);
     assert_eq!(j["segmenter"], "learned");
-    let rows = j["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 6, "three tasks, two styles");
-    for row in rows {
-        let style = row["style"].as_str().unwrap();
-        let iou = row["mean_iou"].as_f64().unwrap();
-        let err = row["mean_centroid_error_px"].as_f64().unwrap();
-        assert!(row["objects"].as_u64().unwrap() >= 4, "{row}");
-        assert_eq!(row["not_found"], 0, "{row}");
-        let target = if style == "flat" { 0.9 } else { 0.8 };
-        assert!(iou >= target, "{row}");
-        assert!(err <= 3.0, "{row}");
-    }
 }
 
 #[test]

@@ -116,24 +116,35 @@ fn two_objects_of_one_colour_are_ambiguous() {
     assert!(r.stdout.contains("AMBIGUOUS"), "{}", r.stdout);
 }
 
-#[test]
-fn the_colour_segmenter_meets_its_targets_against_ground_truth() {
-    let r = l2d2(&["segment-eval", "--tasks", "lift,pick-place", "--scenes", "6", "--json"]);
+/// Runs `segment-eval --json` with `args` (every task in both styles) and checks each of its
+/// `rows` rows against the segmentation targets: at least `min_objects` objects, none missed,
+/// IoU >= 0.9 flat and >= 0.8 photo-like, mean centroid error <= 3 px. Returns the JSON.
+pub(crate) fn segment_eval_meets_targets(args: &[&str], rows: usize, min_objects: u64) -> serde_json::Value {
+    let mut all = vec!["segment-eval", "--json"];
+    all.extend(args);
+    let r = l2d2(&all);
     assert_eq!(r.code, 0, "{}", r.stderr);
     let j = r.json();
-    let rows = j["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 4, "two tasks, two styles");
-    for row in rows {
+    let found = j["rows"].as_array().unwrap();
+    assert_eq!(found.len(), rows, "every task in two styles");
+    for row in found {
         let style = row["style"].as_str().unwrap();
         let iou = row["mean_iou"].as_f64().unwrap();
         let err = row["mean_centroid_error_px"].as_f64().unwrap();
-        assert!(row["objects"].as_u64().unwrap() >= 6, "{row}");
+        assert!(row["objects"].as_u64().unwrap() >= min_objects, "{row}");
         assert_eq!(row["not_found"], 0, "{row}");
         let target = if style == "flat" { 0.9 } else { 0.8 };
         assert!(iou >= target, "{row}");
         assert!(err <= 3.0, "{row}");
         assert!(row["ms_per_image"].as_f64().unwrap() > 0.0);
     }
+    j
+}
+
+#[test]
+fn the_colour_segmenter_meets_its_targets_against_ground_truth() {
+    let j = segment_eval_meets_targets(&["--tasks", "lift,pick-place", "--scenes", "6"], 4, 6);
+    assert_eq!(j["segmenter"], "color");
 }
 
 #[test]
