@@ -68,6 +68,9 @@ impl Segmenter for Learned {
         if w == 0 || h == 0 || image.rgba.len() != w * h * 4 {
             l2d2_sdk::bail!("image is {w} x {h} but holds {} bytes, not {}", image.rgba.len(), w * h * 4);
         }
+        if prompts.len() > 254 {
+            l2d2_sdk::bail!("{} prompts; at most 254 a call", prompts.len());
+        }
         let classes = &net.header.classes;
         let mut asked = Vec::with_capacity(prompts.len());
         for prompt in prompts {
