@@ -387,11 +387,14 @@ fn upsample_and_pick(
             let x1 = (x0 + 1).min(wp - 1);
             let (a, b, c, d) = (y0 * wp + x0, y0 * wp + x1, y1 * wp + x0, y1 * wp + x1);
             let agree = winner[a] == winner[b] && winner[a] == winner[c] && winner[a] == winner[d];
-            if agree {
-                for j in 0..k {
-                    p[j] = (1.0 - ty) * ((1.0 - tx) * probs[a * k + j] + tx * probs[b * k + j])
+            let bilinear = |p: &mut [f32]| {
+                for (j, v) in p.iter_mut().enumerate() {
+                    *v = (1.0 - ty) * ((1.0 - tx) * probs[a * k + j] + tx * probs[b * k + j])
                         + ty * ((1.0 - tx) * probs[c * k + j] + tx * probs[d * k + j]);
                 }
+            };
+            if agree {
+                bilinear(&mut p);
             } else {
                 let px = &rgba[(y * width + x) * 4..(y * width + x) * 4 + 3];
                 let colour = [f32::from(px[0]) / 255.0, f32::from(px[1]) / 255.0, f32::from(px[2]) / 255.0];
@@ -415,10 +418,7 @@ fn upsample_and_pick(
                 if total > 1e-20 {
                     p.iter_mut().for_each(|v| *v /= total);
                 } else {
-                    for j in 0..k {
-                        p[j] = (1.0 - ty) * ((1.0 - tx) * probs[a * k + j] + tx * probs[b * k + j])
-                            + ty * ((1.0 - tx) * probs[c * k + j] + tx * probs[d * k + j]);
-                    }
+                    bilinear(&mut p);
                 }
             }
             let (best, top) =
