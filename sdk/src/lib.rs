@@ -306,12 +306,14 @@ pub mod rng;
 pub mod rule;
 pub mod segmenter;
 pub mod task;
+pub mod upsample;
 
 pub use baseline::{Baseline, BaselineInfo, Example, KeypointHeight, TeacherInput, TeacherInputs};
 pub use error::{Context, Error, Result};
 pub use rule::{Claims, DynamicsRule, RuleInfo, StepOutcome};
 pub use segmenter::{Segmenter, SegmenterInfo, blob_detection, blobs};
 pub use task::{SegmentInfo, Task, TaskInfo};
+pub use upsample::{PixelClasses, shrink_rgb, upsample_classes};
 
 /// What the export macros expand to; not an API.
 #[doc(hidden)]

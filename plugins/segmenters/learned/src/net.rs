@@ -82,14 +82,6 @@ pub struct Net {
     classifier: Layer,
 }
 
-/// Per pixel of an image: the winning class among those asked for and its probability.
-pub struct Labels {
-    /// Index into the `classes` passed to [`Net::label`] plus one; 0 is the background.
-    pub label: Vec<u8>,
-    /// The winner's probability among the background and the classes asked for.
-    pub prob: Vec<f32>,
-}
-
 fn dot(a: &[f32], b: &[f32]) -> f32 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
@@ -188,8 +180,9 @@ impl Net {
     }
 
     /// Labels every pixel of a `width` x `height` RGBA image with the most probable of the
-    /// background and `classes` (indices into the header's classes, background excluded).
-    pub fn label(&self, rgba: &[u8], width: usize, height: usize, classes: &[usize]) -> Labels {
+    /// background and `classes` (indices into the header's classes, background excluded):
+    /// label 0 is the background, label j + 1 is `classes[j]`.
+    pub fn label(&self, rgba: &[u8], width: usize, height: usize, classes: &[usize]) -> l2d2_sdk::PixelClasses {
         let s = self.header.scale;
         let (sh, sw) = (height.div_ceil(s), width.div_ceil(s));
         let unit = 1usize << self.encoder.len();
@@ -246,7 +239,9 @@ impl Net {
             g = up;
         }
         let probs = self.last_and_classify(&g, classes);
-        upsample_and_pick(&probs, classes.len() + 1, hp, wp, &small_rgb, rgba, s, width, height)
+        // The map is padded beyond the shrunk image, so its scale is the shrink factor.
+        let ratio = (1.0 / s as f32, 1.0 / s as f32);
+        l2d2_sdk::upsample_classes(&probs, classes.len() + 1, wp, hp, ratio, &small_rgb, rgba, width, height)
     }
 
     /// The last decoder layer and the classifier, fused pixel by pixel so the biggest feature
@@ -340,92 +335,4 @@ fn transposed2x2_relu(x: &Map, l: &Layer) -> Map {
         }
     }
     out
-}
-
-/// Spatial spread of the joint bilateral upsampling, in pixels of the shrunk image.
-const SIGMA_SPACE: f32 = 1.0;
-/// Its colour spread (RGB in 0..1).
-const SIGMA_COLOUR: f32 = 0.08;
-
-/// Brings `k` class probabilities per pixel of the network's `hp` x `wp` output (the image
-/// shrunk by `s`) back to the image's `width` x `height`, and takes each pixel's most probable
-/// class. Where the four nearest outputs agree, bilinear interpolation; where they do not (an
-/// object's edge), joint bilateral upsampling (Kopf et al. 2007): the outputs of the 4 x 4
-/// around the pixel weighted by their distance and by how close the colour of the shrunk image
-/// there is to the pixel's own, so the edge follows the full-size image's colours.
-#[allow(clippy::too_many_arguments)]
-fn upsample_and_pick(
-    probs: &[f32],
-    k: usize,
-    hp: usize,
-    wp: usize,
-    small_rgb: &[f32],
-    rgba: &[u8],
-    s: usize,
-    width: usize,
-    height: usize,
-) -> Labels {
-    let mut label = vec![0u8; width * height];
-    let mut prob = vec![0f32; width * height];
-    // The winner of each output pixel.
-    let winner: Vec<u8> = probs
-        .chunks_exact(k)
-        .map(|p| {
-            p.iter().enumerate().fold((0, f32::NEG_INFINITY), |m, (j, &v)| if v > m.1 { (j, v) } else { m }).0 as u8
-        })
-        .collect();
-    let mut p = vec![0f32; k];
-    let inv = 1.0 / s as f32;
-    for y in 0..height {
-        // The pixel's centre in the shrunk image's pixel coordinates (centres at i + 0.5).
-        let fy = ((y as f32 + 0.5) * inv - 0.5).clamp(0.0, (hp - 1) as f32);
-        let (y0, ty) = (fy.floor() as usize, fy - fy.floor());
-        let y1 = (y0 + 1).min(hp - 1);
-        for x in 0..width {
-            let fx = ((x as f32 + 0.5) * inv - 0.5).clamp(0.0, (wp - 1) as f32);
-            let (x0, tx) = (fx.floor() as usize, fx - fx.floor());
-            let x1 = (x0 + 1).min(wp - 1);
-            let (a, b, c, d) = (y0 * wp + x0, y0 * wp + x1, y1 * wp + x0, y1 * wp + x1);
-            let agree = winner[a] == winner[b] && winner[a] == winner[c] && winner[a] == winner[d];
-            let bilinear = |p: &mut [f32]| {
-                for (j, v) in p.iter_mut().enumerate() {
-                    *v = (1.0 - ty) * ((1.0 - tx) * probs[a * k + j] + tx * probs[b * k + j])
-                        + ty * ((1.0 - tx) * probs[c * k + j] + tx * probs[d * k + j]);
-                }
-            };
-            if agree {
-                bilinear(&mut p);
-            } else {
-                let px = &rgba[(y * width + x) * 4..(y * width + x) * 4 + 3];
-                let colour = [f32::from(px[0]) / 255.0, f32::from(px[1]) / 255.0, f32::from(px[2]) / 255.0];
-                p.iter_mut().for_each(|v| *v = 0.0);
-                let mut total = 0f32;
-                for yy in y0.saturating_sub(1)..(y0 + 3).min(hp) {
-                    for xx in x0.saturating_sub(1)..(x0 + 3).min(wp) {
-                        let at = yy * wp + xx;
-                        let (dy, dx) = (yy as f32 - fy, xx as f32 - fx);
-                        let q = &small_rgb[at * 3..at * 3 + 3];
-                        let dc = (q[0] - colour[0]).powi(2) + (q[1] - colour[1]).powi(2) + (q[2] - colour[2]).powi(2);
-                        let wgt = (-(dy * dy + dx * dx) / (2.0 * SIGMA_SPACE * SIGMA_SPACE)
-                            - dc / (2.0 * SIGMA_COLOUR * SIGMA_COLOUR))
-                            .exp();
-                        total += wgt;
-                        for j in 0..k {
-                            p[j] += wgt * probs[at * k + j];
-                        }
-                    }
-                }
-                if total > 1e-20 {
-                    p.iter_mut().for_each(|v| *v /= total);
-                } else {
-                    bilinear(&mut p);
-                }
-            }
-            let (best, top) =
-                p.iter().enumerate().fold((0, f32::NEG_INFINITY), |m, (j, &v)| if v > m.1 { (j, v) } else { m });
-            label[y * width + x] = best as u8;
-            prob[y * width + x] = top;
-        }
-    }
-    Labels { label, prob }
 }
