@@ -1,5 +1,5 @@
-//! Perception on the drawing camera's 1080 x 810 images: the `color` and `learned` segmenter
-//! plugins on a flat and a photo-like render, the photo-like style itself, and synthetic scene variation (the
+//! Perception on the drawing camera's 1080 x 810 images: the `color`, `learned` and `onnx`
+//! segmenter plugins on a flat and a photo-like render, the photo-like style itself, and synthetic scene variation (the
 //! one-off fill of the objects' pixels, then one synthetic image).
 
 use std::hint::black_box;
@@ -38,13 +38,13 @@ fn perception(c: &mut Criterion) {
         b.iter(|| black_box(seg.segment(black_box(&photo), &prompts).expect("segment")))
     });
     c.bench_function("photo-like style, 1080x810", |b| b.iter(|| black_box(PhotoStyle::sample(3).apply(&flat, 3))));
-    {
-        let mut learned = bench.segmenter("learned").expect("segmenter");
-        c.bench_function("learned segmenter, 1080x810, 2 prompts, flat", |b| {
-            b.iter(|| black_box(learned.segment(black_box(&flat), &prompts).expect("segment")))
+    for name in ["learned", "onnx"] {
+        let mut model = bench.segmenter(name).expect("segmenter");
+        c.bench_function(&format!("{name} segmenter, 1080x810, 2 prompts, flat"), |b| {
+            b.iter(|| black_box(model.segment(black_box(&flat), &prompts).expect("segment")))
         });
-        c.bench_function("learned segmenter, 1080x810, 2 prompts, photo-like", |b| {
-            b.iter(|| black_box(learned.segment(black_box(&photo), &prompts).expect("segment")))
+        c.bench_function(&format!("{name} segmenter, 1080x810, 2 prompts, photo-like"), |b| {
+            b.iter(|| black_box(model.segment(black_box(&photo), &prompts).expect("segment")))
         });
     }
 

@@ -13,6 +13,7 @@ mod plugins_new;
 mod report_cmd;
 mod reproduce_cmd;
 mod segment_cmd;
+mod segment_onnx_cmd;
 mod sim_cmd;
 mod synth_cmd;
 mod teach_cmd;
@@ -115,6 +116,8 @@ enum Command {
     SegmentEval(segment_cmd::SegmentEvalArgs),
     /// Train the learned segmenter on rendered scenes and their ground-truth masks, as a folder plugin.
     SegmentTrain(segment_cmd::SegmentTrainArgs),
+    /// Wrap your own ONNX segmentation model and its label file as a folder plugin.
+    SegmentOnnx(segment_onnx_cmd::SegmentOnnxArgs),
     /// Synthetic variations of one image: the prompted objects moved to new places on the table.
     Synth(synth_cmd::SynthArgs),
     /// Train the 2D-to-3D mapping f_phi for a camera (from W or recorded pairs) and save it.
@@ -161,6 +164,7 @@ pub fn main() -> ExitCode {
         Command::Segment(a) => segment_cmd::segment(a, &cli.plugin_args),
         Command::SegmentEval(a) => segment_cmd::segment_eval(a, &cli.plugin_args),
         Command::SegmentTrain(a) => segment_cmd::segment_train(a, &cli.plugin_args),
+        Command::SegmentOnnx(a) => segment_onnx_cmd::segment_onnx(a, &cli.plugin_args),
         Command::Synth(a) => synth_cmd::synth(a, &cli.plugin_args),
         Command::Mapping(c) => mapping_cmd::run(c),
         Command::Reproduce(a) => reproduce_cmd::reproduce(a, &cli.plugin_args),

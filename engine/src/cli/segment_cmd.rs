@@ -473,10 +473,7 @@ pub fn segment_train(a: SegmentTrainArgs, pa: &PluginArgs) -> CliResult {
     if a.scenes == 0 || a.scenes > 100_000 {
         return Err(CliError::usage(format!("--scenes must be within 1..=100000, found {}", a.scenes)));
     }
-    let valid_name = !a.name.is_empty()
-        && a.name.len() <= 64
-        && a.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
-    if !valid_name {
+    if !crate::plugin::folder::valid_name(&a.name) {
         return Err(CliError::usage(format!("--name \"{}\": expected 1 to 64 letters, digits, '-' or '_'", a.name)));
     }
     if !(1..=8).contains(&a.scale) {

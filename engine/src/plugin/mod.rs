@@ -13,6 +13,7 @@
 pub mod bindings;
 mod convert;
 pub mod error;
+pub mod folder;
 pub mod host;
 pub mod manifest;
 pub mod models;

@@ -412,15 +412,8 @@ impl FcnCheckpoint {
             let path = p.display().to_string();
             move |source| FcnError::Write { path, source }
         };
-        let out = crate::files::OutputFolder::begin(dir).map_err(fail(dir))?;
-        let manifest = format!(
-            "name = {name:?}\nkind = \"segmenter\"\nversion = \"0.1.0\"\ninterface = {iface:?}\ndescription = {desc:?}\ncapabilities = [\"read:model\"]\n",
-            name = self.name,
-            iface = crate::plugin::manifest::INTERFACE_VERSION,
-            desc = self.description,
-        );
-        std::fs::write(out.path().join("plugin.toml"), manifest).map_err(fail(&dir.join("plugin.toml")))?;
-        std::fs::write(out.path().join(format!("{}.wasm", self.name)), component).map_err(fail(dir))?;
+        let out = crate::plugin::folder::stage_model_segmenter(dir, &self.name, &self.description, component)
+            .map_err(fail(dir))?;
         self.write(&out.path().join("model"))?;
         out.commit().map_err(fail(dir))
     }

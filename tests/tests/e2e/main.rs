@@ -7,6 +7,7 @@ mod kinematics;
 mod learned_segmenter;
 mod learning;
 mod limits;
+mod onnx_segmenter;
 mod perception;
 mod plugins;
 mod sdk;

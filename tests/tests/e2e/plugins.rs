@@ -51,6 +51,7 @@ fn list_shows_the_builtin_plugins() {
         ("scoop", "dynamics"),
         ("color", "segmenter"),
         ("learned", "segmenter"),
+        ("onnx", "segmenter"),
         ("stack", "task"),
     ] {
         let row = rows
