@@ -311,7 +311,7 @@ pub mod upsample;
 pub use baseline::{Baseline, BaselineInfo, Example, KeypointHeight, TeacherInput, TeacherInputs};
 pub use error::{Context, Error, Result};
 pub use rule::{Claims, DynamicsRule, RuleInfo, StepOutcome};
-pub use segmenter::{Segmenter, SegmenterInfo, blob_detection, blobs};
+pub use segmenter::{Segmenter, SegmenterInfo, blob_detection, blobs, object_blobs};
 pub use task::{SegmentInfo, Task, TaskInfo};
 pub use upsample::{PixelClasses, shrink_rgb, upsample_classes};
 

@@ -95,6 +95,16 @@ pub fn blobs(mask: &[bool], width: usize, height: usize) -> Vec<Vec<usize>> {
     out
 }
 
+/// The blobs of a mask that are objects rather than noise or fragments: at least `min_area`
+/// pixels and at least `min_share` of the largest blob's area, largest first.
+pub fn object_blobs(mask: &[bool], width: usize, height: usize, min_area: usize, min_share: f64) -> Vec<Vec<usize>> {
+    let mut found: Vec<Vec<usize>> = blobs(mask, width, height).into_iter().filter(|b| b.len() >= min_area).collect();
+    found.sort_by_key(|b| std::cmp::Reverse(b.len()));
+    let largest = found.first().map_or(0, Vec::len);
+    found.retain(|b| b.len() as f64 >= largest as f64 * min_share);
+    found
+}
+
 /// The detection of one blob (pixel indices as [`blobs`] gives them) answering prompt
 /// `prompt_index`: its mask over the whole `width` x `height` image, its box (pixel edges) and
 /// its centroid (pixel centres).

@@ -51,6 +51,11 @@ pub struct CheckArgs {
     /// Exit 1 when a check only warns (e.g. a task's expert does not reach full success).
     #[arg(long)]
     strict: bool,
+    /// For a segmenter: the prompts asked of the generated image (default: red cube, blue
+    /// bowl, green bin, yellow block, the squares it shows). A model that knows other objects
+    /// refuses those; ask it for its own.
+    #[arg(long, value_name = "PROMPT,...", value_delimiter = ',')]
+    prompts: Vec<String>,
 }
 
 #[derive(Serialize)]
@@ -168,7 +173,8 @@ fn check(a: CheckArgs, pa: &PluginArgs) -> CliResult {
             )),
         }
     };
-    match entry.and_then(|e| self_test(&bench, &e)) {
+    let prompts: Vec<String> = a.prompts.iter().map(|p| p.trim().to_string()).filter(|p| !p.is_empty()).collect();
+    match entry.and_then(|e| self_test(&bench, &e, &prompts)) {
         Ok(ok) => {
             if !a.json {
                 println!("{} ({} plugin {}, interface {}): ok", ok.plugin, ok.kind, ok.version, ok.interface);
@@ -204,8 +210,9 @@ fn check(a: CheckArgs, pa: &PluginArgs) -> CliResult {
     }
 }
 
-/// Loads a plugin and exercises it; the first failure is returned as it is.
-pub fn self_test(bench: &Workbench, entry: &PluginEntry) -> Result<CheckOk, PluginError> {
+/// Loads a plugin and exercises it; the first failure is returned as it is. A segmenter is
+/// asked `prompts` about the generated image (none: the prompts of its squares).
+pub fn self_test(bench: &Workbench, entry: &PluginEntry, prompts: &[String]) -> Result<CheckOk, PluginError> {
     let (plugins, scene, ctx) = (bench.plugins(), bench.scene(), bench.host().clone());
     let m = entry.manifest.clone();
     let mut checks = vec![format!("manifest {} is valid; interface {} is supported", m.name, m.interface)];
@@ -246,11 +253,13 @@ pub fn self_test(bench: &Workbench, entry: &PluginEntry) -> Result<CheckOk, Plug
             checks.push(format!("{steps} steps over a scene with a cube, the gripper closing on it and moving"));
         }
         LoadedPlugin::Segmenter(mut s) => {
-            let (image, prompts, expected) = crate::render::test_pattern(320, 240);
-            let dets = s.segment(&image, &prompts)?;
+            let (image, shown, expected) = crate::render::test_pattern(320, 240);
+            let asked = if prompts.is_empty() { shown } else { prompts.to_vec() };
+            let dets = s.segment(&image, &asked)?;
             checks.push(format!(
-                "generated 320x240 image with {} coloured blobs: {} detection(s)",
+                "generated 320x240 image with {} coloured blobs, asked for {}: {} detection(s)",
                 expected,
+                asked.join(", "),
                 dets.len()
             ));
         }

@@ -585,14 +585,17 @@ pub fn segment_train(a: SegmentTrainArgs, pa: &PluginArgs) -> CliResult {
     if a.model_only {
         println!("checkpoint: {}/fcn.json, fcn.bin", a.out.display());
     } else {
-        let parent = a.out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
-        println!(
-            "plugin: {} (use it with --plugins {} --grant {} --segmenter {})",
-            a.out.display(),
-            parent.display(),
-            a.name,
-            a.name
-        );
+        print_plugin_use(&a.out, &a.name);
     }
     Ok(())
+}
+
+/// Tells how to use a folder plugin written at `out` and named `name`.
+pub(super) fn print_plugin_use(out: &std::path::Path, name: &str) {
+    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+    println!(
+        "plugin: {} (use it with --plugins {} --grant {name} --segmenter {name})",
+        out.display(),
+        parent.display()
+    );
 }

@@ -112,13 +112,6 @@ pub fn segment_onnx(a: SegmentOnnxArgs, pa: &PluginArgs) -> CliResult {
         return print_json(&result);
     }
     println!("wrapped {shown} as '{}' ({} labels: {})", a.name, result.labels.len(), result.labels.join(", "));
-    let parent = a.out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
-    println!(
-        "plugin: {} (use it with --plugins {} --grant {} --segmenter {})",
-        a.out.display(),
-        parent.display(),
-        a.name,
-        a.name
-    );
+    super::segment_cmd::print_plugin_use(&a.out, &a.name);
     Ok(())
 }

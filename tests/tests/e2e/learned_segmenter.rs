@@ -78,6 +78,19 @@ fn segment_train_writes_a_folder_plugin_that_segment_runs() {
         "{}",
         r.stderr
     );
+    // `plugins check` asks the model about the objects it knows, when told which.
+    let check = |prompts: &[&str]| {
+        let mut args = vec!["--plugins", p, "--grant", "cube-seg", "plugins", "check", "cube-seg", "--json"];
+        args.extend(prompts);
+        l2d2(&args)
+    };
+    let r = check(&["--prompts", "red cube"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(r.json()["checks"].to_string().contains("asked for red cube"), "{}", r.stdout);
+    let r = check(&[]);
+    assert_eq!(r.code, 1, "{}", r.stdout);
+    assert!(r.stdout.contains("is not a class"), "{}", r.stdout);
+
     // A damaged checkpoint is named, not run.
     let bin = out.join("model/fcn.bin");
     let bytes = std::fs::read(&bin).unwrap();

@@ -91,11 +91,7 @@ impl Segmenter for Learned {
             let first = asked.iter().position(|&c| c == asked[k]).unwrap_or(k);
             let mine = (first + 1) as u8;
             let mask: Vec<bool> = labels.label.iter().map(|&l| l == mine).collect();
-            let mut found: Vec<Vec<usize>> =
-                l2d2_sdk::blobs(&mask, w, h).into_iter().filter(|b| b.len() >= MIN_AREA).collect();
-            found.sort_by_key(|b| std::cmp::Reverse(b.len()));
-            let Some(largest) = found.first().map(Vec::len) else { continue };
-            for blob in found.iter().filter(|b| b.len() as f64 >= largest as f64 * MIN_SHARE_OF_LARGEST) {
+            for blob in &l2d2_sdk::object_blobs(&mask, w, h, MIN_AREA, MIN_SHARE_OF_LARGEST) {
                 // Mean probability, discounted for small blobs (specks beside the object).
                 let mean = blob.iter().map(|&i| f64::from(labels.prob[i])).sum::<f64>() / blob.len() as f64;
                 let score = mean * (1.0 - (-(blob.len() as f64) / SIZE_SCALE).exp());

@@ -211,11 +211,7 @@ impl Segmenter for Onnx {
             for (j, &n) in channels.iter().enumerate().filter(|(_, n)| result.class_ids[**n] == asked[p]) {
                 let mine = (j + 1) as u8;
                 let mask: Vec<bool> = pixels.label.iter().map(|&l| l == mine).collect();
-                let mut found: Vec<Vec<usize>> =
-                    l2d2_sdk::blobs(&mask, w, h).into_iter().filter(|b| b.len() >= MIN_AREA).collect();
-                found.sort_by_key(|b| std::cmp::Reverse(b.len()));
-                let Some(largest) = found.first().map(Vec::len) else { continue };
-                for blob in found.iter().filter(|b| b.len() as f64 >= largest as f64 * MIN_SHARE_OF_LARGEST) {
+                for blob in &l2d2_sdk::object_blobs(&mask, w, h, MIN_AREA, MIN_SHARE_OF_LARGEST) {
                     let mean = blob.iter().map(|&i| f64::from(pixels.prob[i])).sum::<f64>() / blob.len() as f64;
                     let score = (f64::from(result.scores[n]) * mean).clamp(0.0, 1.0);
                     out.push(l2d2_sdk::blob_detection(blob, p, prompt, score, image.width, image.height));
