@@ -73,10 +73,16 @@ pub struct ReproduceArgs {
     /// How the policy perceives objects (default: image, or projected with --quick).
     #[arg(long, value_enum)]
     perception: Option<PerceptionArg>,
-    /// The images the drawings are made on: a freshly rendered scene per drawing, or one
-    /// rendered scene per job with its objects moved in the image (Section 4.1).
-    #[arg(long, value_enum, default_value = "rendered")]
-    images: ImagesArg,
+    /// The images the drawings are made on: one rendered scene per job with its objects moved
+    /// in the image (Section 4.1; the default of the short- and long-horizon experiments), or
+    /// a freshly rendered scene per drawing (the user study's: its participants draw the
+    /// scenes they also tele-operate).
+    #[arg(long, value_enum)]
+    images: Option<ImagesArg>,
+    /// Skip the report's comparison of synthetic and rendered images (L2D2
+    /// taught a second time in every job, from drawings on the other kind).
+    #[arg(long)]
+    no_image_comparison: bool,
     /// Who teaches (drawer, tele-operator and height typist; their parameters are in the
     /// report's configuration). Default: the experiment's (experts; novices in the user
     /// study, where each participant is also a person of their own).
@@ -181,10 +187,14 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
             PerceptionArg::Projected => PerceptionMode::Projected { noise_px: 1.5 },
         };
     }
-    cfg.images = match a.images {
-        ImagesArg::Rendered => crate::eval::experiment::ImageSource::Rendered,
-        ImagesArg::Synthetic => crate::eval::experiment::ImageSource::Synthetic,
-    };
+    match a.images {
+        Some(ImagesArg::Rendered) => cfg.images = crate::eval::experiment::ImageSource::Rendered,
+        Some(ImagesArg::Synthetic) => cfg.images = crate::eval::experiment::ImageSource::Synthetic,
+        None => {}
+    }
+    if a.no_image_comparison {
+        cfg.image_check = false;
+    }
     if cfg.study.is_some() && cfg.images == crate::eval::experiment::ImageSource::Synthetic {
         return Err(CliError::usage(
             "--images synthetic: the user study's participants draw on rendered images of their own scenes (synthetic images are not built into the study yet)",

@@ -85,6 +85,11 @@ pub struct ExperimentConfig {
     /// The images the drawer draws on.
     #[serde(default)]
     pub images: ImageSource,
+    /// Also teach L2D2 from drawings on the other kind of image in every job (the same
+    /// physical demonstrations and held-out configurations), for the report's comparison of
+    /// synthetic and rendered images.
+    #[serde(default)]
+    pub image_check: bool,
     /// A user study's participants (`--experiment user-study`): each method learns from
     /// every participant's demonstrations, pooled, instead of one teacher's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -128,7 +133,8 @@ impl ExperimentConfig {
             master_seeds: 1,
             segmenter: "color".into(),
             perception_check: true,
-            images: ImageSource::Rendered,
+            images: ImageSource::Synthetic,
+            image_check: true,
             study: None,
             checkpoints: None,
         }
@@ -174,6 +180,9 @@ impl ExperimentConfig {
             operator: OperatorProfile::novice(),
             heights: HeightProfile::novice(),
             study: Some(study),
+            // Participants draw on rendered images of the scenes they also tele-operate.
+            images: ImageSource::Rendered,
+            image_check: false,
             ..Self::short_horizon()
         }
         .labelled()
@@ -221,6 +230,14 @@ pub enum ImageSource {
 }
 
 impl ImageSource {
+    /// The other source.
+    pub fn other(self) -> Self {
+        match self {
+            Self::Rendered => Self::Synthetic,
+            Self::Synthetic => Self::Rendered,
+        }
+    }
+
     /// The name in reports and on the command line.
     pub fn label(&self) -> &'static str {
         match self {
@@ -288,8 +305,24 @@ pub struct ExperimentOutcome {
     /// The image path against the projected mode for the same L2D2 policy (task, method,
     /// success with the image path, success with projected perception).
     pub perception_check: Option<(String, String, f64, f64)>,
+    /// With [`ExperimentConfig::image_check`], per job: L2D2 taught on this run's images and
+    /// on the other kind.
+    pub image_check: Vec<ImageCheckJob>,
     /// Wall-clock seconds.
     pub wall_s: f64,
+}
+
+/// One job's L2D2 taught on both kinds of image.
+#[derive(Debug, Clone, Serialize)]
+pub struct ImageCheckJob {
+    /// Task.
+    pub task: String,
+    /// Master seed.
+    pub master: u64,
+    /// Success of each rollout of the policy taught on the run's images.
+    pub this: Vec<f64>,
+    /// The same for the policy taught on the other kind.
+    pub other: Vec<f64>,
 }
 
 /// Seeds of the held-out configurations of master seed `master` (the same for every method
@@ -578,6 +611,10 @@ pub struct JobMethod {
     pub diagnostics: Option<ReconstructionDiagnostics>,
     /// Mean success of the same policy under the other perception mode (first job only).
     pub other_perception: Option<f64>,
+    /// For L2D2 with [`ExperimentConfig::image_check`]: the rollouts of the policy taught from
+    /// drawings on the other kind of image.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub other_images: Option<Vec<RolloutOutcome>>,
     /// For a baseline plugin: its fit and the demonstrations it recorded.
     #[serde(default)]
     pub baseline: Option<BaselineReport>,
@@ -693,39 +730,51 @@ fn run_job(
             let mapping = dir.join(format!("{stem}-mapping.bpk"));
             write(mapping.clone(), trained.mapping.save(&mapping).map_err(String::from))?;
         }
-        let mut evaluate = |mode: PerceptionMode| -> Result<Vec<RolloutOutcome>, PluginError> {
-            (0..cfg.eval_configs)
-                .map(|i| {
-                    let mut perception = Perception::new(
-                        mode,
-                        *camera,
-                        Some(renderer.with_camera(*camera)),
-                        Some(segmenter.as_mut()),
-                        &parts.specs,
-                        parts.tracked.clone(),
-                        seed ^ (i as u64) << 8,
-                    );
-                    rollout(
-                        &mut env,
-                        eval_seed(cfg.seed, i),
-                        &trained.policy,
-                        &trained.mapping,
-                        &mut perception,
-                        image,
-                        &cfg.rollout,
-                    )
-                })
-                .collect()
-        };
-        let rollouts = evaluate(cfg.perception)?;
+        let mut evaluate =
+            |trained: &crate::method::Trained, mode: PerceptionMode| -> Result<Vec<RolloutOutcome>, PluginError> {
+                (0..cfg.eval_configs)
+                    .map(|i| {
+                        let mut perception = Perception::new(
+                            mode,
+                            *camera,
+                            Some(renderer.with_camera(*camera)),
+                            Some(segmenter.as_mut()),
+                            &parts.specs,
+                            parts.tracked.clone(),
+                            seed ^ (i as u64) << 8,
+                        );
+                        rollout(
+                            &mut env,
+                            eval_seed(cfg.seed, i),
+                            &trained.policy,
+                            &trained.mapping,
+                            &mut perception,
+                            image,
+                            &cfg.rollout,
+                        )
+                    })
+                    .collect()
+            };
+        let rollouts = evaluate(&trained, cfg.perception)?;
         // The same policy under the other perception mode, once.
         let other_perception = if check_perception && method.is(Method::L2d2) {
             let other = match cfg.perception {
                 PerceptionMode::Image { .. } => PerceptionMode::Projected { noise_px: 1.5 },
                 PerceptionMode::Projected { .. } => PerceptionMode::Image { width: 270, every_steps: 10 },
             };
-            let r = evaluate(other)?;
+            let r = evaluate(&trained, other)?;
             Some(super::stats::mean(&r.iter().map(|o| o.success).collect::<Vec<_>>()))
+        } else {
+            None
+        };
+        // L2D2 again, from drawings on the other kind of image (the same scenes' seeds, the
+        // same physical demonstrations: the teacher's streams do not depend on the images).
+        let other_images = if cfg.image_check && study.is_none() && method.is(Method::L2d2) {
+            let other_cfg =
+                ExperimentConfig { images: cfg.images.other(), methods: vec![Method::L2d2.into()], ..cfg.clone() };
+            let data = teach(bench, task, &other_cfg, train_seed)?;
+            let other = ctx.train(Method::L2d2, &data)?;
+            Some(evaluate(&other, cfg.perception)?)
         } else {
             None
         };
@@ -750,6 +799,7 @@ fn run_job(
             demonstrations: trained.demonstrations,
             diagnostics: trained.diagnostics,
             other_perception,
+            other_images,
             baseline,
         });
         tick();
@@ -901,6 +951,7 @@ pub fn assemble(
     // Per result: (master seed, its rollouts' success, teaching time) of every job.
     let mut by_seed: Vec<Vec<(u64, Vec<f64>, f64)>> = Vec::new();
     let mut perception_check = None;
+    let mut image_check = Vec::new();
     for job in done {
         let JobOutcome { master, task, methods, train_seed, .. } = job;
         for j in methods {
@@ -911,6 +962,14 @@ pub fn assemble(
                     PerceptionMode::Projected { .. } => (other, mean_success),
                 };
                 perception_check = Some((task.clone(), j.method.label().to_string(), image, projected));
+            }
+            if let Some(other) = &j.other_images {
+                image_check.push(ImageCheckJob {
+                    task: task.clone(),
+                    master,
+                    this: j.rollouts.iter().map(|o| o.success).collect(),
+                    other: other.iter().map(|o| o.success).collect(),
+                });
             }
             let slot = match per.iter().position(|m| m.task == task && m.method == j.method) {
                 Some(i) => i,
@@ -948,7 +1007,7 @@ pub fn assemble(
         (cfg.tasks.iter().position(|t| t == &a.task), &a.method)
             .cmp(&(cfg.tasks.iter().position(|t| t == &b.task), &b.method))
     });
-    ExperimentOutcome { config: cfg.clone(), camera, results: per, mapping, perception_check, wall_s: 0.0 }
+    ExperimentOutcome { config: cfg.clone(), camera, results: per, mapping, perception_check, image_check, wall_s: 0.0 }
 }
 
 /// The partial report of one shard: its jobs' raw outcomes, merged by [`merge`].

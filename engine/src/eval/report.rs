@@ -10,6 +10,7 @@ use serde::Serialize;
 use super::experiment::{ExperimentOutcome, SeedResult};
 use super::stats::{
     Anova, Pairwise, RmAnova, holm, mean, mean_ci, one_way_anova, paired_t, pairwise_holm, rm_anova, sem, welch_p,
+    welch_t,
 };
 use crate::method::{Method, ReconstructionDiagnostics};
 use crate::plot::{PlotError, render_png};
@@ -95,6 +96,139 @@ pub struct Report {
     /// The user study's tests, when the run was one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub study: Option<StudyReport>,
+    /// Per task: L2D2 taught from drawings on this run's images against the other kind
+    /// (with the configuration's `image_check`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub images: Vec<ImageRow>,
+}
+
+/// L2D2 on one task taught from drawings on synthetic images against rendered ones.
+#[derive(Debug, Clone, Serialize)]
+pub struct ImageRow {
+    /// Task.
+    pub task: String,
+    /// Success over rollouts (mean, SEM) with drawings on synthetic images.
+    pub synthetic: (f64, f64),
+    /// The same on rendered images.
+    pub rendered: (f64, f64),
+    /// Rollouts of each.
+    pub n_rollouts: usize,
+    /// Across master seeds, synthetic.
+    pub synthetic_seeds: AcrossSeeds,
+    /// Across master seeds, rendered.
+    pub rendered_seeds: AcrossSeeds,
+    /// Synthetic minus rendered, and the two-sided p-value: a paired t-test across master
+    /// seeds when there are two or more, else Welch's test over rollouts.
+    pub difference: f64,
+    /// That p-value.
+    pub p: Option<f64>,
+    /// Which test gave it.
+    pub test: String,
+}
+
+fn image_rows(o: &ExperimentOutcome) -> Vec<ImageRow> {
+    let synthetic_first = o.config.images == super::experiment::ImageSource::Synthetic;
+    let mut rows = Vec::new();
+    for task in &o.config.tasks {
+        let jobs: Vec<_> = o.image_check.iter().filter(|j| &j.task == task).collect();
+        if jobs.is_empty() {
+            continue;
+        }
+        let (mut syn, mut ren): (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
+        // Per master seed, in seed order: each seed's mean over its jobs' rollouts.
+        let mut masters: Vec<u64> = jobs.iter().map(|j| j.master).collect();
+        masters.sort_unstable();
+        masters.dedup();
+        let (mut syn_seeds, mut ren_seeds) = (Vec::new(), Vec::new());
+        for m in &masters {
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            for j in jobs.iter().filter(|j| j.master == *m) {
+                let (s, r) = if synthetic_first { (&j.this, &j.other) } else { (&j.other, &j.this) };
+                a.extend(s);
+                b.extend(r);
+            }
+            syn_seeds.push(mean(&a));
+            ren_seeds.push(mean(&b));
+            syn.extend(a);
+            ren.extend(b);
+        }
+        let across =
+            |v: &[f64]| AcrossSeeds { n: v.len(), mean: mean(v), ci95: mean_ci(v, 0.95).map(|(_, lo, hi)| (lo, hi)) };
+        let (p, test) = if masters.len() >= 2 {
+            (paired_t(&syn_seeds, &ren_seeds).map(|t| t.p), "paired t-test across master seeds")
+        } else {
+            (welch_t(&syn, &ren).map(|t| t.p), "Welch's t-test over rollouts (one master seed: not independent)")
+        };
+        rows.push(ImageRow {
+            task: task.clone(),
+            synthetic: (mean(&syn), sem(&syn)),
+            rendered: (mean(&ren), sem(&ren)),
+            n_rollouts: syn.len(),
+            synthetic_seeds: across(&syn_seeds),
+            rendered_seeds: across(&ren_seeds),
+            difference: mean(&syn) - mean(&ren),
+            p,
+            test: test.into(),
+        });
+    }
+    rows
+}
+
+fn images_markdown(r: &Report, s: &mut String) {
+    if r.images.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "\n## Synthetic against rendered images (Section 4.1)\n");
+    let _ = writeln!(
+        s,
+        "L2D2 taught twice in every job: from drawings on synthetic images (one rendered scene per job, its movable \
+         objects moved in the image for every drawing, as the paper does with a photo) and from drawings on a freshly \
+         rendered scene each; the same physical demonstrations and held-out configurations.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| task | synthetic (rollouts) | rendered (rollouts) | synthetic, across seeds | rendered, across seeds | difference | p |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+    for row in &r.images {
+        let _ = writeln!(
+            s,
+            "| {} | {:.2} +- {:.2} | {:.2} +- {:.2} | {} | {} | {:+.2} | {} ({}) |",
+            row.task,
+            row.synthetic.0,
+            row.synthetic.1,
+            row.rendered.0,
+            row.rendered.1,
+            interval(&row.synthetic_seeds),
+            interval(&row.rendered_seeds),
+            row.difference,
+            row.p.map_or("-".into(), p_text),
+            row.test
+        );
+    }
+    let worse: Vec<&str> = r
+        .images
+        .iter()
+        .filter(|x| x.p.is_some_and(|p| p < 0.05) && x.difference < 0.0)
+        .map(|x| x.task.as_str())
+        .collect();
+    let better: Vec<&str> = r
+        .images
+        .iter()
+        .filter(|x| x.p.is_some_and(|p| p < 0.05) && x.difference > 0.0)
+        .map(|x| x.task.as_str())
+        .collect();
+    let verdict = match (worse.is_empty(), better.is_empty()) {
+        (true, true) => "Here it costs nothing measurable: no task differs significantly.".to_string(),
+        (false, _) => format!("Here it costs success on {} (p < 0.05).", worse.join(", ")),
+        (true, false) => format!("Here synthetic images do better on {} (p < 0.05).", better.join(", ")),
+    };
+    let _ = writeln!(
+        s,
+        "\nWhat moving pixels costs: an object moved in the image keeps the size and perspective it had where it was \
+         photographed, and its drop shadow stays behind, so the drawer reads its place from pixels that are not exactly \
+         how it would look there. {verdict}\n"
+    );
 }
 
 /// The user study's tests (Section 5.2), as the paper ran them.
@@ -292,6 +426,7 @@ pub fn report(o: &ExperimentOutcome) -> Report {
         perception_check: o.perception_check.clone(),
         config: o.config.clone(),
         study: study_report(o),
+        images: image_rows(o),
     }
 }
 
@@ -700,6 +835,7 @@ pub fn markdown(r: &Report) -> String {
     let _ = writeln!(s, "\n![success](success.png)\n\n![teaching time](teaching_time.png)\n");
     tests_markdown(r, &mut s);
     study_markdown(r, &mut s);
+    images_markdown(r, &mut s);
     comparison_markdown(r, &mut s);
     let _ = writeln!(s, "\n## Why: what survives of the drawings\n");
     let _ = writeln!(
@@ -761,10 +897,18 @@ pub fn markdown(r: &Report) -> String {
     let _ = writeln!(
         s,
         "\n## Notes\n\n- Teaching times come from a model (`TimeModel`), not from timing people.\n\
-         - Drawings are made on rendered images of freshly sampled scenes; the paper moved segmented objects in a photo.\n\
+         - {}\n\
          - L2D2's physical data are tele-operated demonstrations (the paper allows these or corrections of a drawing-trained policy).\n\
          - Differences from the paper's code: no BatchNorm in the policy (inputs and outputs are standardised instead); \
-         fewer gradient steps; Adam epsilon 1e-8."
+         fewer gradient steps; Adam epsilon 1e-8.",
+        match c.images {
+            super::experiment::ImageSource::Synthetic => {
+                "Drawings are made on synthetic images: one rendered scene per job, its objects moved in the image, as the paper moves segmented objects in a photo."
+            }
+            super::experiment::ImageSource::Rendered => {
+                "Drawings are made on rendered images of freshly sampled scenes; the paper moved segmented objects in a photo (`--images synthetic`)."
+            }
+        }
     );
     s
 }

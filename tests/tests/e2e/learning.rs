@@ -374,6 +374,10 @@ fn the_long_horizon_experiment_compares_l2d2_with_teleop_on_set_table() {
     assert!(s >= 0.5, "Teleop on set-table from 125 demonstrations: {s}");
     // 100 drawings and 25 physical take less time than 125 physical.
     assert!(l2d2["teaching_time_s"].as_f64().unwrap() < 0.75 * teleop["teaching_time_s"].as_f64().unwrap());
+    // Drawn on synthetic images by default, and compared with L2D2 taught from rendered ones.
+    assert_eq!(c["images"], "synthetic");
+    assert_eq!(j["images"][0]["task"], "set-table", "{}", j["images"]);
+    assert_eq!(j["images"][0]["synthetic"][0], l2d2["success_mean"]);
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("Set-table as its long-horizon task") && md.contains("- set-table: L2D2"), "{md}");
 }

@@ -263,7 +263,7 @@ fn synth_refuses_what_it_cannot_do_and_writes_nothing() {
 }
 
 #[test]
-fn the_reproduction_draws_on_synthetic_images_when_asked() {
+fn the_reproduction_draws_on_synthetic_images_by_default_and_compares_them_with_rendered() {
     let dir = temp_dir("reproduce-synthetic");
     let out = dir.join("report");
     let r = l2d2(&[
@@ -275,8 +275,6 @@ fn the_reproduction_draws_on_synthetic_images_when_asked() {
         "L2D2",
         "--train-seeds",
         "1",
-        "--images",
-        "synthetic",
         "--out",
         out.to_str().unwrap(),
         "--json",
@@ -289,4 +287,13 @@ fn the_reproduction_draws_on_synthetic_images_when_asked() {
     assert!(md.contains("Drawings on synthetic images"), "{md}");
     let success = report["results"][0]["success_mean"].as_f64().unwrap_or(-1.0);
     assert!(success >= 0.5, "L2D2 on lift from synthetic images: {success}\n{md}");
+    // The same L2D2 taught again from rendered images, compared in the report.
+    let row = &report["images"][0];
+    assert_eq!(row["task"], "lift", "{report}");
+    assert_eq!(row["synthetic"][0].as_f64().unwrap(), success, "{row}");
+    let rendered = row["rendered"][0].as_f64().unwrap();
+    assert!(rendered >= 0.5, "L2D2 on lift from rendered images: {rendered}\n{md}");
+    assert_eq!(row["n_rollouts"], report["results"][0]["n_rollouts"], "{row}");
+    assert!(row["p"].as_f64().is_some_and(|p| (0.0..=1.0).contains(&p)), "{row}");
+    assert!(md.contains("## Synthetic against rendered images"), "{md}");
 }
