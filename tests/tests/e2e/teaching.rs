@@ -108,3 +108,41 @@ fn simulated_teachers_fill_a_teaching_folder_a_person_could_have_made() {
     assert_eq!(r.code, 2, "{}", r.stderr);
     let _ = std::fs::remove_dir_all(&root);
 }
+
+#[test]
+fn draw_on_synthetic_images_moves_the_object_where_the_metadata_says() {
+    let dir = temp_dir("draw-synthetic");
+    let data = dir.join("lift");
+    let r = l2d2(&[
+        "draw",
+        "--task",
+        "lift",
+        "--data",
+        data.to_str().unwrap(),
+        "-n",
+        "3",
+        "--images",
+        "synthetic",
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!(r.json()["drawings"], 3);
+    let mut pixels = Vec::new();
+    for k in 0..3 {
+        let meta: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(data.join(format!("images/lift-{k}.json"))).unwrap())
+                .unwrap();
+        let p = &meta["object_pixels"][0]["pixel"];
+        let (u, v) = (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
+        // The image shows the red cube where its metadata says the moved pixels are.
+        let img = image::open(data.join(format!("images/lift-{k}.png"))).unwrap().to_rgba8();
+        let px = img.get_pixel(u.round() as u32, v.round() as u32);
+        assert!(px[0] > 150 && px[1] < 90 && px[2] < 90, "image {k} at ({u:.0}, {v:.0}) is {px:?}, not the cube");
+        pixels.push((u, v));
+    }
+    // Each variation puts the cube somewhere else.
+    for k in 1..3 {
+        let d = ((pixels[k].0 - pixels[0].0).powi(2) + (pixels[k].1 - pixels[0].1).powi(2)).sqrt();
+        assert!(d > 5.0, "image {k}'s cube is {d:.1} px from the first's");
+    }
+}
