@@ -46,21 +46,8 @@ fn segment_train_writes_a_folder_plugin_that_segment_runs() {
     let img = dir.join("lift.png");
     assert_eq!(l2d2(&["render", "--task", "lift", "--seed", "5", "-o", img.to_str().unwrap()]).code, 0);
     let p = plugins.to_str().unwrap();
-    let segment = |extra: &[&str], prompts: &str| {
-        let mut args = vec!["--plugins", p];
-        args.extend(extra);
-        args.extend([
-            "segment",
-            "--image",
-            img.to_str().unwrap(),
-            "--prompts",
-            prompts,
-            "--segmenter",
-            "cube-seg",
-            "--json",
-        ]);
-        l2d2(&args)
-    };
+    let segment =
+        |extra: &[&str], prompts: &str| crate::perception::segment_with(&plugins, extra, &img, prompts, "cube-seg");
     let r = segment(&["--grant", "cube-seg"], "red cube");
     assert_eq!(r.code, 0, "{}", r.stderr);
     assert_eq!(r.json()["segmenter"], "cube-seg");

@@ -46,21 +46,8 @@ fn segment_onnx_wraps_a_model_that_segment_runs() {
     let img = dir.join("pick-place.png");
     assert_eq!(l2d2(&["render", "--task", "pick-place", "--seed", "1", "-o", img.to_str().unwrap()]).code, 0);
     let p = plugins.to_str().unwrap();
-    let segment = |extra: &[&str], prompts: &str| {
-        let mut args = vec!["--plugins", p];
-        args.extend(extra);
-        args.extend([
-            "segment",
-            "--image",
-            img.to_str().unwrap(),
-            "--prompts",
-            prompts,
-            "--segmenter",
-            "my-seg",
-            "--json",
-        ]);
-        l2d2(&args)
-    };
+    let segment =
+        |extra: &[&str], prompts: &str| crate::perception::segment_with(&plugins, extra, &img, prompts, "my-seg");
     let r = segment(&["--grant", "my-seg"], "yellow block,green bin");
     assert_eq!(r.code, 0, "{}", r.stderr);
     let j = r.json();

@@ -116,6 +116,30 @@ fn two_objects_of_one_colour_are_ambiguous() {
     assert!(r.stdout.contains("AMBIGUOUS"), "{}", r.stdout);
 }
 
+/// `l2d2 --plugins PLUGINS EXTRA... segment --image IMAGE --prompts PROMPTS --segmenter NAME
+/// --json`: a folder plugin's segmenter run as a user runs it.
+pub(crate) fn segment_with(
+    plugins: &std::path::Path,
+    extra: &[&str],
+    image: &std::path::Path,
+    prompts: &str,
+    segmenter: &str,
+) -> crate::Run {
+    let mut args = vec!["--plugins", plugins.to_str().unwrap()];
+    args.extend(extra);
+    args.extend([
+        "segment",
+        "--image",
+        image.to_str().unwrap(),
+        "--prompts",
+        prompts,
+        "--segmenter",
+        segmenter,
+        "--json",
+    ]);
+    l2d2(&args)
+}
+
 /// Runs `segment-eval --json` with `args` (every task in both styles) and checks each of its
 /// `rows` rows against the segmentation targets: at least `min_objects` objects, none missed,
 /// IoU >= 0.9 flat and >= 0.8 photo-like, mean centroid error <= 3 px. Returns the JSON.
