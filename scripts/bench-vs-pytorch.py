@@ -2,7 +2,7 @@
 """The learning benches of l2d2 beside their PyTorch reference, in one run, with the ratios.
 
 Runs the PyTorch version of each learning bench (same shapes, same data sizes, one CPU
-thread, Adam as the paper's code used it), then `cargo bench -p l2d2-engine --bench learning`
+thread, Adam as the paper's code used it), then `cargo bench -p l2d2 --bench learning`
 on the same machine, reads criterion's estimates and prints one table:
 
     python3 scripts/bench-vs-pytorch.py            # both, then the table
@@ -29,7 +29,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 CRITERION = ROOT / "target" / "criterion"
 
-# (label, criterion id, PyTorch function name); the ids follow engine/benches/learning.rs.
+# (label, criterion id, PyTorch function name); the ids follow engine/app/benches/learning.rs.
 BENCHES = [
     ("train the 5-net mapping ensemble (2-32-32-3, 6,000 points, batch 600), 1,000 steps",
      "train_1000_steps/mapping_ensemble_5x_2-32-32-3_batch600", "mapping_ensemble"),
@@ -155,10 +155,10 @@ def main() -> int:
     print(f"PyTorch {torch.__version__}, one thread ...", file=sys.stderr)
     reference = torch_benches(args.repeats)
     if not args.no_cargo:
-        print("cargo bench -p l2d2-engine --bench learning ...", file=sys.stderr)
+        print("cargo bench -p l2d2 --bench learning ...", file=sys.stderr)
         filt = "train_1000_steps|policy_forward"
         done = subprocess.run(
-            ["cargo", "bench", "-p", "l2d2-engine", "--bench", "learning", "--", filt],
+            ["cargo", "bench", "-p", "l2d2", "--bench", "learning", "--", filt],
             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
         )
         if done.returncode != 0:

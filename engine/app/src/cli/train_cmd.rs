@@ -1,0 +1,157 @@
+//! `l2d2 train` and `l2d2 rollout`: a method trained on a teaching folder's data, exactly as the
+//! reproduction trains it, and its policy run in the simulator.
+
+use std::path::{Path, PathBuf};
+
+use super::plugin_args::PluginArgs;
+use super::sim_cmd::parse_seeds;
+use super::{CliError, CliResult, print_json};
+use crate::model_folder::{self, AnimationSettings, ModelError, TrainStage, TrainedModel};
+use clap::Args;
+use l2d2_core::scene::Scene;
+use l2d2_plugin::PluginKind;
+use l2d2_teach::method::Method;
+use l2d2_teach::teaching::TeachingFolder;
+use l2d2_workcell::workbench::Workbench;
+
+/// Arguments of `l2d2 train`.
+#[derive(Debug, Args)]
+#[command(after_help = "Example:\n  l2d2 draw --task lift --data teach/lift -n 50\n  \
+l2d2 teleop --task lift --data teach/lift -n 10 --simulated\n  \
+l2d2 train --data teach/lift --method l2d2 --out models/lift\n\n\
+L2D2: f_phi for the folder's camera, grounded on its physical demonstrations (Eq. 10), the\n\
+drawings aggregated through it, theta' on them and theta'' fine-tuned on the physical data\n\
+(Eq. 11). L2D2-D: the drawings alone. Teleop and Teleop-min: the physical data alone.")]
+pub struct TrainArgs {
+    /// Teaching folder (from `l2d2 draw`, `l2d2 teleop` or the web app).
+    #[arg(long, value_name = "DIR")]
+    data: PathBuf,
+    /// Method: L2D2, L2D2-D, Teleop, Teleop-min or L2D2-S.
+    #[arg(long)]
+    method: String,
+    /// Model folder to write (policy and f_phi checkpoints, model.json); replaced whole.
+    #[arg(long, value_name = "MODEL_DIR")]
+    out: PathBuf,
+    /// Training seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print `{"method", "drawings", "physical", "out"}`.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Arguments of `l2d2 rollout`.
+#[derive(Debug, Args)]
+#[command(after_help = "Example:\n  l2d2 rollout --model models/lift --seeds 1000..1020 --out rollouts/lift\n\n\
+Each seed's scene is new to the policy unless the folder was taught on it. With --out, each\n\
+rollout is written as an animated GIF (480 pixels wide, 10 frames per simulated second).")]
+pub struct RolloutArgs {
+    /// Model folder written by `l2d2 train`.
+    #[arg(long, value_name = "MODEL_DIR")]
+    model: PathBuf,
+    /// The task (default: the one the model was trained for; another is refused).
+    #[arg(long)]
+    task: Option<String>,
+    /// Scene seeds to roll out: `1000..1010`, `3`, or `1,4,9`. Use seeds the folder was not
+    /// taught on (`draw` and `teleop` use SEED..SEED+N, from 0 by default) to measure how the
+    /// policy generalises.
+    #[arg(long, default_value = "1000..1010")]
+    seeds: String,
+    /// Folder for an animated GIF of each rollout (`rollout-SEED.gif`) and the success table
+    /// (`success.json`).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Print `{"success_mean", "success_sem", "rollouts": [{"seed", "success", "segments"}]}`.
+    #[arg(long)]
+    json: bool,
+}
+
+impl From<ModelError> for CliError {
+    fn from(e: ModelError) -> Self {
+        CliError::domain(e)
+    }
+}
+
+/// The session's scene with its drawing camera chosen as the session says.
+fn workbench(scene: &str, camera: &str, pa: &PluginArgs) -> Result<Workbench, CliError> {
+    let mut s = if scene == "builtin" {
+        Scene::builtin_default()
+    } else {
+        Scene::load(Path::new(scene)).map_err(CliError::domain)?
+    };
+    s.check_for_tasks()?;
+    s.select_camera(camera)?;
+    pa.workbench(s)
+}
+
+/// `l2d2 train`.
+pub fn train(a: TrainArgs, pa: &PluginArgs) -> CliResult {
+    let method = Method::from_name(&a.method).ok_or_else(|| {
+        let known: Vec<&str> = Method::ALL.iter().map(|m| m.label()).collect();
+        CliError::usage(format!("--method: no method named '{}' (methods: {})", a.method, known.join(", ")))
+    })?;
+    let folder = TeachingFolder::open(&a.data)?;
+    let session = folder.session().clone();
+    let bench = workbench(&session.scene, &session.camera, pa)?;
+    PluginArgs::require(bench.plugins(), PluginKind::Task, &session.task, "the folder's task")?;
+    let bar = super::progress(2, &format!("train {} on {}", method.label(), a.data.display()), a.json);
+    let model = model_folder::train(&bench, &folder, method, a.seed, &mut |stage| {
+        if stage == TrainStage::Policy {
+            bar.inc(1);
+        }
+    })?;
+    bar.finish_and_clear();
+    model.save(&a.out)?;
+    let info = &model.info;
+    if a.json {
+        return print_json(&serde_json::json!({
+            "method": info.method, "drawings": info.drawings, "physical": info.physical, "out": a.out,
+        }));
+    }
+    println!(
+        "{} trained on {} drawing(s) and {} physical demonstration(s) of {}: {}",
+        info.method,
+        info.drawings,
+        info.physical,
+        session.task,
+        a.out.display()
+    );
+    Ok(())
+}
+
+/// `l2d2 rollout`.
+pub fn rollout_cmd(a: RolloutArgs, pa: &PluginArgs) -> CliResult {
+    let seeds = parse_seeds(&a.seeds)?;
+    let model = TrainedModel::load(&a.model)?;
+    let info = &model.info;
+    if let Some(t) = a.task.as_ref().filter(|t| **t != info.task) {
+        return Err(CliError::usage(format!("--task {t}: the model was trained for '{}'", info.task)));
+    }
+    let bench = workbench(&info.scene, &info.camera, pa)?;
+    PluginArgs::require(bench.plugins(), PluginKind::Task, &info.task, "the model's task")?;
+    let animate = a.out.as_deref().map(AnimationSettings::into_dir);
+    let bar = super::progress(seeds.len() as u64, &format!("rollout {}", info.task), a.json);
+    let rows = model_folder::roll_out(&bench, &model, &seeds, animate.as_ref(), &mut |_| bar.inc(1))?;
+    bar.finish_and_clear();
+    let success: Vec<f64> = rows.iter().map(|r| r.success).collect();
+    let (mean, sem) = (l2d2_eval::stats::mean(&success), l2d2_eval::stats::sem(&success));
+    let table = serde_json::json!({ "success_mean": mean, "success_sem": sem, "rollouts": rows });
+    if let Some(out) = &a.out {
+        let path = out.join("success.json");
+        let bytes = serde_json::to_vec_pretty(&table).map_err(|e| CliError::domain(e.to_string()))?;
+        l2d2_core::files::write_atomic(&path, &bytes)
+            .map_err(|e| CliError::domain(format!("cannot write {}: {e}", path.display())))?;
+    }
+    if a.json {
+        return print_json(&table);
+    }
+    println!("{} on {} ({} seeds): success {mean:.2} +- {sem:.2}", info.method, info.task, rows.len());
+    for r in &rows {
+        let segs: Vec<String> = r.segments.iter().map(|s| format!("{} {:.2}", s.name, s.score)).collect();
+        println!("  seed {:>4}: {:.2}  ({})", r.seed, r.success, segs.join(", "));
+    }
+    if let Some(out) = &a.out {
+        println!("animations (rollout-SEED.gif) and success.json in {}", out.display());
+    }
+    Ok(())
+}

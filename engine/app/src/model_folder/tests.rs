@@ -1,0 +1,59 @@
+use super::*;
+use l2d2_core::scene::Scene;
+use l2d2_eval::experiment::teach_into;
+use l2d2_plugin::{Plugins, PluginsOptions};
+use l2d2_teach::teaching::Session;
+
+/// The folder path (simulated teachers' data on disk, `train` on the folder) gives the numbers
+/// the reproduction gives for the same data and seeds: the same policy, bit for bit, and the
+/// same rollouts.
+#[test]
+fn a_folder_of_the_reproductions_data_trains_the_reproductions_policy() {
+    let bench = Workbench::new(Scene::builtin_default(), Plugins::new(&PluginsOptions::default()).unwrap());
+    let cfg = ExperimentConfig {
+        drawings: 4,
+        physical_few: 2,
+        physical_all: 2,
+        methods: vec![Method::L2d2.into()],
+        ..ExperimentConfig::short_horizon()
+    };
+    let train_seed = 1;
+    let dir = std::env::temp_dir().join(format!("l2d2-model-folder-parity-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let (camera_name, camera) = bench.drawing_camera().unwrap();
+    let folder = TeachingFolder::open_or_create(&dir, Session::new("lift", "builtin", camera_name), false).unwrap();
+    // What `reproduce` teaches (`teach`), written into the folder as it is made.
+    let in_memory = teach_into(&bench, "lift", &cfg, train_seed, Some(&folder)).unwrap();
+    // The folder gives back the reproduction's data (the drawers' intent is not on disk: it
+    // only feeds the reconstruction diagnostics).
+    let read = folder.teaching_data().unwrap();
+    assert_eq!(read.physical, in_memory.physical);
+    assert_eq!(read.few, 2);
+    assert_eq!(read.drawings.len(), 4);
+    for (r, m) in read.drawings.iter().zip(&in_memory.drawings) {
+        assert_eq!((&r.drawing, &r.object_pixels, &r.untracked), (&m.drawing, &m.object_pixels, &m.untracked));
+    }
+
+    // The reproduction's job: f_phi and the method under the job seed, the task's parts from
+    // the first evaluation scene.
+    let seed = cfg.job_seed(train_seed);
+    let mapping = train_mapping(bench.scene(), &camera, &cfg.mapping, seed).unwrap();
+    let mut env = bench.env("lift").unwrap();
+    let parts = TaskParts::of(&mut env, eval_seed(cfg.seed, 0)).unwrap();
+    let job = cfg.context(&bench, &parts, &mapping, camera, seed).train(Method::L2d2, &in_memory).unwrap();
+
+    let model = train(&bench, &folder, Method::L2d2, train_seed, &mut |_| {}).unwrap();
+    assert!(model.policy == job.policy, "the folder trains the reproduction's policy");
+    assert!(model.mapping == job.mapping, "and its grounded f_phi");
+    assert_eq!((model.info.drawings, model.info.physical), (4, 2));
+
+    // Saved and loaded, it rolls out as the job's policy does.
+    model.save(&dir.join("model")).unwrap();
+    let loaded = TrainedModel::load(&dir.join("model")).unwrap();
+    let job_model = TrainedModel { info: model.info.clone(), policy: job.policy, mapping: job.mapping };
+    let seeds = [eval_seed(cfg.seed, 0), eval_seed(cfg.seed, 1)];
+    let a = roll_out(&bench, &loaded, &seeds, None, &mut |_| {}).unwrap();
+    let b = roll_out(&bench, &job_model, &seeds, None, &mut |_| {}).unwrap();
+    assert_eq!(a, b);
+    let _ = std::fs::remove_dir_all(&dir);
+}

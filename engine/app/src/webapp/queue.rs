@@ -1,0 +1,95 @@
+//! The image queue: the task's scenes rendered from the drawing camera, each saved once into
+//! the teaching folder with what the segmenter found in it, and reused when the server starts
+//! again.
+
+use serde::Serialize;
+
+use super::{AppConfig, AppError};
+use l2d2_core::camera::Pixel;
+use l2d2_core::spatial::slider_angles;
+use l2d2_eval::experiment::{ImageSource, RenderedScene, render_scene};
+use l2d2_eval::synthetic_scenes::SyntheticScenes;
+use l2d2_teach::error::EngineError;
+use l2d2_teach::teaching::{ImageMeta, TeachingFolder};
+use l2d2_workcell::render::Renderer;
+use l2d2_workcell::workbench::Workbench;
+
+/// One image to draw on.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct QueueItem {
+    /// Its name (`TASK-SEED`): the drawing's `image.id` and the file names in the folder.
+    pub id: String,
+    /// Width, pixels.
+    pub width: u32,
+    /// Height, pixels.
+    pub height: u32,
+    /// The scene seed it shows.
+    pub scene_seed: u64,
+}
+
+pub(super) struct Prepared {
+    pub items: Vec<QueueItem>,
+    pub gripper_pixel: Pixel,
+    pub home_rpy: [f64; 3],
+}
+
+pub(super) fn prepare(
+    bench: &Workbench,
+    folder: &TeachingFolder,
+    cfg: &AppConfig,
+    progress: &mut dyn FnMut(usize),
+) -> Result<Prepared, AppError> {
+    let task = folder.session().task.clone();
+    let (_, camera) = bench.drawing_camera().map_err(EngineError::from)?;
+    let mut env = bench.env(&task).map_err(EngineError::from)?;
+    let specs = env.info().objects.clone();
+    let renderer = Renderer::new(bench.scene(), camera);
+    let mut segmenter = bench.segmenter(&cfg.segmenter).map_err(EngineError::from)?;
+    let mut items = Vec::with_capacity(cfg.images);
+    let mut start = None;
+    // Made when the first missing image needs it (a restart reuses the images on disk).
+    let mut synthetic: Option<l2d2_eval::synthetic_scenes::SyntheticScenes> = None;
+    for k in 0..cfg.images {
+        let seed = cfg.first_seed.saturating_add(k as u64);
+        let id = format!("{task}-{seed}");
+        let (width, height) = (camera.intrinsics.width, camera.intrinsics.height);
+        let there = folder.image_meta(&id).ok().filter(|m| (m.width, m.height) == (width, height));
+        if there.is_none() || !folder.dir().join("images").join(format!("{id}.png")).is_file() {
+            let shown = match cfg.images_from {
+                ImageSource::Rendered => render_scene(&mut env, &renderer, segmenter.as_mut(), &camera, seed)?,
+                ImageSource::Synthetic => {
+                    if synthetic.is_none() {
+                        synthetic = Some(SyntheticScenes::new(
+                            &mut env,
+                            bench.scene(),
+                            &renderer,
+                            segmenter.as_mut(),
+                            &camera,
+                            cfg.first_seed,
+                        )?);
+                    }
+                    synthetic.as_ref().expect("made above").scene(&mut env, seed)?
+                }
+            };
+            let RenderedScene { canvas, obs, tracked, object_pixels } = shown;
+            let meta = ImageMeta::rendered((width, height), seed, &specs, &tracked, &object_pixels, &obs.objects);
+            folder.save_image_replacing(&id, &canvas.rgb_bytes(), &meta)?;
+        }
+        if start.is_none() {
+            let obs = env.reset(seed).map_err(EngineError::from)?;
+            start = Some(obs.robot.tcp);
+        }
+        items.push(QueueItem { id, width, height, scene_seed: seed });
+        progress(k + 1);
+    }
+    // Every scene starts from the robot's home pose, so the gripper is at one pixel in all.
+    let tcp = match start {
+        Some(tcp) => tcp,
+        None => env.reset(cfg.first_seed).map_err(EngineError::from)?.robot.tcp,
+    };
+    let gripper_pixel = camera
+        .project(&nalgebra::Point3::from(tcp.translation.vector))
+        .pixel()
+        .unwrap_or(Pixel::new(camera.intrinsics.cx, camera.intrinsics.cy));
+    Ok(Prepared { items, gripper_pixel, home_rpy: slider_angles(&tcp.rotation) })
+}

@@ -1,0 +1,481 @@
+//! Sketch baselines from plugins (RT-Traj, S2S, a lab's own) under the experiment's protocol.
+//! 1. The plugin fits its mapping on `training_demos` task demonstrations: expert runs on
+//!    scenes of their own, each turned into a hindsight sketch (state i of the trajectory is
+//!    stroke point i: where the TCP appears in the image), with the heights at the plan's key
+//!    points and, when asked, the same states seen by the second camera.
+//! 2. The simulated teacher gives its inputs on as many fresh scenes as Teleop gets physical
+//!    demonstrations (the scenes L2D2's drawings use): a drawing (without rotations or gripper
+//!    marks unless the method asks for them), heights typed at key points with a person's
+//!    error ([`HeightProfile`]), a second drawing on the second camera's image.
+//! 3. Each reconstruction is rolled out on the simulated robot from the scene the teacher drew
+//!    on, and the recording is the demonstration the policy learns from, its objects perceived
+//!    as physical demonstrations' are. A method that needs no rollout still gets its
+//!    trajectory's objects from the simulator's rules (as L2D2's aggregation does), without
+//!    the reset and robot time.
+//! 4. The same policy as every other method is trained on those demonstrations.
+
+use nalgebra::Point3;
+use serde::{Deserialize, Serialize};
+
+use super::experiment::{ExperimentConfig, scene_seed};
+use l2d2_core::camera::{Camera, Pixel};
+use l2d2_core::demo::Rows;
+use l2d2_core::rng::Rng;
+use l2d2_core::sketch::{Drawing, GripperEvent, ImageRef, RotationKeyframe};
+use l2d2_core::spatial::slider_angles;
+use l2d2_core::world::{GripperAction, Keyframe, ObjectState, RobotState};
+use l2d2_learn::policy::Policy;
+use l2d2_plugin::{BaselineExample, BaselineInfo, TeacherInput, TeacherInputs};
+use l2d2_teach::error::EngineError;
+use l2d2_teach::method::{Context, TeachingData, Trained};
+use l2d2_teach::teacher::{PhysicalDemo, Recorded, draw, settle_and_score, type_heights};
+use l2d2_workcell::sim::expert::{FollowerGains, KeyframeFollower};
+use l2d2_workcell::sim::{DT_S, Env};
+use l2d2_workcell::workbench::Workbench;
+
+/// The most training demonstrations a baseline plugin may ask for: each one is an expert run
+/// the engine simulates for it.
+pub const MAX_TRAINING_DEMOS: usize = 2000;
+
+/// What one baseline run did, beyond the policy's success.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BaselineReport {
+    /// Task demonstrations the plugin fitted on.
+    pub training_demos: usize,
+    /// The plugin's final training loss.
+    pub fit_loss: f64,
+    /// Mean task success of the demonstrations recorded from the teacher's inputs.
+    pub demo_success: f64,
+    /// Mean absolute error of the typed heights against the heights the teacher meant, mm
+    /// (none when the method asks for no heights).
+    pub height_error_mm: Option<f64>,
+    /// Teaching time of each sketch, s, in `TeachingData::sketches` order (for a user study's
+    /// per-participant times; not reported).
+    #[serde(skip)]
+    pub sketch_times_s: Vec<f64>,
+}
+
+/// Fits baseline plugin `name` on `task`, reconstructs the teacher's sketches in `data`
+/// (adding what else the method asks of the teacher), rolls them out and trains the policy,
+/// for training seed `train_seed`.
+#[allow(clippy::too_many_arguments)]
+pub fn train_baseline(
+    bench: &Workbench,
+    ctx: &Context,
+    cfg: &ExperimentConfig,
+    data: &TeachingData,
+    task: &str,
+    name: &str,
+    train_seed: u64,
+) -> Result<(Trained, BaselineReport), EngineError> {
+    let mut plugin = bench.baseline(name)?;
+    let info = plugin.info().clone();
+    let n_train = info.training_demos as usize;
+    if n_train > MAX_TRAINING_DEMOS {
+        return Err(EngineError::Teaching(format!(
+            "baseline plugin '{name}' asks for {n_train} training demonstrations; the engine simulates at most {MAX_TRAINING_DEMOS}"
+        )));
+    }
+    let second = second_camera(bench, &info)?;
+    let mut env = bench.env(task)?;
+    let started = std::time::Instant::now();
+    // 1. Fit on hindsight sketches of expert demonstrations.
+    let examples = (0..n_train)
+        .map(|i| hindsight_example(&mut env, &ctx.camera, second.as_ref(), &info, scene_seed(train_seed, 4, i)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let seed = ctx.seed ^ name_seed(name);
+    let simulated_s = started.elapsed().as_secs_f64();
+    let fit_loss = plugin.fit(seed, &examples)?;
+    let fitted_s = started.elapsed().as_secs_f64();
+    // 2. The teacher's inputs, 3. rolled out.
+    let mut rng = Rng::derive(cfg.seed ^ train_seed, &format!("teach-baseline-{name}-{task}"));
+    let mut second_rng = Rng::derive(cfg.seed ^ train_seed, &format!("teach-baseline-second-{name}-{task}"));
+    let bias = cfg.heights.person_bias(&mut rng);
+    let asks = |i: TeacherInput| info.inputs.contains(&i);
+    let (mut recorded, mut height_error, mut heights_typed) = (Vec::new(), 0.0, 0usize);
+    let mut sketch_times_s = Vec::with_capacity(data.sketches.len());
+    for (i, sd) in data.sketches.iter().enumerate() {
+        let scene = scene_seed(train_seed, 1, i);
+        // A user study's participant, or the experiment's one teacher.
+        let (drawer, heights_profile, bias) = match data.sketch_people.get(i) {
+            Some(p) => (&p.drawer, &p.heights, p.height_bias),
+            None => (&cfg.drawer, &cfg.heights, bias),
+        };
+        let mut teaching_time = 0.0;
+        let mut drawing = sd.drawing.clone();
+        if !asks(TeacherInput::Rotations) {
+            drawing.rotations.clear();
+        }
+        if !asks(TeacherInput::GripperMarks) {
+            drawing.gripper.clear();
+        }
+        teaching_time += ctx.time.drawing_s(&drawing);
+        let heights = if asks(TeacherInput::KeypointHeights) {
+            let typed = type_heights(heights_profile, &sd.intent.keypoints, bias, &mut rng);
+            for (t, k) in typed.iter().zip(&sd.intent.keypoints) {
+                height_error += (t.1 - k.1).abs();
+            }
+            heights_typed += typed.len();
+            teaching_time += ctx.time.height_s * typed.len() as f64;
+            typed
+        } else {
+            Vec::new()
+        };
+        let second_drawing = match &second {
+            Some((cam_name, cam)) => {
+                let d = draw_second_view(&mut env, &sd.scene, cam_name, cam, drawer, task, scene, &mut second_rng)?;
+                teaching_time += ctx.time.drawing_s(&d);
+                Some(d)
+            }
+            None => None,
+        };
+        let inputs = TeacherInputs { drawing, second_drawing, heights, object_pixels: sd.object_pixels.clone() };
+        let trajectory = plugin.reconstruct(&inputs)?;
+        let demo = execute(&mut env, sd.scene.clone(), &trajectory)?;
+        if info.rollout_required {
+            teaching_time += ctx.time.physical_s(1, demo.robot_time_s) - ctx.time.teleop_overhead_s;
+        } else {
+            // The sketch is drawn on a photo of the scene, which someone set up by hand (only
+            // L2D2's synthetic images spare the reset).
+            teaching_time += ctx.time.reset_s;
+        }
+        sketch_times_s.push(teaching_time);
+        recorded.push(demo);
+    }
+    let teaching_time: f64 = sketch_times_s.iter().sum();
+    let taught_s = started.elapsed().as_secs_f64();
+    let demo_success = recorded.iter().map(|d| d.success).sum::<f64>() / recorded.len().max(1) as f64;
+    // 4. The same policy as every method.
+    let demos = ctx.physical(&recorded, ctx.mapping)?;
+    let policy_seed = seed.wrapping_mul(0x9e37);
+    let rows = Rows::of(&demos, ctx.image(), &ctx.policy.rows(policy_seed));
+    let (policy, _) = Policy::train(&rows, ctx.policy, policy_seed, |_| {})
+        .map_err(|e| EngineError::learning(format!("the {name} policy"), e))?;
+    l2d2_core::log::write(
+        l2d2_core::log::Level::Info,
+        name,
+        &format!(
+            "{task}, training seed {train_seed}: {n_train} training demonstrations simulated in {simulated_s:.1} s, fitted in {:.1} s; {} sketches reconstructed and rolled out in {:.1} s; policy trained in {:.1} s",
+            fitted_s - simulated_s,
+            recorded.len(),
+            taught_s - fitted_s,
+            started.elapsed().as_secs_f64() - taught_s
+        ),
+    );
+    let trained = Trained {
+        policy,
+        mapping: ctx.mapping.clone(),
+        teaching_time_s: teaching_time,
+        demonstrations: (recorded.len(), 0),
+        diagnostics: None,
+    };
+    let report = BaselineReport {
+        training_demos: n_train,
+        fit_loss,
+        demo_success,
+        height_error_mm: (heights_typed > 0).then(|| height_error / heights_typed as f64 * 1e3),
+        sketch_times_s,
+    };
+    Ok((trained, report))
+}
+
+/// A seed part from a plugin name, so two baselines never share a stream.
+fn name_seed(name: &str) -> u64 {
+    name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+}
+
+/// The second camera a method asks for, from the scene.
+fn second_camera(bench: &Workbench, info: &BaselineInfo) -> Result<Option<(String, Camera)>, EngineError> {
+    let wants = info.inputs.contains(&TeacherInput::SecondViewDrawing);
+    match (&info.second_camera, wants) {
+        (None, false) => Ok(None),
+        (None, true) => Err(EngineError::Teaching(format!(
+            "baseline plugin '{}' asks for a second-view drawing but names no second camera in its info",
+            info.name
+        ))),
+        (Some(name), _) => {
+            let found = bench.host().cameras.iter().find(|(n, _)| n == name).map(|(_, c)| *c);
+            match found {
+                Some(c) => Ok(Some((name.clone(), c))),
+                None => {
+                    let known: Vec<&str> = bench.host().cameras.iter().map(|(n, _)| n.as_str()).collect();
+                    Err(EngineError::Teaching(format!(
+                        "baseline plugin '{}' asks for a drawing on camera '{name}', which scene {} does not have (its cameras: {}); add it to camera.candidates",
+                        info.name,
+                        bench.scene().path.display(),
+                        known.join(", ")
+                    )))
+                }
+            }
+        }
+    }
+}
+
+/// The expert plan of the scene of `seed`, run and recorded at 100 Hz.
+fn record_expert(env: &mut Env, seed: u64) -> Result<(Vec<Recorded>, Vec<Keyframe>), EngineError> {
+    let obs = env.reset(seed)?;
+    let cell = *env.sim.workcell();
+    let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects)?;
+    let mut follower =
+        KeyframeFollower::new(plan.clone(), GripperAction::holding(obs.robot.gripper_closed), FollowerGains::default());
+    let frames = record(env, |tcp| (!follower.done()).then(|| follower.action(tcp)))?;
+    Ok((frames, plan))
+}
+
+/// Runs `controller` (the command for the TCP pose, none once it is done) from the current
+/// state, recording at 100 Hz, until it is done or the task's horizon ends.
+fn record(
+    env: &mut Env,
+    mut controller: impl FnMut(&l2d2_core::spatial::Pose) -> Option<l2d2_workcell::sim::Action>,
+) -> Result<Vec<Recorded>, EngineError> {
+    let mut frames = vec![Recorded::of(env)];
+    let horizon = env.horizon_steps();
+    while frames.len() <= horizon {
+        let Some(a) = controller(&env.sim.robot_state().tcp) else { break };
+        env.advance(&a)?;
+        frames.push(Recorded::of(env));
+    }
+    Ok(frames)
+}
+
+/// One training example: an expert demonstration and its hindsight sketch.
+fn hindsight_example(
+    env: &mut Env,
+    camera: &Camera,
+    second: Option<&(String, Camera)>,
+    info: &BaselineInfo,
+    seed: u64,
+) -> Result<BaselineExample, EngineError> {
+    let (frames, plan) = record_expert(env, seed)?;
+    let cell = *env.sim.workcell();
+    // States a drawing would show: every 4 px of image motion or 1 cm of travel, and every
+    // gripper change.
+    let mut kept: Vec<usize> = vec![0];
+    for i in 1..frames.len() {
+        let last = &frames[*kept.last().unwrap_or(&0)];
+        let f = &frames[i];
+        let moved = (f.tcp.translation.vector - last.tcp.translation.vector).norm();
+        let px = match (pixel(camera, &last.tcp), pixel(camera, &f.tcp)) {
+            (Some(a), Some(b)) => a.distance(&b),
+            _ => 0.0,
+        };
+        if f.closed != frames[i - 1].closed || px >= 4.0 || moved >= 0.01 || i + 1 == frames.len() {
+            kept.push(i);
+        }
+    }
+    let states: Vec<RobotState> = kept
+        .iter()
+        .map(|&i| RobotState {
+            tcp: frames[i].tcp,
+            gripper_opening: frames[i].gripper_opening,
+            gripper_closed: frames[i].closed,
+        })
+        .collect();
+    let sketch = |cam: &Camera, id: String| -> Result<Drawing, EngineError> {
+        let (w, h) = (f64::from(cam.intrinsics.width), f64::from(cam.intrinsics.height));
+        let points: Vec<Pixel> = states
+            .iter()
+            .map(|s| {
+                let p = pixel(cam, &s.tcp).unwrap_or(Pixel::new(cam.intrinsics.cx, cam.intrinsics.cy));
+                Pixel::new(p.u.clamp(0.0, w), p.v.clamp(0.0, h))
+            })
+            .collect();
+        let mut gripper = Vec::new();
+        for (k, s) in states.iter().enumerate() {
+            if (k == 0 && s.gripper_closed) || (k > 0 && s.gripper_closed != states[k - 1].gripper_closed) {
+                gripper.push(GripperEvent { index: k, action: GripperAction::holding(s.gripper_closed) });
+            }
+        }
+        let mut rotations: Vec<RotationKeyframe> = Vec::new();
+        if info.inputs.contains(&TeacherInput::Rotations) {
+            let mut last: Option<&RobotState> = None;
+            for (k, s) in states.iter().enumerate() {
+                if last.is_none_or(|l| l.tcp.rotation.angle_to(&s.tcp.rotation) > 2f64.to_radians()) {
+                    rotations.push(RotationKeyframe { index: k, rpy_rad: slider_angles(&s.tcp.rotation) });
+                    last = Some(s);
+                }
+            }
+        }
+        let image = ImageRef { id, width: cam.intrinsics.width, height: cam.intrinsics.height };
+        Drawing::new(image, points, rotations, gripper)
+            .map_err(|e| EngineError::Teaching(format!("the hindsight sketch of training scene {seed}: {e}")))
+    };
+    let drawing = sketch(camera, format!("hindsight-{seed}"))?;
+    let second_drawing = match second {
+        Some((name, cam)) => Some(sketch(cam, format!("hindsight-{seed}-{name}"))?),
+        None => None,
+    };
+    // Heights where the plan's keyframes were reached, in order.
+    let mut heights = Vec::new();
+    if info.inputs.contains(&TeacherInput::KeypointHeights) {
+        let mut from = 0;
+        for kf in &plan {
+            let target = kf.tcp.translation.vector;
+            let d = |k: usize| (states[k].tcp.translation.vector - target).norm();
+            let k = (from..states.len())
+                .find(|&k| d(k) < 0.01)
+                .or_else(|| (from..states.len()).min_by(|&a, &b| d(a).total_cmp(&d(b))))
+                .unwrap_or(from.min(states.len() - 1));
+            heights.push((k, states[k].tcp.translation.vector.z - cell.table_top_z));
+            from = k;
+        }
+    }
+    let first = &frames[0].objects;
+    let object_pixels = first
+        .iter()
+        .map(|o| {
+            camera.project(&o.position()).pixel().unwrap_or(Pixel::new(camera.intrinsics.cx, camera.intrinsics.cy))
+        })
+        .collect();
+    Ok(BaselineExample {
+        inputs: TeacherInputs { drawing, second_drawing, heights, object_pixels },
+        trajectory: states,
+    })
+}
+
+fn pixel(camera: &Camera, tcp: &l2d2_core::spatial::Pose) -> Option<Pixel> {
+    camera.project(&Point3::from(tcp.translation.vector)).pixel()
+}
+
+/// The teacher's drawing of the same scene on the second camera's image, drawn on its own
+/// (its drift and jitter independent of the first view's).
+#[allow(clippy::too_many_arguments)]
+fn draw_second_view(
+    env: &mut Env,
+    objects: &[ObjectState],
+    cam_name: &str,
+    cam: &Camera,
+    drawer: &l2d2_teach::teacher::DrawerProfile,
+    task: &str,
+    scene: u64,
+    rng: &mut Rng,
+) -> Result<Drawing, EngineError> {
+    let obs = env.reset_with(objects.to_vec())?;
+    let cell = *env.sim.workcell();
+    let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects)?;
+    let image = ImageRef {
+        id: format!("{task}-{scene}-{cam_name}"),
+        width: cam.intrinsics.width,
+        height: cam.intrinsics.height,
+    };
+    let start = GripperAction::holding(obs.robot.gripper_closed);
+    draw(drawer, cam, image, &obs.robot.tcp, start, &plan, rng).map_err(|e| {
+        EngineError::Teaching(format!("the simulated drawer failed on {task} seed {scene}, camera {cam_name}: {e}"))
+    })
+}
+
+/// Rolls a reconstructed trajectory out on the robot from the scene `objects`, with a
+/// [`Tracker`], recorded at 100 Hz until done or the task's horizon.
+pub fn execute(
+    env: &mut Env,
+    objects: Vec<ObjectState>,
+    trajectory: &[RobotState],
+) -> Result<PhysicalDemo, EngineError> {
+    let obs = env.reset_with(objects)?;
+    let mut tracker = Tracker::new(trajectory, obs.robot.gripper_closed);
+    let mut frames = record(env, |tcp| (!tracker.done()).then(|| tracker.action(tcp)))?;
+    let success = settle_and_score(env, &mut frames)?;
+    let robot_time_s = frames.len() as f64 * DT_S;
+    Ok(PhysicalDemo { frames, attempts: 1, robot_time_s, success })
+}
+
+/// Speed the robot executes a reconstructed trajectory at, m/s.
+pub const EXECUTION_SPEED: f64 = 0.2;
+
+/// Follows a trajectory as a robot plays back a path: at [`EXECUTION_SPEED`] through its
+/// points (passing each within 1.5 cm), stopping only where the gripper changes (within 4 mm,
+/// as the expert's follower) to work the gripper and wait 0.6 s, and at the end.
+pub struct Tracker {
+    points: Vec<(l2d2_core::spatial::Pose, bool, bool)>,
+    index: usize,
+    dwell_left: f64,
+    elapsed: f64,
+    closed: bool,
+}
+
+impl Tracker {
+    const PASS_M: f64 = 0.015;
+    const STOP_M: f64 = 0.004;
+    const STOP_RAD: f64 = 0.03;
+    const DWELL_S: f64 = 0.6;
+    const TIMEOUT_S: f64 = 3.0;
+
+    /// A tracker for `trajectory`, the gripper starting closed or not.
+    pub fn new(trajectory: &[RobotState], closed: bool) -> Self {
+        let mut points: Vec<(l2d2_core::spatial::Pose, bool, bool)> = Vec::with_capacity(trajectory.len());
+        let mut was = closed;
+        for (k, s) in trajectory.iter().enumerate() {
+            let stop = s.gripper_closed != was || k + 1 == trajectory.len();
+            let near = points
+                .last()
+                .is_some_and(|p| (p.0.translation.vector - s.tcp.translation.vector).norm() < 0.005 && !p.2);
+            if near && !stop {
+                continue;
+            }
+            points.push((s.tcp, s.gripper_closed, stop));
+            was = s.gripper_closed;
+        }
+        Self { points, index: 0, dwell_left: 0.0, elapsed: 0.0, closed }
+    }
+
+    /// Whether the whole trajectory has been played.
+    pub fn done(&self) -> bool {
+        self.index >= self.points.len()
+    }
+
+    /// The command for this control period, given the TCP pose.
+    pub fn action(&mut self, tcp: &l2d2_core::spatial::Pose) -> l2d2_workcell::sim::Action {
+        use l2d2_workcell::sim::Action;
+        let hold = |closed: bool| Action::hold(GripperAction::holding(closed));
+        if self.dwell_left > 0.0 {
+            self.dwell_left -= DT_S;
+            if self.dwell_left <= 1e-9 {
+                self.index += 1;
+            }
+            return hold(self.closed);
+        }
+        while let Some(&(target, closed, stop)) = self.points.get(self.index) {
+            let e = l2d2_core::spatial::pose_error(tcp, &target);
+            let ep = nalgebra::Vector3::new(e[0], e[1], e[2]);
+            let er = nalgebra::Vector3::new(e[3], e[4], e[5]);
+            let arrived =
+                if stop { ep.norm() < Self::STOP_M && er.norm() < Self::STOP_RAD } else { ep.norm() < Self::PASS_M };
+            if arrived || self.elapsed > Self::TIMEOUT_S {
+                self.elapsed = 0.0;
+                if stop {
+                    let changed = closed != self.closed;
+                    self.closed = closed;
+                    if changed {
+                        self.dwell_left = Self::DWELL_S;
+                    } else {
+                        self.index += 1;
+                    }
+                    return hold(self.closed);
+                }
+                self.index += 1;
+                continue;
+            }
+            self.elapsed += DT_S;
+            // Full speed along the path; slowing in proportion to the distance left only
+            // where the robot has to stop.
+            let v = if stop {
+                let v = ep * 5.0;
+                if v.norm() > EXECUTION_SPEED { v * (EXECUTION_SPEED / v.norm()) } else { v }
+            } else {
+                ep * (EXECUTION_SPEED / ep.norm().max(1e-9))
+            };
+            let mut w = er * 4.0;
+            if w.norm() > 1.2 {
+                w *= 1.2 / w.norm();
+            }
+            return Action {
+                twist: l2d2_core::spatial::Twist::new(v, w),
+                gripper: GripperAction::holding(self.closed),
+            };
+        }
+        hold(self.closed)
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,125 @@
+use super::*;
+use l2d2_core::scene::Scene;
+use l2d2_plugin::{Plugins, PluginsOptions};
+
+/// Mean distance from each reconstructed point to the demonstrated path (its nearest state), m.
+fn path_error(reconstructed: &[RobotState], demonstrated: &[RobotState]) -> f64 {
+    let nearest = |s: &RobotState| {
+        demonstrated
+            .iter()
+            .map(|t| (t.tcp.translation.vector - s.tcp.translation.vector).norm())
+            .fold(f64::INFINITY, f64::min)
+    };
+    reconstructed.iter().map(nearest).sum::<f64>() / reconstructed.len() as f64
+}
+
+/// The baseline machinery and the RT-Traj plugin together, on Lift: a demonstrated trajectory
+/// rolled out again does the task; RT-Traj fitted on 160 hindsight sketches reconstructs
+/// held-out ones (exact heights) close to the demonstrated path, and its reconstructions
+/// rolled out do the task.
+#[test]
+fn rt_traj_reconstructs_held_out_sketches_whose_rollouts_do_the_task() {
+    let bench = Workbench::new(Scene::builtin_default(), Plugins::new(&PluginsOptions::default()).unwrap());
+    let (_, camera) = bench.drawing_camera().unwrap();
+    let mut env = bench.env("lift").unwrap();
+    let mut plugin = bench.baseline("rt-traj").unwrap();
+    let info = plugin.info().clone();
+    assert_eq!(info.training_demos, 160);
+    assert!(info.inputs.contains(&TeacherInput::KeypointHeights) && !info.inputs.contains(&TeacherInput::Rotations));
+    let train = (0..160u64)
+        .map(|i| hindsight_example(&mut env, &camera, None, &info, 50_000 + i))
+        .collect::<Result<Vec<_>, _>>()
+        .unwrap();
+    // A hindsight sketch: one stroke point per state, heights at the plan's 3 keyframes.
+    let e = &train[0];
+    assert_eq!(e.inputs.drawing.stroke.len(), e.trajectory.len());
+    assert_eq!(e.inputs.heights.len(), 3);
+    assert!(e.inputs.drawing.rotations.is_empty());
+    let loss = plugin.fit(3, &train).unwrap();
+    assert!(loss.is_finite() && loss < 0.05, "fit loss {loss}");
+    let (mut errors, mut replayed, mut reconstructed) = (Vec::new(), 0.0, 0.0);
+    for i in 0..10u64 {
+        let seed = 90_000 + i;
+        let held_out = hindsight_example(&mut env, &camera, None, &info, seed).unwrap();
+        let objects = env.reset(seed).unwrap().objects;
+        replayed += execute(&mut env, objects.clone(), &held_out.trajectory).unwrap().success;
+        let trajectory = plugin.reconstruct(&held_out.inputs).unwrap();
+        assert_eq!(trajectory.len(), 64);
+        errors.push(path_error(&trajectory, &held_out.trajectory));
+        reconstructed += execute(&mut env, objects, &trajectory).unwrap().success;
+    }
+    let mean_error = errors.iter().sum::<f64>() / errors.len() as f64;
+    eprintln!(
+        "rt-traj, held-out lift sketches with exact heights: fit loss {loss:.4}, points {:.1} mm from the path, {reconstructed} of 10 rollouts lift, {replayed} of 10 replays",
+        mean_error * 1e3
+    );
+    assert_eq!(replayed, 10.0, "the demonstrated trajectories, rolled out again");
+    assert!(mean_error < 0.01, "reconstructed points lie {:.1} mm from the demonstrated path", mean_error * 1e3);
+    assert!(reconstructed >= 8.0, "{reconstructed} of 10 reconstructions lift the cube");
+}
+
+/// S2S on Lift: the scene's second view is near-orthogonal to the main one; fitted on 160
+/// two-view hindsight sketches, it reconstructs held-out ones (a B-spline of 100 points) close
+/// to the demonstrated path, and their rollouts do the task.
+#[test]
+fn s2s_reconstructs_held_out_two_view_sketches_whose_rollouts_do_the_task() {
+    let bench = Workbench::new(Scene::builtin_default(), Plugins::new(&PluginsOptions::default()).unwrap());
+    let (_, camera) = bench.drawing_camera().unwrap();
+    let mut env = bench.env("lift").unwrap();
+    let mut plugin = bench.baseline("s2s").unwrap();
+    let info = plugin.info().clone();
+    assert_eq!((info.training_demos, info.second_camera.as_deref()), (160, Some("second")));
+    assert!(!info.inputs.contains(&TeacherInput::Rotations) && !info.inputs.contains(&TeacherInput::KeypointHeights));
+    let second = second_camera(&bench, &info).unwrap().unwrap();
+    // The two lines of sight (camera z axes in the robot frame) are within 30 degrees of square.
+    let axis = |c: &Camera| c.t_cr.rotation.inverse() * nalgebra::Vector3::z();
+    let angle = axis(&camera).angle(&axis(&second.1)).to_degrees();
+    assert!((60.0..=120.0).contains(&angle), "the views are {angle:.0} degrees apart");
+    let train = (0..160u64)
+        .map(|i| hindsight_example(&mut env, &camera, Some(&second), &info, 50_000 + i))
+        .collect::<Result<Vec<_>, _>>()
+        .unwrap();
+    let e = &train[0];
+    let views = e.inputs.second_drawing.as_ref().expect("a second view");
+    assert_eq!(views.stroke.len(), e.inputs.drawing.stroke.len());
+    assert_ne!(views.stroke[0], e.inputs.drawing.stroke[0]);
+    let loss = plugin.fit(3, &train).unwrap();
+    assert!(loss.is_finite(), "fit loss {loss}");
+    let (mut errors, mut reconstructed) = (Vec::new(), 0.0);
+    for i in 0..10u64 {
+        let seed = 90_000 + i;
+        let held_out = hindsight_example(&mut env, &camera, Some(&second), &info, seed).unwrap();
+        let objects = env.reset(seed).unwrap().objects;
+        let trajectory = plugin.reconstruct(&held_out.inputs).unwrap();
+        assert_eq!(trajectory.len(), 100);
+        errors.push(path_error(&trajectory, &held_out.trajectory));
+        reconstructed += execute(&mut env, objects, &trajectory).unwrap().success;
+    }
+    let mean_error = errors.iter().sum::<f64>() / errors.len() as f64;
+    eprintln!(
+        "s2s, held-out two-view lift sketches: fit loss {loss:.4}, points {:.1} mm from the path, {reconstructed} of 10 rollouts lift",
+        mean_error * 1e3
+    );
+    assert!(mean_error < 0.02, "reconstructed points lie {:.1} mm from the demonstrated path", mean_error * 1e3);
+    assert!(reconstructed >= 7.0, "{reconstructed} of 10 reconstructions lift the cube");
+}
+
+/// A method that asks for a second view names a camera the scene has, or fails saying so.
+#[test]
+fn a_second_view_needs_a_camera_of_the_scene() {
+    let bench = Workbench::new(Scene::builtin_default(), Plugins::new(&PluginsOptions::default()).unwrap());
+    let info = BaselineInfo {
+        name: "two-views".into(),
+        description: String::new(),
+        inputs: vec![TeacherInput::Drawing, TeacherInput::SecondViewDrawing],
+        second_camera: Some("side".into()),
+        training_demos: 1,
+        rollout_required: false,
+    };
+    let e = second_camera(&bench, &info).unwrap_err().to_string();
+    assert!(e.contains("'two-views'") && e.contains("camera 'side'") && e.contains("its cameras: main"), "{e}");
+    let unnamed = BaselineInfo { second_camera: None, ..info.clone() };
+    assert!(second_camera(&bench, &unnamed).unwrap_err().to_string().contains("names no second camera"));
+    let main = BaselineInfo { second_camera: Some("main".into()), ..info };
+    assert_eq!(second_camera(&bench, &main).unwrap().map(|(n, _)| n), Some("main".to_string()));
+}

@@ -1,0 +1,14 @@
+//! Evaluation: policy rollouts in the simulator, the paper's experiments, statistics and the
+//! reports (JSON, Markdown, PNG charts).
+
+pub mod baseline_method;
+pub mod experiment;
+pub mod plot;
+pub mod report;
+pub mod rollout;
+pub mod stats;
+pub mod synthetic_scenes;
+pub mod user_study;
+
+pub use experiment::{ExperimentConfig, ExperimentOutcome, run};
+pub use rollout::{RolloutConfig, RolloutOutcome, rollout};

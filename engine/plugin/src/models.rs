@@ -1,0 +1,357 @@
+//! Learned models that plugins create, fit and query through the `learned-model` host
+//! resource: the network lives and trains in the engine, the plugin only passes numbers.
+//!
+//! This module owns the contract and the limits; the networks come from a [`ModelBackend`]
+//! in the [`HostContext`](super::HostContext), which the composition root fills with the
+//! engine's learning layer (`l2d2_workcell::learned_models`). The plugin layer never names a network
+//! type, so it does not depend on the learning code.
+
+use std::fmt::Debug;
+
+/// The most rows one `fit` or `predict` call may pass.
+pub const MAX_ROWS: usize = 1_000_000;
+
+/// The most trainable numbers a plugin's model may have (64 MB of f32; training holds four
+/// times that with gradients and Adam's moments). The plugin's memory cap does not cover
+/// engine-side memory, so these limits do.
+pub const MAX_PARAMETERS: usize = 16_000_000;
+
+/// The most numbers one `predict` may return.
+pub const MAX_OUTPUT_NUMBERS: usize = 16_000_000;
+
+/// The most activation floats one training minibatch (or one `predict` chunk) may hold
+/// (256 MB). A model whose single row needs more is refused when it is created. The engine's
+/// backend chunks predictions to the same size.
+pub const MAX_BATCH_ACTIVATIONS: usize = 64_000_000;
+
+/// The most parameters all of one plugin instance's live models may have together (freed
+/// when a model is dropped or the instance goes).
+pub const MAX_PLUGIN_PARAMETERS: usize = 32_000_000;
+
+/// The most models one plugin instance may hold at once.
+pub const MAX_PLUGIN_MODELS: usize = 64;
+
+/// Training work one `fit` may ask for, in multiply-adds (about a minute here).
+pub const MAX_FIT_WORK: f64 = 1.0e12;
+
+/// Training work one plugin instance may spend over its life, in multiply-adds.
+pub const MAX_PLUGIN_FIT_WORK: f64 = 5.0e12;
+
+/// Hidden-layer activation of an MLP a plugin asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelActivation {
+    /// max(0, x).
+    Relu,
+    /// tanh(x).
+    Tanh,
+    /// GELU.
+    Gelu,
+}
+
+/// An MLP ensemble: `ensemble` members of `inputs` -> `hidden`... -> `outputs`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MlpSpec {
+    /// Input width.
+    pub inputs: usize,
+    /// Hidden widths.
+    pub hidden: Vec<usize>,
+    /// Output width.
+    pub outputs: usize,
+    /// Hidden activation.
+    pub activation: ModelActivation,
+    /// Members (their predictions are averaged).
+    pub ensemble: usize,
+}
+
+/// A sequence transformer encoder reading each row as `max_length` tokens of `inputs`
+/// features, pooled to `outputs`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TransformerSpec {
+    /// Features per token.
+    pub inputs: usize,
+    /// Outputs per row.
+    pub outputs: usize,
+    /// Model width.
+    pub model_dim: usize,
+    /// Attention heads.
+    pub heads: usize,
+    /// Encoder layers.
+    pub layers: usize,
+    /// Tokens per row.
+    pub max_length: usize,
+}
+
+/// What a convolutional model outputs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ConvHeadSpec {
+    /// `outputs` values a row from the views' concatenated latents, through an MLP.
+    Vector {
+        /// Values each view's features are projected to.
+        latent: usize,
+        /// Hidden widths of the MLP (ReLU).
+        hidden: Vec<usize>,
+        /// Outputs a row.
+        outputs: usize,
+    },
+    /// `classes` probabilities per input pixel (one view).
+    Dense {
+        /// Classes per pixel.
+        classes: usize,
+    },
+}
+
+/// A convolutional image model: each row is `views` images of `channels` x `height` x
+/// `width`, each encoded by stride-2 3 x 3 convolutions (`filters` channels per layer).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ConvSpec {
+    /// Images a row.
+    pub views: usize,
+    /// Channels of an image.
+    pub channels: usize,
+    /// Image height.
+    pub height: usize,
+    /// Image width.
+    pub width: usize,
+    /// Channels after each convolution.
+    pub filters: Vec<usize>,
+    /// One encoder for every view, or one each.
+    pub shared_encoder: bool,
+    /// The head.
+    pub head: ConvHeadSpec,
+}
+
+/// What a plugin may ask for.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ModelRequest {
+    /// An MLP ensemble.
+    Mlp(MlpSpec),
+    /// A sequence transformer encoder.
+    Transformer(TransformerSpec),
+    /// A convolutional image model.
+    Conv(ConvSpec),
+}
+
+/// How one `fit` trains.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitSettings {
+    /// Gradient steps.
+    pub steps: usize,
+    /// Rows a step.
+    pub batch_size: usize,
+    /// Adam learning rate.
+    pub learning_rate: f64,
+    /// Minibatch seed.
+    pub seed: u64,
+}
+
+/// What a model will cost the engine, known before it exists.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelCost {
+    /// Trainable numbers.
+    pub parameters: usize,
+    /// Activation floats one training row keeps.
+    pub activations_per_row: usize,
+    /// Multiply-adds of one row's forward pass.
+    pub work_per_row: f64,
+    /// Numbers per input row and per output row.
+    pub row_shape: (usize, usize),
+}
+
+/// A live model, implemented by the engine's learning layer. The plugin layer has checked
+/// every argument against the limits and shapes before it calls.
+pub trait LearnedModel: Send + Debug {
+    /// Fits on `rows` rows (standardising inputs and targets); returns (steps, final loss).
+    fn fit(
+        &mut self,
+        inputs: &[f32],
+        targets: &[f32],
+        rows: usize,
+        settings: &FitSettings,
+    ) -> Result<(usize, f64), String>;
+    /// Predicts `rows` rows, in target units.
+    fn predict(&self, inputs: &[f32], rows: usize) -> Result<Vec<f32>, String>;
+}
+
+/// Makes models: the seam between the plugin layer and whatever trains networks.
+pub trait ModelBackend: Send + Sync + Debug {
+    /// Checks a request and says what it would cost, without allocating it.
+    fn cost(&self, request: &ModelRequest) -> Result<ModelCost, String>;
+    /// Creates the model with weights drawn from `seed`.
+    fn create(&self, request: &ModelRequest, seed: u64) -> Result<Box<dyn LearnedModel>, String>;
+}
+
+/// A model held for a plugin, with the limits applied around every call.
+#[derive(Debug)]
+pub struct ModelHandle {
+    model: Box<dyn LearnedModel>,
+    cost: ModelCost,
+    seed: u64,
+}
+
+impl ModelHandle {
+    /// Creates a model through `backend`, or says why it cannot (before anything is allocated
+    /// when it is too large).
+    pub fn create(backend: &dyn ModelBackend, request: ModelRequest, seed: u64) -> Result<Self, String> {
+        let cost = backend.cost(&request)?;
+        if cost.parameters > MAX_PARAMETERS {
+            return Err(format!("the model has {} parameters; at most {MAX_PARAMETERS} are allowed", cost.parameters));
+        }
+        if cost.activations_per_row > MAX_BATCH_ACTIVATIONS {
+            return Err(format!(
+                "one row of this model holds {} activations in training, over the {MAX_BATCH_ACTIVATIONS} a batch may hold: use fewer heads, layers or tokens",
+                cost.activations_per_row
+            ));
+        }
+        Ok(Self { model: backend.create(&request, seed)?, cost, seed })
+    }
+
+    /// Trainable numbers.
+    pub fn parameters(&self) -> usize {
+        self.cost.parameters
+    }
+
+    /// Multiply-adds `steps` of training at `batch` rows cost (forward and backward: three
+    /// forward passes' worth).
+    pub fn fit_work(&self, steps: usize, batch: usize) -> f64 {
+        3.0 * self.cost.work_per_row * batch as f64 * steps as f64
+    }
+
+    /// Fits the model; returns (steps, final loss).
+    pub fn fit(
+        &mut self,
+        inputs: &[f32],
+        targets: &[f32],
+        rows: usize,
+        settings: FitSettings,
+    ) -> Result<(usize, f64), String> {
+        let (ni, no) = self.cost.row_shape;
+        check_rows(inputs, rows, ni, "inputs")?;
+        check_rows(targets, rows, no, "targets")?;
+        if settings.steps == 0 || settings.steps > 200_000 {
+            return Err(format!("steps must be 1..=200000, found {}", settings.steps));
+        }
+        if !(settings.learning_rate.is_finite() && settings.learning_rate > 0.0 && settings.learning_rate < 1.0) {
+            return Err(format!("learning-rate must be in (0, 1), found {}", settings.learning_rate));
+        }
+        let batch = settings.batch_size.min(rows);
+        let work = self.fit_work(settings.steps, batch);
+        if work > MAX_FIT_WORK {
+            return Err(format!(
+                "{} steps at batch {batch} are {work:.2e} multiply-adds of training; one fit may ask for at most {MAX_FIT_WORK:.0e}",
+                settings.steps
+            ));
+        }
+        let max_batch = (MAX_BATCH_ACTIVATIONS / self.cost.activations_per_row.max(1)).max(1);
+        if batch > max_batch {
+            return Err(format!("batch-size {} is too large for this model: at most {max_batch}", settings.batch_size));
+        }
+        let settings = FitSettings { seed: settings.seed ^ self.seed, ..settings };
+        self.model.fit(inputs, targets, rows, &settings)
+    }
+
+    /// Predicts `rows` rows (ensemble mean for MLPs, in target units).
+    pub fn predict(&self, inputs: &[f32], rows: usize) -> Result<Vec<f32>, String> {
+        let (ni, no) = self.cost.row_shape;
+        check_rows(inputs, rows, ni, "inputs")?;
+        if rows * no > MAX_OUTPUT_NUMBERS {
+            return Err(format!(
+                "{rows} rows of {no} outputs are {} numbers; at most {MAX_OUTPUT_NUMBERS} a call",
+                rows * no
+            ));
+        }
+        self.model.predict(inputs, rows)
+    }
+}
+
+/// Checks a row-major block: a sane row count, the right length, finite numbers.
+fn check_rows(data: &[f32], rows: usize, cols: usize, what: &str) -> Result<(), String> {
+    if rows == 0 || rows > MAX_ROWS {
+        return Err(format!("rows must be 1..={MAX_ROWS}, found {rows}"));
+    }
+    if data.len() != rows * cols {
+        return Err(format!("{what}: {rows} rows of {cols} values need {} numbers, got {}", rows * cols, data.len()));
+    }
+    if data.iter().any(|v| !v.is_finite()) {
+        return Err(format!("{what} hold NaN or infinite values"));
+    }
+    Ok(())
+}
+
+/// Maps the WIT activation to the request's.
+pub fn activation(a: super::bindings::wit::Activation) -> ModelActivation {
+    use super::bindings::wit::Activation as A;
+    match a {
+        A::Relu => ModelActivation::Relu,
+        A::Tanh => ModelActivation::Tanh,
+        A::Gelu => ModelActivation::Gelu,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A backend that counts what it was asked to make: the limits act before it allocates.
+    #[derive(Debug, Default)]
+    struct Counting {
+        created: std::sync::atomic::AtomicUsize,
+    }
+
+    #[derive(Debug)]
+    struct Echo;
+
+    impl LearnedModel for Echo {
+        fn fit(&mut self, _: &[f32], _: &[f32], _: usize, s: &FitSettings) -> Result<(usize, f64), String> {
+            Ok((s.steps, 0.0))
+        }
+        fn predict(&self, inputs: &[f32], _: usize) -> Result<Vec<f32>, String> {
+            Ok(inputs.to_vec())
+        }
+    }
+
+    impl ModelBackend for Counting {
+        fn cost(&self, r: &ModelRequest) -> Result<ModelCost, String> {
+            let ModelRequest::Mlp(m) = r else { return Err("only MLPs here".into()) };
+            let parameters = m.inputs * m.outputs * m.ensemble;
+            Ok(ModelCost {
+                parameters,
+                // As if every hidden layer were as wide as asked (`hidden[0]` here).
+                activations_per_row: m.hidden.first().map_or(m.inputs, |h| *h) * m.ensemble,
+                work_per_row: parameters as f64,
+                row_shape: (m.inputs, m.outputs),
+            })
+        }
+        fn create(&self, _: &ModelRequest, _: u64) -> Result<Box<dyn LearnedModel>, String> {
+            self.created.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            Ok(Box::new(Echo))
+        }
+    }
+
+    fn mlp(inputs: usize, outputs: usize, ensemble: usize) -> ModelRequest {
+        ModelRequest::Mlp(MlpSpec { inputs, hidden: vec![], outputs, activation: ModelActivation::Relu, ensemble })
+    }
+
+    #[test]
+    fn limits_act_before_the_backend_allocates() {
+        let b = Counting::default();
+        let err = ModelHandle::create(&b, mlp(4096, 4096, 2), 0).unwrap_err();
+        assert!(err.contains("33554432 parameters; at most 16000000"), "{err}");
+        let wide = ModelRequest::Mlp(MlpSpec {
+            inputs: 1,
+            hidden: vec![70_000_000],
+            outputs: 1,
+            activation: ModelActivation::Relu,
+            ensemble: 1,
+        });
+        let err = ModelHandle::create(&b, wide, 0).unwrap_err();
+        assert!(err.contains("activations in training"), "{err}");
+        assert_eq!(b.created.load(std::sync::atomic::Ordering::SeqCst), 0);
+        let mut m = ModelHandle::create(&b, mlp(3, 1, 1), 0).unwrap();
+        let fit = |steps, lr| FitSettings { steps, batch_size: 8, learning_rate: lr, seed: 0 };
+        assert!(m.fit(&[0.0; 6], &[0.0; 2], 2, fit(0, 1e-3)).unwrap_err().contains("steps must be"));
+        assert!(m.fit(&[0.0; 6], &[0.0; 2], 2, fit(5, 2.0)).unwrap_err().contains("learning-rate"));
+        assert!(m.fit(&[f32::NAN; 6], &[0.0; 2], 2, fit(5, 1e-3)).unwrap_err().contains("NaN"));
+        assert!(m.predict(&[0.0; 5], 2).unwrap_err().contains("2 rows of 3 values need 6 numbers, got 5"));
+        assert_eq!(m.fit(&[0.0; 6], &[0.0; 2], 2, fit(5, 1e-3)).unwrap(), (5, 0.0));
+    }
+}

@@ -1,0 +1,167 @@
+//! Data aggregation from drawings (paper Algorithm 2): every resampled stroke point goes
+//! through f_phi to a TCP position; the sliders give the orientation and the buttons the
+//! gripper; the objects start at f_phi of their image centroids and move as the task's
+//! dynamics rules say; the states then become (state, next-state difference) rows.
+
+use nalgebra::Point3;
+
+use l2d2_core::camera::{Camera, Pixel};
+use l2d2_core::demo::{DemoState, Demonstration, ObjectFeature, Source};
+use l2d2_core::sketch::{Drawing, Resampled, Smoothing, resample, savitzky_golay};
+use l2d2_core::spatial::{Pose, rotation_from_sliders};
+use l2d2_core::world::{ObjectSpec, ObjectState, RobotState, Workcell};
+use l2d2_learn::mapping::{MapScratch, MappingNet};
+use l2d2_learn::stage::{StageCorrection, StrokeContext};
+use l2d2_plugin::PluginError;
+
+/// Why a drawing could not be aggregated.
+#[derive(Debug, thiserror::Error)]
+pub enum AggregateError {
+    /// The drawing was made on an image of another size than the camera's.
+    #[error("drawing '{image}' is {got_w} x {got_h} pixels, but the camera's images are {want_w} x {want_h}")]
+    WrongImage {
+        /// The drawing's image id.
+        image: String,
+        /// Its width.
+        got_w: u32,
+        /// Its height.
+        got_h: u32,
+        /// The camera's width.
+        want_w: u32,
+        /// The camera's height.
+        want_h: u32,
+    },
+    /// The object list does not match the task.
+    #[error("expected {expected} object centroids (one per tracked object), got {got}")]
+    Objects {
+        /// Tracked objects.
+        expected: usize,
+        /// Centroids given.
+        got: usize,
+    },
+    /// A dynamics rule failed.
+    #[error(transparent)]
+    Rule(#[from] PluginError),
+}
+
+/// Everything aggregation needs besides the drawing.
+pub struct Aggregator<'a> {
+    /// f_phi.
+    pub mapping: &'a MappingNet,
+    /// The camera the drawings are made on.
+    pub camera: &'a Camera,
+    /// The workcell.
+    pub cell: &'a Workcell,
+    /// The task's objects.
+    pub specs: &'a [ObjectSpec],
+    /// Which objects perception tracks (indices into `specs`), in feature order.
+    pub tracked: &'a [usize],
+    /// The task's dynamics rules, in order.
+    pub rules: &'a mut l2d2_workcell::sim::RuleChain,
+    /// Points per drawing.
+    pub points: usize,
+    /// Stroke smoothing.
+    pub smoothing: Smoothing,
+    /// Stage-aware correction of f_phi's stroke points (the L2D2-S variant), if any.
+    pub correction: Option<&'a StageCorrection>,
+}
+
+impl Aggregator<'_> {
+    /// Turns one drawing into a demonstration. `object_pixels` are the tracked objects'
+    /// centroids in the drawing's image (from the segmenter); `untracked` gives the states of
+    /// the other objects (e.g. a spoon that starts in the gripper, placed by its grasp).
+    pub fn aggregate(
+        &mut self,
+        drawing: &Drawing,
+        object_pixels: &[Pixel],
+        untracked: &[(usize, ObjectState)],
+    ) -> Result<Demonstration, AggregateError> {
+        let k = self.camera.intrinsics;
+        if drawing.image.width != k.width || drawing.image.height != k.height {
+            return Err(AggregateError::WrongImage {
+                image: drawing.image.id.clone(),
+                got_w: drawing.image.width,
+                got_h: drawing.image.height,
+                want_w: k.width,
+                want_h: k.height,
+            });
+        }
+        if object_pixels.len() != self.tracked.len() {
+            return Err(AggregateError::Objects { expected: self.tracked.len(), got: object_pixels.len() });
+        }
+        let stroke: Resampled = resample(drawing, self.points, &self.smoothing);
+        let mut scratch = MapScratch::default();
+        // Positions through f_phi, then smoothed again in 3D (as the paper's code did).
+        let mut raw: Vec<Point3<f64>> = stroke.points.iter().map(|p| self.mapping.map(p, &mut scratch).0).collect();
+        if let Some(c) = self.correction {
+            let n = raw.len().max(2) - 1;
+            let mut changes = 0u32;
+            let mut mlp = l2d2_learn::Scratch::default();
+            for (i, p) in raw.iter_mut().enumerate() {
+                if i > 0 && stroke.closed[i] != stroke.closed[i - 1] {
+                    changes += 1;
+                }
+                let ctx = StrokeContext {
+                    pixel: stroke.points[i],
+                    progress: i as f64 / n as f64,
+                    closed: stroke.closed[i],
+                    gripper_changes: changes,
+                };
+                *p += c.residual(&ctx, &mut mlp);
+            }
+        }
+        let axis = |k: usize| savitzky_golay(&raw.iter().map(|p| p[k]).collect::<Vec<_>>(), &self.smoothing);
+        let (xs, ys, zs) = (axis(0), axis(1), axis(2));
+        let tcp: Vec<Point3<f64>> = (0..raw.len()).map(|i| Point3::new(xs[i], ys[i], zs[i])).collect();
+        // Objects: f_phi of their centroids; the untracked ones as given.
+        let mut objects: Vec<ObjectState> = vec![ObjectState::resting(Pose::identity()); self.specs.len()];
+        for (j, &i) in self.tracked.iter().enumerate() {
+            let (p, _) = self.mapping.map(&object_pixels[j], &mut scratch);
+            objects[i] = ObjectState::resting(Pose::translation(p.x, p.y, p.z));
+        }
+        for (i, s) in untracked {
+            if *i < objects.len() {
+                objects[*i] = *s;
+            }
+        }
+        let robot_at = |i: usize, opening: f64| RobotState {
+            tcp: Pose::from_parts(tcp[i].into(), rotation_from_sliders(&stroke.rotations[i])),
+            gripper_opening: opening,
+            gripper_closed: stroke.closed[i],
+        };
+        let max_open = self.cell.gripper.max_opening_m;
+        let first = robot_at(0, if stroke.closed[0] { 0.0 } else { max_open });
+        l2d2_workcell::sim::carry(&mut objects, &first.tcp);
+        self.rules.start(self.cell, self.specs, &objects, &first)?;
+        let mut states = Vec::with_capacity(tcp.len());
+        for (i, p) in tcp.iter().enumerate() {
+            // A drawing has no timing: the fingers are still open on the point where the close
+            // button was pressed, and shut from the next one.
+            let just_closed = stroke.closed[i] && (i == 0 || !stroke.closed[i - 1]);
+            let opening = if !stroke.closed[i] || just_closed { max_open } else { 0.0 };
+            let robot = robot_at(i, opening);
+            l2d2_workcell::sim::carry(&mut objects, &robot.tcp);
+            // Claims do not matter here: a drawing's aggregation applies no gravity.
+            self.rules.step(&robot, l2d2_workcell::sim::DT_S, &mut objects)?;
+            let features = self
+                .tracked
+                .iter()
+                .map(|&j| {
+                    // What perception would report: the object's image position, then f_phi.
+                    let pixel = self.camera.project(&objects[j].position()).pixel().unwrap_or(object_pixels[0]);
+                    let (position, _) = self.mapping.map(&pixel, &mut scratch);
+                    ObjectFeature { pixel, position }
+                })
+                .collect();
+            let rule_objects = self.tracked.iter().map(|&j| objects[j].position()).collect();
+            states.push(DemoState {
+                tcp: *p,
+                rotation: stroke.rotations[i],
+                closed: stroke.closed[i],
+                objects: features,
+                rule_objects,
+            });
+        }
+        Ok(Demonstration { states, source: Source::Drawing })
+    }
+}

@@ -1,0 +1,50 @@
+//! The engine's error: what failed, by kind, so a message never blames a plugin for work the
+//! engine itself did (training, aggregation, saving, the scene).
+
+use std::path::PathBuf;
+
+use l2d2_core::scene::SceneError;
+use l2d2_plugin::PluginError;
+
+/// A failure of the engine's own pipeline (experiments, methods, teaching).
+#[derive(Debug, thiserror::Error)]
+pub enum EngineError {
+    /// A plugin failed (it is named in the error).
+    #[error(transparent)]
+    Plugin(#[from] PluginError),
+    /// The scene cannot serve this work (e.g. no drawing camera).
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// Training a network failed.
+    #[error("training {what}: {message}")]
+    Learning {
+        /// What was being trained, e.g. "the mapping" or "the Teleop policy".
+        what: String,
+        /// Why.
+        message: String,
+    },
+    /// Turning a drawing into a demonstration failed.
+    #[error("aggregating a drawing: {0}")]
+    Aggregation(String),
+    /// A simulated teacher could not teach.
+    #[error("teaching: {0}")]
+    Teaching(String),
+    /// Writing a result failed.
+    #[error("cannot write {}: {message}", path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
+    /// A worker thread panicked (a bug in the engine).
+    #[error("a worker thread panicked: {0}")]
+    Worker(String),
+}
+
+impl EngineError {
+    /// A training failure of `what`.
+    pub fn learning(what: impl Into<String>, message: impl std::fmt::Display) -> Self {
+        Self::Learning { what: what.into(), message: message.to_string() }
+    }
+}

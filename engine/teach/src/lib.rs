@@ -1,0 +1,12 @@
+//! # l2d2-teach: teaching a task
+//!
+//! The simulated teachers who draw and tele-operate ([`teacher`]), the aggregation of drawings
+//! into demonstrations ([`aggregate`]), the methods that turn teaching data into a policy
+//! ([`method`]), teaching folders on disk ([`teaching`]) and the engine's error type
+//! ([`error`]).
+
+pub mod aggregate;
+pub mod error;
+pub mod method;
+pub mod teacher;
+pub mod teaching;
