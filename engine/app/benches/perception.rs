@@ -38,7 +38,8 @@ fn perception(c: &mut Criterion) {
         b.iter(|| black_box(seg.segment(black_box(&photo), &prompts).expect("segment")))
     });
     c.bench_function("photo-like style, 1080x810", |b| b.iter(|| black_box(PhotoStyle::sample(3).apply(&flat, 3))));
-    for name in ["learned", "onnx"] {
+    // `onnx` is built in only with the `onnx` feature: `cargo bench -p l2d2 --features onnx`.
+    for name in ["learned", "onnx"].into_iter().filter(|n| *n != "onnx" || l2d2::plugin::registry::ONNX_BUILT_IN) {
         let mut model = bench.segmenter(name).expect("segmenter");
         c.bench_function(&format!("{name} segmenter, 1080x810, 2 prompts, flat"), |b| {
             b.iter(|| black_box(model.segment(black_box(&flat), &prompts).expect("segment")))

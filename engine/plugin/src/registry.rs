@@ -9,10 +9,6 @@ use std::path::{Path, PathBuf};
 use super::error::{PluginError, PluginErrorKind};
 use super::manifest::{Manifest, PluginKind};
 
-mod builtin {
-    include!(concat!(env!("OUT_DIR"), "/builtin_plugins.rs"));
-}
-
 /// Where a plugin came from.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum PluginSource {
@@ -151,7 +147,7 @@ pub struct Registry {
 impl Registry {
     /// Only the built-in plugins.
     pub fn builtin() -> Self {
-        let entries = builtin::BUILTINS
+        let entries = l2d2_builtins::BUILTINS
             .iter()
             .map(|(manifest, origin, wasm)| PluginEntry {
                 manifest: Manifest::parse(manifest, origin).expect("built-in manifests are checked by the build"),
@@ -260,8 +256,11 @@ impl Registry {
             }
             let known: Vec<&str> =
                 self.entries.iter().filter(|e| e.manifest.kind == kind).map(|e| e.manifest.name.as_str()).collect();
-            let problem =
+            let mut problem =
                 self.problems.iter().find(|p| p.plugin.contains(name)).map(|p| format!(" ({p})")).unwrap_or_default();
+            if kind == PluginKind::Segmenter && name == "onnx" && !ONNX_BUILT_IN {
+                problem = " (this l2d2 was built without it: `cargo build --release --features onnx`)".into();
+            }
             PluginError::new(
                 PluginErrorKind::NotFound,
                 name,
@@ -272,6 +271,4 @@ impl Registry {
     }
 }
 
-/// Where the engine's build script put the built plugin components (fixtures included); for
-/// tests and benchmarks run from the source tree.
-pub const BUILD_DIR: &str = env!("L2D2_PLUGIN_BUILD_DIR");
+pub use l2d2_builtins::{BUILD_DIR, ONNX_BUILT_IN};

@@ -57,6 +57,13 @@ struct OnnxOut<'a> {
 
 /// Runs `l2d2 segment-onnx`.
 pub fn segment_onnx(a: SegmentOnnxArgs, pa: &PluginArgs) -> CliResult {
+    if !l2d2_plugin::registry::ONNX_BUILT_IN {
+        return Err(CliError::domain(
+            "this l2d2 was built without the onnx segmenter, which segment-onnx wraps around the model \
+             (it compiles tract, about 6 more minutes): build it with `cargo build --release --features onnx` \
+             (or `cargo install --path engine/app --features onnx`)",
+        ));
+    }
     if !l2d2_plugin::folder::valid_name(&a.name) {
         return Err(CliError::usage(format!("--name \"{}\": expected 1 to 64 letters, digits, '-' or '_'", a.name)));
     }

@@ -1,18 +1,23 @@
 //! Builds the plugins workspace (`plugins/`) for `wasm32-wasip2` with plain cargo and embeds the
-//! built-in plugins (every crate outside `plugins/fixtures/`) into the engine. The fixtures'
+//! built-in plugins (every crate outside `plugins/fixtures/`; `segmenters/onnx` only with the
+//! `onnx` feature) into `l2d2-builtins`. The fixtures'
 //! location is passed to the tests through `L2D2_PLUGIN_BUILD_DIR` and `L2D2_PLUGINS_SRC`.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 const TARGET: &str = "wasm32-wasip2";
+/// The ONNX segmenter compiles tract (about 6 minutes on 2 cores, most of the plugins' build), so
+/// it is built and embedded only with the `onnx` feature.
+const ONNX_MEMBER: &str = "segmenters/onnx";
+const ONNX_PACKAGE: &str = "l2d2-segmenter-onnx";
 
 fn main() {
     let manifest_dir = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
     let root = manifest_dir
         .parent()
         .and_then(Path::parent)
-        .expect("engine/plugin lives two levels below the workspace root")
+        .expect("engine/builtins lives two levels below the workspace root")
         .to_path_buf();
     let plugins = root.join("plugins");
     let sdk = root.join("sdk");
@@ -47,6 +52,10 @@ fn main() {
         .arg(plugins.join("Cargo.toml"))
         .arg("--target-dir")
         .arg(&target_dir);
+    let onnx = std::env::var_os("CARGO_FEATURE_ONNX").is_some();
+    if !onnx {
+        cmd.args(["--workspace", "--exclude", ONNX_PACKAGE]);
+    }
     // The outer build's flags and wrappers (clippy, coverage) are not meant for the guests.
     for var in [
         "RUSTFLAGS",
@@ -72,7 +81,7 @@ fn main() {
 
     let mut entries = String::new();
     for m in &members {
-        if m.starts_with("fixtures/") {
+        if m.starts_with("fixtures/") || (m == ONNX_MEMBER && !onnx) {
             continue;
         }
         let dir = plugins.join(m);
@@ -92,10 +101,7 @@ fn main() {
             wasm.display().to_string()
         ));
     }
-    let code = format!(
-        "/// (manifest, manifest origin, component) of every built-in plugin.\n\
-         pub static BUILTINS: &[(&str, &str, &[u8])] = &[\n{entries}];\n"
-    );
+    let code = format!("&[\n{entries}]\n");
     std::fs::write(out_dir.join("builtin_plugins.rs"), code)
         .unwrap_or_else(|e| fail(&format!("writing builtin_plugins.rs: {e}")));
     println!("cargo:rustc-env=L2D2_PLUGIN_BUILD_DIR={}", wasm_dir.display());
