@@ -57,16 +57,17 @@ struct OnnxOut<'a> {
 
 /// Runs `l2d2 segment-onnx`.
 pub fn segment_onnx(a: SegmentOnnxArgs, pa: &PluginArgs) -> CliResult {
-    if !l2d2_plugin::registry::ONNX_BUILT_IN {
-        return Err(CliError::domain(
-            "this l2d2 was built without the onnx segmenter, which segment-onnx wraps around the model \
-             (it compiles tract, about 6 more minutes): build it with `cargo build --release --features onnx` \
-             (or `cargo install --path engine/app --features onnx`)",
-        ));
-    }
     if !l2d2_plugin::folder::valid_name(&a.name) {
         return Err(CliError::usage(format!("--name \"{}\": expected 1 to 64 letters, digits, '-' or '_'", a.name)));
     }
+    // First, before reading the model: in a build without the `onnx` feature the registry's
+    // error says how to get the component.
+    let component = l2d2_plugin::Registry::builtin()
+        .find(PluginKind::Segmenter, "onnx")
+        .map_err(CliError::domain)?
+        .wasm_bytes(usize::MAX)
+        .map_err(CliError::domain)?
+        .into_owned();
     let shown = a.model.display();
     let size = std::fs::metadata(&a.model).map_err(|e| CliError::domain(format!("--model {shown}: {e}")))?.len();
     if size > MAX_MODEL_BYTES {
@@ -82,12 +83,6 @@ pub fn segment_onnx(a: SegmentOnnxArgs, pa: &PluginArgs) -> CliResult {
             a.labels.display()
         )));
     };
-    let component = l2d2_plugin::Registry::builtin()
-        .find(PluginKind::Segmenter, "onnx")
-        .map_err(CliError::domain)?
-        .wasm_bytes(usize::MAX)
-        .map_err(CliError::domain)?
-        .into_owned();
     let description = format!("an ONNX model ({}) answering: {}", shown, labels.join(", "));
     let fail = |e: std::io::Error| CliError::domain(format!("writing {}: {e}", a.out.display()));
     let out = l2d2_plugin::folder::stage_model_segmenter(&a.out, &a.name, &description, &component).map_err(fail)?;
