@@ -29,7 +29,7 @@ fn benches(c: &mut Criterion) {
     let (x, y) = data(6000, 2, 3);
     let mapping = MlpConfig { inputs: 2, hidden: vec![32, 32], outputs: 3, activation: Activation::Relu, ensemble: 5 };
     let w = MlpWeights::init(&mapping, 0);
-    let opts = TrainOptions { steps: 1000, batch_size: 600, learning_rate: 1e-3, seed: 0 };
+    let opts = TrainOptions { steps: 1000, batch_size: 600, learning_rate: 1e-3, seed: 0, deadline: None };
     g.bench_function("mapping_ensemble_5x_2-32-32-3_batch600", |b| {
         b.iter(|| {
             black_box(

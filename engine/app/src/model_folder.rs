@@ -21,7 +21,7 @@ use l2d2_learn::mapping::MappingNet;
 use l2d2_learn::policy::Policy;
 use l2d2_teach::error::EngineError;
 use l2d2_teach::method::Method;
-use l2d2_teach::teaching::{TeachingError, TeachingFolder};
+use l2d2_teach::teaching::{DataShape, TeachingError, TeachingFolder};
 use l2d2_workcell::perception::Perception;
 use l2d2_workcell::render::animation::Animation;
 use l2d2_workcell::render::{Pose3d, Renderer};
@@ -57,6 +57,23 @@ pub enum ModelError {
         /// Physical demonstrations there.
         physical: usize,
     },
+    /// The policy does not fit the task `model.json` names (an edited or mixed-up folder).
+    #[error(
+        "model.json says task '{task}', whose policy reads {expected} features ({tracked} tracked object(s)); the policy reads {found}: it was trained for another task"
+    )]
+    Shape {
+        /// The task model.json names.
+        task: String,
+        /// Tracked objects of that task.
+        tracked: usize,
+        /// The task's feature width.
+        expected: usize,
+        /// The policy's.
+        found: usize,
+    },
+    /// A checkpoint could not be written or read (the error names the file).
+    #[error(transparent)]
+    Checkpoint(LearnError),
     /// A model file is missing or wrong.
     #[error("{path}: {message}")]
     File {
@@ -69,7 +86,7 @@ pub enum ModelError {
 
 impl From<LearnError> for ModelError {
     fn from(e: LearnError) -> Self {
-        ModelError::Engine(EngineError::learning("the model", e))
+        ModelError::Checkpoint(e)
     }
 }
 
@@ -131,6 +148,8 @@ pub fn train(
 ) -> Result<TrainedModel, ModelError> {
     let session = folder.session().clone();
     let (_, camera) = bench.drawing_camera().map_err(EngineError::from)?;
+    let mut env = bench.env(&session.task).map_err(EngineError::from)?;
+    folder.check_shape(DataShape { joints: env.sim.robot().model.dof(), objects: env.info().objects.len() })?;
     let data = folder.teaching_data()?;
     let (drawings, physical) = (data.drawings.len(), data.physical.len());
     let needs_drawings = method.uses_drawings();
@@ -153,10 +172,10 @@ pub fn train(
     // reproduction's data trains the reproduction's policy.
     let cfg = ExperimentConfig::short_horizon();
     let job_seed = cfg.job_seed(seed);
-    let mut env = bench.env(&session.task).map_err(EngineError::from)?;
     let parts = TaskParts::of(&mut env, eval_seed(cfg.seed, 0)).map_err(EngineError::from)?;
     stage(TrainStage::Mapping);
-    let mapping = train_mapping(bench.scene(), &camera, &cfg.mapping, job_seed)?;
+    let mapping =
+        train_mapping(bench.scene(), &camera, &cfg.mapping, job_seed).map_err(|e| EngineError::learning("f_phi", e))?;
     stage(TrainStage::Policy);
     let trained = cfg.context(bench, &parts, &mapping, camera, job_seed).train(method, &data)?;
     let info = ModelInfo {
@@ -253,6 +272,15 @@ pub fn roll_out(
     let cfg = ExperimentConfig::short_horizon();
     let mut env = bench.env(&model.info.task).map_err(EngineError::from)?;
     let parts = TaskParts::of(&mut env, eval_seed(cfg.seed, 0)).map_err(EngineError::from)?;
+    let expected = l2d2_core::demo::feature_width(parts.tracked.len());
+    if model.policy.inputs() != expected {
+        return Err(ModelError::Shape {
+            task: model.info.task.clone(),
+            tracked: parts.tracked.len(),
+            expected,
+            found: model.policy.inputs(),
+        });
+    }
     let renderer = Renderer::new(bench.scene(), camera);
     let mut segmenter = bench.segmenter(&cfg.segmenter).map_err(EngineError::from)?;
     let image = ImageSize { width: f64::from(camera.intrinsics.width), height: f64::from(camera.intrinsics.height) };

@@ -94,6 +94,11 @@ impl EpisodeMemory {
 /// Gripper-command changes beyond which the memory feature saturates.
 const MAX_CHANGES: u32 = 6;
 
+/// The width of [`features`] for a task whose policy tracks `objects` objects.
+pub fn feature_width(objects: usize) -> usize {
+    8 + 8 * objects
+}
+
 /// The policy's input for a state: TCP xyz, slider angles, gripper (0/1), the gripper
 /// changes so far, then per object the centroid (scaled to -1..1), f_phi of it, and f_phi of
 /// it relative to the TCP (what reaching needs, in a form that does not depend on where on the

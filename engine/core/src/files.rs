@@ -113,6 +113,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     }
 }
 
+/// Writes a file of a folder this tool keeps (a teaching folder's drawing, image or session)
+/// atomically and never through a link: a link planted where the file goes is replaced by the
+/// file, so nothing outside the folder is written. (A path the user names on the command line
+/// goes through [`write_atomic`], where a link stays a link.)
+pub fn write_owned(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    replace_file(path, bytes)
+}
+
 /// The marker in the names of this program's temporary files: `.NAME.tmp-PID-N`.
 const TMP_MARKER: &str = ".tmp-";
 /// The marker in the names of staging folders: `.NAME.staging-PID-N`.
@@ -247,6 +255,16 @@ impl OutputFolder {
     /// Starts a new set for `target`: refuses a target that is a file, sweeps temporaries of
     /// killed runs beside and inside it, and creates the staging folder.
     pub fn begin(target: &Path) -> std::io::Result<Self> {
+        // A link stays a link: the set is swapped in where it leads, not over the link.
+        let resolved;
+        let target = if std::fs::symlink_metadata(target).is_ok_and(|m| m.file_type().is_symlink()) {
+            resolved = std::fs::canonicalize(target).map_err(|e| {
+                invalid(format!("{} is a symbolic link that leads to no folder ({e})", target.display()))
+            })?;
+            resolved.as_path()
+        } else {
+            target
+        };
         if let Ok(meta) = std::fs::metadata(target)
             && !meta.is_dir()
         {
@@ -287,13 +305,29 @@ impl OutputFolder {
         if let Ok(entries) = std::fs::read_dir(&old) {
             for entry in entries.flatten() {
                 let name = entry.file_name();
-                if !is_report_entry(&name.to_string_lossy()) && !self.target.join(&name).exists() {
-                    std::fs::rename(entry.path(), self.target.join(&name))?;
+                if !is_report_entry(&name.to_string_lossy()) {
+                    keep_user_files(&entry.path(), &self.target.join(&name))?;
                 }
             }
         }
         std::fs::remove_dir_all(&old)
     }
+}
+
+/// Moves `old` (an entry of the replaced set) to `new` unless the new set wrote that name; a
+/// folder both sets have is merged the same way inside, so a user's file in a sub-folder the
+/// tool writes (a plugin's `model/`) survives.
+fn keep_user_files(old: &Path, new: &Path) -> std::io::Result<()> {
+    let Ok(new_meta) = std::fs::symlink_metadata(new) else {
+        return std::fs::rename(old, new);
+    };
+    let old_is_dir = std::fs::symlink_metadata(old).is_ok_and(|m| m.is_dir());
+    if old_is_dir && new_meta.is_dir() {
+        for entry in std::fs::read_dir(old)?.flatten() {
+            keep_user_files(&entry.path(), &new.join(entry.file_name()))?;
+        }
+    }
+    Ok(())
 }
 
 impl Drop for OutputFolder {
@@ -342,23 +376,45 @@ pub const MAX_INPUT_BYTES: u64 = 64 << 20;
 /// as /dev/zero) with a message instead of reading until memory runs out, and a folder as a
 /// folder. A leading UTF-8 byte-order mark is dropped.
 pub fn read_capped(path: &Path, max: u64) -> std::io::Result<String> {
-    use std::io::Read;
     let data = |m: String| std::io::Error::new(std::io::ErrorKind::InvalidData, m);
-    if path.is_dir() {
-        return Err(invalid("is a folder, not a file".into()));
-    }
-    let f = std::fs::File::open(path)?;
-    let mut bytes = Vec::new();
-    f.take(max + 1).read_to_end(&mut bytes)?;
-    if bytes.len() as u64 > max {
-        return Err(data(format!("larger than {} MiB; is this the right file?", max >> 20)));
-    }
+    let bytes = read_bytes_capped(path, max)?;
     let text = String::from_utf8(bytes)
         .map_err(|e| data(format!("not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to())))?;
     Ok(match text.strip_prefix('\u{feff}') {
         Some(rest) => rest.to_string(),
         None => text,
     })
+}
+
+/// Opens `path` for reading when it is a regular file (after links). A folder, device, pipe or
+/// socket is refused by what it is: /dev/zero never ends, and a FIFO blocks the open itself
+/// until something writes to it.
+pub fn open_regular(path: &Path) -> std::io::Result<std::fs::File> {
+    let meta = std::fs::metadata(path)?;
+    if meta.is_dir() {
+        return Err(invalid("is a folder, not a file".into()));
+    }
+    if !meta.is_file() {
+        return Err(invalid("is not a regular file (a device, pipe or socket); expected a file".into()));
+    }
+    std::fs::File::open(path)
+}
+
+/// The bytes of a regular file of at most `max` bytes (see [`open_regular`]); a larger one is
+/// refused with its cap instead of being read until memory runs out.
+pub fn read_bytes_capped(path: &Path, max: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let f = open_regular(path)?;
+    let mut bytes = Vec::new();
+    f.take(max + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > max {
+        let cap = if max >= 1 << 20 { format!("{} MiB", max >> 20) } else { format!("{max} bytes") };
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("larger than {cap}; is this the right file?"),
+        ));
+    }
+    Ok(bytes)
 }
 
 /// [`read_capped`] with [`MAX_INPUT_BYTES`], for the inputs of every command.
@@ -417,16 +473,11 @@ pub const MAX_IMAGE_SIDE: u32 = 8192;
 /// [`MAX_INPUT_BYTES`], a side over [`MAX_IMAGE_SIDE`] pixels, or anything else with a
 /// message that says what the file is not.
 pub fn read_image(path: &Path) -> std::io::Result<image::RgbaImage> {
-    use std::io::Read;
     let data = |m: String| std::io::Error::new(std::io::ErrorKind::InvalidData, m);
     if path.is_dir() {
         return Err(invalid("is a folder, not an image".into()));
     }
-    let mut bytes = Vec::new();
-    std::fs::File::open(path)?.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes)?;
-    if bytes.len() as u64 > MAX_INPUT_BYTES {
-        return Err(data(format!("larger than {} MiB; is this the right file?", MAX_INPUT_BYTES >> 20)));
-    }
+    let bytes = read_bytes_capped(path, MAX_INPUT_BYTES)?;
     let format = image::guess_format(&bytes)
         .ok()
         .filter(|f| matches!(f, image::ImageFormat::Png | image::ImageFormat::Jpeg))

@@ -477,6 +477,7 @@ impl ConvModel {
         let tail = (opts.steps / 20).max(1);
         let (mut tail_loss, mut tail_n) = (0.0f64, 0usize);
         for step in 0..opts.steps {
+            opts.check_deadline(step)?;
             for r in 0..b {
                 if cursor == rows {
                     order = rng.permutation(rows);

@@ -28,6 +28,14 @@ pub enum LearnError {
         /// What went wrong.
         message: String,
     },
+    /// Training stopped at its deadline.
+    #[error("training stopped after {done} of {steps} steps: the time allowed for it ran out")]
+    OutOfTime {
+        /// Steps done.
+        done: usize,
+        /// Steps asked for.
+        steps: usize,
+    },
     /// The tensor backend failed.
     #[error("the learning backend failed: {0}")]
     Backend(String),

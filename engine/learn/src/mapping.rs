@@ -242,6 +242,7 @@ impl MappingNet {
             batch_size: config.batch_size,
             learning_rate: config.learning_rate,
             seed,
+            deadline: None,
         };
         let (w, _) = train(
             &init,
@@ -274,6 +275,7 @@ impl MappingNet {
             batch_size: self.config.batch_size.min(pairs.len()).max(1),
             learning_rate: self.config.fine_tune_learning_rate,
             seed: seed ^ 0xf1e7,
+            deadline: None,
         };
         let (w2, _) = train(
             w,

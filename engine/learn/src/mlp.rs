@@ -13,6 +13,11 @@ use serde::{Deserialize, Serialize};
 use super::inference::{dense, dense_half, to_half_rows};
 use l2d2_core::rng::Rng;
 
+/// The most parameters a model read from disk may have (a policy or f_phi of the engine's
+/// settings has under half a million): a shape edited into a model folder cannot make the
+/// engine allocate gigabytes. The same bound as a plugin's models.
+pub const MAX_LOADED_PARAMETERS: usize = 16_000_000;
+
 /// Hidden-layer activation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -136,16 +141,34 @@ impl EnsembleMlp {
 
     /// The weights as plain vectors.
     pub fn to_weights(&self, config: &MlpConfig) -> MlpWeights {
-        let layers = self
-            .layers
-            .iter()
-            .map(|l| {
-                let w = l.weight.val().try_into_vec_as::<f32>().expect("f32 weights");
-                let b = l.bias.val().try_into_vec_as::<f32>().expect("f32 biases");
-                (w, b)
-            })
-            .collect();
-        MlpWeights { config: config.clone(), layers, half: OnceLock::new() }
+        self.try_to_weights(config).expect("a trained model has finite f32 weights of its shape")
+    }
+
+    /// As [`EnsembleMlp::to_weights`], saying which layer is not of `config`'s shape or holds
+    /// a weight that is not finite (NaN or infinite: a broken or edited model file).
+    pub fn try_to_weights(&self, config: &MlpConfig) -> Result<MlpWeights, String> {
+        let widths = config.widths();
+        if self.layers.len() + 1 != widths.len() {
+            return Err(format!("{} layers, the shape {widths:?} has {}", self.layers.len(), widths.len() - 1));
+        }
+        let k = config.ensemble;
+        let mut layers = Vec::with_capacity(self.layers.len());
+        for (l, layer) in self.layers.iter().enumerate() {
+            let read = |t: Tensor<3>, what: &str, len: usize| -> Result<Vec<f32>, String> {
+                let v = t.try_into_vec_as::<f32>().map_err(|e| format!("layer {l} {what}: {e:?}"))?;
+                if v.len() != len {
+                    return Err(format!("layer {l} {what}: {} values, the shape needs {len}", v.len()));
+                }
+                if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                    return Err(format!("layer {l} {what}: value {i} is {} (weights must be finite)", v[i]));
+                }
+                Ok(v)
+            };
+            let w = read(layer.weight.val(), "weights", k * widths[l] * widths[l + 1])?;
+            let b = read(layer.bias.val(), "biases", k * widths[l + 1])?;
+            layers.push((w, b));
+        }
+        Ok(MlpWeights { config: config.clone(), layers, half: OnceLock::new() })
     }
 }
 
@@ -313,16 +336,35 @@ impl MlpWeights {
         l2d2_core::files::write_atomic(&path.with_extension("json"), &json).map_err(|e| LearnError::checkpoint(path, e))
     }
 
-    /// Loads weights saved by [`MlpWeights::save`].
+    /// Loads weights saved by [`MlpWeights::save`]. The files are input like any other (a
+    /// model folder may have been edited): the shape is checked against
+    /// [`MAX_LOADED_PARAMETERS`] before anything is allocated, the weights file is read through
+    /// a cap that the shape sets, and every weight must be finite.
     pub fn load(path: &Path) -> Result<Self, LearnError> {
         let cfg_path = path.with_extension("json");
         let text = l2d2_core::files::read_input(&cfg_path).map_err(|e| LearnError::checkpoint(&cfg_path, e))?;
         let config: MlpConfig = serde_json::from_str(&text).map_err(|e| LearnError::checkpoint(&cfg_path, e))?;
         config.validate().map_err(|e| LearnError::checkpoint(&cfg_path, e))?;
+        let parameters = config.parameters();
+        if parameters > MAX_LOADED_PARAMETERS {
+            return Err(LearnError::checkpoint(
+                &cfg_path,
+                format!(
+                    "the shape {:?} x {} members has {parameters} parameters; a model file may have at most {MAX_LOADED_PARAMETERS}",
+                    config.widths(),
+                    config.ensemble
+                ),
+            ));
+        }
+        // f32 weights plus the burnpack header (names, shapes: well under a mebibyte).
+        let cap = (parameters as u64) * 4 + (1 << 20);
+        let bytes = l2d2_core::files::read_bytes_capped(path, cap).map_err(|e| LearnError::checkpoint(path, e))?;
+        let record = burn::store::ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
+            .map_err(|e| LearnError::checkpoint(path, e))?;
         let device = super::inference_device();
         let shell = EnsembleMlp::from_weights(&MlpWeights::init(&config, 0), &device);
-        let model = shell.try_load_file(path).map_err(|e| LearnError::checkpoint(path, e))?;
-        Ok(model.to_weights(&config))
+        let model = shell.try_load_record(record).map_err(|e| LearnError::checkpoint(path, e))?;
+        model.try_to_weights(&config).map_err(|e| LearnError::checkpoint(path, e))
     }
 }
 

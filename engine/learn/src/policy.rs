@@ -231,6 +231,7 @@ impl Policy {
             batch_size: self.config.batch_size.min(rows.rows),
             learning_rate,
             seed: seed ^ 0xb0c1,
+            deadline: None,
         };
         let loss = LossSpec { mse_columns: 6, bce_weight: self.config.gripper_weight };
         let (w2, report) = train(
@@ -266,6 +267,11 @@ impl Policy {
             rotation: [3, 4, 5].map(|k| f64::from(y[k]) * per_step),
             close_probability: 1.0 / (1.0 + (-f64::from(y[6])).exp()),
         }
+    }
+
+    /// The width of the features it acts on.
+    pub fn inputs(&self) -> usize {
+        self.x_norm.cols()
     }
 
     /// Saves the policy (weights through burn's recorder at `path`, the rest as

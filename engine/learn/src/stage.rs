@@ -134,7 +134,8 @@ impl StageCorrection {
         };
         mlp.validate()?;
         let init = MlpWeights::init(&mlp, seed ^ 0x57a6e);
-        let opts = TrainOptions { steps: cfg.steps, batch_size: 256.min(rows), learning_rate: 1e-3, seed };
+        let opts =
+            TrainOptions { steps: cfg.steps, batch_size: 256.min(rows), learning_rate: 1e-3, seed, deadline: None };
         let data = Dataset { inputs: &x, targets: &y, rows, bce_weights: None };
         let (weights, _) = train(&init, &data, &LossSpec::mse(3), &opts, |_| {})?;
         Ok(Self { weights, x_norm, y_norm, width, height })

@@ -31,7 +31,7 @@ fn data(n: usize, seed: u64) -> (Vec<f32>, Vec<f32>) {
 fn ensemble_fits_a_known_function_and_plain_inference_matches_burn() {
     let (xs, ys) = data(2000, 1);
     let w0 = MlpWeights::init(&cfg(3), 7);
-    let opts = TrainOptions { steps: 1500, batch_size: 200, learning_rate: 3e-3, seed: 1 };
+    let opts = TrainOptions { steps: 1500, batch_size: 200, learning_rate: 3e-3, seed: 1, deadline: None };
     let (w, report) = train(
         &w0,
         &Dataset { inputs: &xs, targets: &ys, rows: 2000, bce_weights: None },
@@ -76,7 +76,7 @@ fn ensemble_fits_a_known_function_and_plain_inference_matches_burn() {
 fn training_is_deterministic_and_checkpoints_round_trip() {
     let (xs, ys) = data(300, 3);
     let w0 = MlpWeights::init(&cfg(2), 5);
-    let opts = TrainOptions { steps: 60, batch_size: 50, learning_rate: 1e-3, seed: 9 };
+    let opts = TrainOptions { steps: 60, batch_size: 50, learning_rate: 1e-3, seed: 9, deadline: None };
     let d = Dataset { inputs: &xs, targets: &ys, rows: 300, bce_weights: None };
     let (a, _) = train(&w0, &d, &LossSpec::mse(3), &opts, |_| {}).unwrap();
     let (b, _) = train(&w0, &d, &LossSpec::mse(3), &opts, |_| {}).unwrap();
@@ -104,7 +104,7 @@ fn bce_columns_learn_a_binary_target() {
         ys.extend([2.0 * x, if x > 0.0 { 1.0 } else { 0.0 }]);
     }
     let c = MlpConfig { inputs: 1, hidden: vec![16], outputs: 2, activation: Activation::Relu, ensemble: 1 };
-    let opts = TrainOptions { steps: 800, batch_size: 100, learning_rate: 1e-2, seed: 2 };
+    let opts = TrainOptions { steps: 800, batch_size: 100, learning_rate: 1e-2, seed: 2, deadline: None };
     let (w, _) = train(
         &MlpWeights::init(&c, 1),
         &Dataset { inputs: &xs, targets: &ys, rows: 1000, bce_weights: None },

@@ -20,6 +20,19 @@ pub struct TrainOptions {
     pub learning_rate: f64,
     /// Seed for the minibatch order.
     pub seed: u64,
+    /// When training must stop (checked before every step; `None`: no limit). The plugin host
+    /// sets it so the engine's work for a plugin stays within the plugin's time budget.
+    pub deadline: Option<std::time::Instant>,
+}
+
+impl TrainOptions {
+    /// Refuses step `step` once the deadline has passed.
+    pub fn check_deadline(&self, step: usize) -> Result<(), LearnError> {
+        match self.deadline {
+            Some(d) if std::time::Instant::now() >= d => Err(LearnError::OutOfTime { done: step, steps: self.steps }),
+            _ => Ok(()),
+        }
+    }
 }
 
 /// How outputs are scored.
@@ -118,6 +131,7 @@ pub fn train(
     let mut tail_n = 0usize;
     let m = loss.mse_columns;
     for step in 0..opts.steps {
+        opts.check_deadline(step)?;
         for member in 0..k {
             for r in 0..b {
                 if cursor[member] == data.rows {

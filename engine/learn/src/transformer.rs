@@ -195,6 +195,7 @@ impl TransformerModel {
         let tail = (opts.steps / 20).max(1);
         let (mut tail_loss, mut tail_n) = (0.0f64, 0usize);
         for step in 0..opts.steps {
+            opts.check_deadline(step)?;
             for r in 0..b {
                 if cursor == rows {
                     order = rng.permutation(rows);
@@ -280,7 +281,7 @@ mod tests {
     use super::*;
 
     fn opts(steps: usize, seed: u64) -> TrainOptions {
-        TrainOptions { steps, batch_size: 32, learning_rate: 3e-3, seed }
+        TrainOptions { steps, batch_size: 32, learning_rate: 3e-3, seed, deadline: None }
     }
 
     /// Rows of 2-feature tokens of random length 2..=6, zero-padded to 6; the target is the

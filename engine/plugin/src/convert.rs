@@ -34,8 +34,19 @@ pub fn pose(p: &Pose) -> wit::Pose {
     wit::Pose { position: vec3(&p.translation.vector), orientation: wit::Quat { x: q.i, y: q.j, z: q.k, w: q.w } }
 }
 
+/// The farthest a position a plugin returns may lie from the robot's base along any axis, m:
+/// a workcell is metres across, and a finite but absurd number (1e300) would turn into NaN in
+/// the next plugin's arithmetic and be blamed on it.
+pub const MAX_POSITION_M: f64 = 1000.0;
+
 pub fn from_pose(p: &wit::Pose, what: &str) -> Result<Pose, Invalid> {
     let t = from_vec3(&p.position, &format!("{what}.position"))?;
+    if t.iter().any(|c| c.abs() > MAX_POSITION_M) {
+        return Err(format!(
+            "{what}.position ({}, {}, {}) is more than {MAX_POSITION_M} m from the robot's base",
+            t.x, t.y, t.z
+        ));
+    }
     let q = &p.orientation;
     let n = (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt();
     if !n.is_finite() {

@@ -37,6 +37,18 @@ pub const MAX_FIT_WORK: f64 = 1.0e12;
 /// Training work one plugin instance may spend over its life, in multiply-adds.
 pub const MAX_PLUGIN_FIT_WORK: f64 = 5.0e12;
 
+/// Work one `predict` may ask for, in multiply-adds (a few seconds here). The time it and every
+/// other engine service take also counts against the instance's time budget.
+pub const MAX_PREDICT_WORK: f64 = 1.0e11;
+
+/// The fixed cost of one pass through one layer, in multiply-adds (what about 60 us of tensor
+/// operations would compute here): backends add it per layer to [`ModelCost::overhead_per_pass`].
+pub const OVERHEAD_PER_LAYER: f64 = 1.0e6;
+
+/// The most parameters the live models of all plugin instances of one host may hold together
+/// (a task listing 16 rules, each within its own cap, cannot make the engine hold 16 caps).
+pub const MAX_TOTAL_PARAMETERS: usize = 48_000_000;
+
 /// Hidden-layer activation of an MLP a plugin asks for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ModelActivation {
@@ -142,6 +154,9 @@ pub struct FitSettings {
     pub learning_rate: f64,
     /// Minibatch seed.
     pub seed: u64,
+    /// When training must stop (the host sets it from the plugin's time budget; `None`: no
+    /// limit).
+    pub deadline: Option<std::time::Instant>,
 }
 
 /// What a model will cost the engine, known before it exists.
@@ -153,6 +168,10 @@ pub struct ModelCost {
     pub activations_per_row: usize,
     /// Multiply-adds of one row's forward pass.
     pub work_per_row: f64,
+    /// The fixed cost of one forward pass whatever the batch (tensor operations, dispatch),
+    /// in the multiply-adds the same time would compute: a tiny model stepped a million times
+    /// is not free. Training a step costs three forward passes, a prediction one.
+    pub overhead_per_pass: f64,
     /// Numbers per input row and per output row.
     pub row_shape: (usize, usize),
 }
@@ -197,8 +216,13 @@ impl ModelHandle {
             return Err(format!("the model has {} parameters; at most {MAX_PARAMETERS} are allowed", cost.parameters));
         }
         if cost.activations_per_row > MAX_BATCH_ACTIVATIONS {
+            let smaller = match request {
+                ModelRequest::Mlp(_) => "narrower layers or fewer members",
+                ModelRequest::Transformer(_) => "fewer heads, layers or tokens",
+                ModelRequest::Conv(_) => "smaller images, fewer views or fewer filters",
+            };
             return Err(format!(
-                "one row of this model holds {} activations in training, over the {MAX_BATCH_ACTIVATIONS} a batch may hold: use fewer heads, layers or tokens",
+                "one row of this model holds {} activations in training, over the {MAX_BATCH_ACTIVATIONS} a batch may hold: use {smaller}",
                 cost.activations_per_row
             ));
         }
@@ -213,7 +237,12 @@ impl ModelHandle {
     /// Multiply-adds `steps` of training at `batch` rows cost (forward and backward: three
     /// forward passes' worth).
     pub fn fit_work(&self, steps: usize, batch: usize) -> f64 {
-        3.0 * self.cost.work_per_row * batch as f64 * steps as f64
+        3.0 * (self.cost.work_per_row * batch as f64 + self.cost.overhead_per_pass) * steps as f64
+    }
+
+    /// Multiply-adds predicting `rows` rows costs.
+    pub fn predict_work(&self, rows: usize) -> f64 {
+        self.cost.work_per_row * rows as f64 + self.cost.overhead_per_pass
     }
 
     /// Fits the model; returns (steps, final loss).
@@ -252,13 +281,22 @@ impl ModelHandle {
     /// Predicts `rows` rows (ensemble mean for MLPs, in target units).
     pub fn predict(&self, inputs: &[f32], rows: usize) -> Result<Vec<f32>, String> {
         let (ni, no) = self.cost.row_shape;
-        check_rows(inputs, rows, ni, "inputs")?;
+        if rows == 0 || rows > MAX_ROWS {
+            return Err(format!("rows must be 1..={MAX_ROWS}, found {rows}"));
+        }
         if rows * no > MAX_OUTPUT_NUMBERS {
             return Err(format!(
                 "{rows} rows of {no} outputs are {} numbers; at most {MAX_OUTPUT_NUMBERS} a call",
                 rows * no
             ));
         }
+        let work = self.predict_work(rows);
+        if work > MAX_PREDICT_WORK {
+            return Err(format!(
+                "{rows} rows are {work:.2e} multiply-adds; one predict may ask for at most {MAX_PREDICT_WORK:.0e} (predict fewer rows a call)"
+            ));
+        }
+        check_rows(inputs, rows, ni, "inputs")?;
         self.model.predict(inputs, rows)
     }
 }
@@ -318,6 +356,7 @@ mod tests {
                 // As if every hidden layer were as wide as asked (`hidden[0]` here).
                 activations_per_row: m.hidden.first().map_or(m.inputs, |h| *h) * m.ensemble,
                 work_per_row: parameters as f64,
+                overhead_per_pass: OVERHEAD_PER_LAYER,
                 row_shape: (m.inputs, m.outputs),
             })
         }
@@ -347,11 +386,18 @@ mod tests {
         assert!(err.contains("activations in training"), "{err}");
         assert_eq!(b.created.load(std::sync::atomic::Ordering::SeqCst), 0);
         let mut m = ModelHandle::create(&b, mlp(3, 1, 1), 0).unwrap();
-        let fit = |steps, lr| FitSettings { steps, batch_size: 8, learning_rate: lr, seed: 0 };
+        let fit = |steps, lr| FitSettings { steps, batch_size: 8, learning_rate: lr, seed: 0, deadline: None };
         assert!(m.fit(&[0.0; 6], &[0.0; 2], 2, fit(0, 1e-3)).unwrap_err().contains("steps must be"));
         assert!(m.fit(&[0.0; 6], &[0.0; 2], 2, fit(5, 2.0)).unwrap_err().contains("learning-rate"));
         assert!(m.fit(&[f32::NAN; 6], &[0.0; 2], 2, fit(5, 1e-3)).unwrap_err().contains("NaN"));
         assert!(m.predict(&[0.0; 5], 2).unwrap_err().contains("2 rows of 3 values need 6 numbers, got 5"));
         assert_eq!(m.fit(&[0.0; 6], &[0.0; 2], 2, fit(5, 1e-3)).unwrap(), (5, 0.0));
+        // Every step costs its overhead: a tiny model stepped without end is refused.
+        assert_eq!(m.fit_work(1000, 2), 3.0 * (3.0 * 2.0 + OVERHEAD_PER_LAYER) * 1000.0);
+        // A prediction is bounded in work, not only in the numbers it returns.
+        let big = ModelHandle::create(&b, mlp(200_000, 1, 1), 0).unwrap();
+        let err = big.predict(&[], 1_000_000).unwrap_err();
+        assert!(err.contains("one predict may ask for at most 1e11"), "{err}");
+        assert!(big.predict(&[], 2).unwrap_err().contains("need 400000 numbers, got 0"));
     }
 }

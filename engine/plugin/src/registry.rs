@@ -43,7 +43,8 @@ impl PluginEntry {
             WasmSource::Static(b) => Ok(Cow::Borrowed(b)),
             WasmSource::File(p) => {
                 let fail = |m: String| PluginError::invalid(&self.manifest.name, "load", m);
-                let f = std::fs::File::open(p).map_err(|e| fail(format!("cannot read {}: {e}", p.display())))?;
+                let f =
+                    l2d2_core::files::open_regular(p).map_err(|e| fail(format!("cannot read {}: {e}", p.display())))?;
                 let mut bytes = Vec::new();
                 f.take(max as u64 + 1)
                     .read_to_end(&mut bytes)

@@ -154,10 +154,33 @@ impl PoseRecord {
         if !self.xyz.iter().chain(&self.quat_xyzw).all(|v| v.is_finite()) || (norm - 1.0).abs() > 1e-6 {
             return Err(invalid(path, format!("{field}: expected a finite position and a unit quaternion")));
         }
+        if self.xyz.iter().any(|v| v.abs() > MAX_COORDINATE_M) {
+            return Err(invalid(
+                path,
+                format!(
+                    "{field}.xyz: {:?} is more than {MAX_COORDINATE_M} m from the robot's base; expected a pose in the workcell",
+                    self.xyz
+                ),
+            ));
+        }
         // Kept as written (no renormalisation), so a stored pose comes back bit for bit.
         let rotation = UnitQuaternion::new_unchecked(Quaternion::new(w, x, y, z));
         Ok(Pose::from_parts(Translation3::from(self.xyz), rotation))
     }
+}
+
+/// The farthest a stored position may be from the robot's base along any axis, m (a workcell
+/// is a few metres across; a larger number is an edited or broken file).
+pub const MAX_COORDINATE_M: f64 = 100.0;
+
+/// What a folder's data must fit to be used in a workcell: the robot's joints and the task's
+/// objects.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DataShape {
+    /// Joints of the robot.
+    pub joints: usize,
+    /// Objects of the task.
+    pub objects: usize,
 }
 
 /// An object's state as stored.
@@ -309,7 +332,7 @@ impl TeachingFolder {
         }
         l2d2_core::files::create_folder(dir).map_err(|e| io(dir, e))?;
         let json = serde_json::to_vec_pretty(&session).map_err(|e| io(&path, e))?;
-        l2d2_core::files::write_atomic(&path, &json).map_err(|e| io(&path, e))?;
+        l2d2_core::files::write_owned(&path, &json).map_err(|e| io(&path, e))?;
         Ok(Self { dir: dir.to_path_buf(), session, force })
     }
 
@@ -342,6 +365,12 @@ impl TeachingFolder {
     fn target_with(&self, sub: &str, name: &str, ext: &str, replace: bool) -> Result<PathBuf, TeachingError> {
         check_name(name).map_err(|m| invalid(&self.dir.join(sub), m))?;
         let folder = self.dir.join(sub);
+        if std::fs::symlink_metadata(&folder).is_ok_and(|m| m.file_type().is_symlink()) {
+            return Err(invalid(
+                &folder,
+                "is a symbolic link: a teaching folder's own files are never written through links (make it a folder)",
+            ));
+        }
         l2d2_core::files::create_folder(&folder).map_err(|e| io(&folder, e))?;
         let path = folder.join(format!("{name}.{ext}"));
         if path.exists() && !replace {
@@ -351,7 +380,7 @@ impl TeachingFolder {
     }
 
     fn write(&self, path: &Path, bytes: &[u8]) -> Result<(), TeachingError> {
-        l2d2_core::files::write_atomic(path, bytes).map_err(|e| io(path, e))
+        l2d2_core::files::write_owned(path, bytes).map_err(|e| io(path, e))
     }
 
     /// Saves an image drawn on (`rgb`: row-major RGB) with its metadata.
@@ -368,7 +397,8 @@ impl TeachingFolder {
     fn write_image(&self, name: &str, rgb: &[u8], meta: &ImageMeta, replace: bool) -> Result<(), TeachingError> {
         let png = self.target_with("images", name, "png", replace)?;
         let json = self.target_with("images", name, "json", replace)?;
-        l2d2_core::files::write_png_rgb(&png, meta.width, meta.height, rgb).map_err(|e| io(&png, e))?;
+        let encoded = l2d2_core::files::encode_png_rgb(meta.width, meta.height, rgb).map_err(|e| io(&png, e))?;
+        self.write(&png, &encoded)?;
         self.write(&json, &serde_json::to_vec_pretty(meta).map_err(|e| io(&json, e))?)
     }
 
@@ -440,13 +470,45 @@ impl TeachingFolder {
                 if f.frames.is_empty() {
                     return Err(invalid(&path, "frames: expected at least one recorded frame"));
                 }
+                if f.task != self.session.task {
+                    return Err(invalid(
+                        &path,
+                        format!("task: a demonstration of '{}'; this folder teaches '{}'", f.task, self.session.task),
+                    ));
+                }
+                let plausible = (0.0..=1.0).contains(&f.success) && f.robot_time_s.is_finite() && f.robot_time_s >= 0.0;
+                if !plausible {
+                    return Err(invalid(
+                        &path,
+                        format!(
+                            "success and robot_time_s: expected 0..=1 and a finite time >= 0, found {} and {}",
+                            f.success, f.robot_time_s
+                        ),
+                    ));
+                }
+                // Every frame is of one robot and one set of objects (checked against the
+                // workcell by `check_shape`).
+                let (joints, objects) = (f.frames[0].q.len(), f.frames[0].objects.len());
                 let frames = f
                     .frames
                     .into_iter()
                     .enumerate()
                     .map(|(i, r)| {
-                        if !r.time.is_finite() || r.q.iter().any(|v| !v.is_finite()) {
-                            return Err(invalid(&path, format!("frames[{i}]: expected finite time and joints")));
+                        if !r.time.is_finite() || r.q.iter().any(|v| !v.is_finite()) || !r.gripper_opening.is_finite() {
+                            return Err(invalid(
+                                &path,
+                                format!("frames[{i}]: expected finite time, joints and gripper_opening"),
+                            ));
+                        }
+                        if (r.q.len(), r.objects.len()) != (joints, objects) {
+                            return Err(invalid(
+                                &path,
+                                format!(
+                                    "frames[{i}]: {} joint angles and {} objects; frames[0] has {joints} and {objects}",
+                                    r.q.len(),
+                                    r.objects.len()
+                                ),
+                            ));
                         }
                         Ok(Recorded {
                             time: r.time,
@@ -469,6 +531,76 @@ impl TeachingFolder {
                 ))
             })
             .collect()
+    }
+
+    /// Checks the folder's data against the workcell it is used in, naming the file and the
+    /// field: every physical frame has the robot's joint angles and the task's objects, every
+    /// drawn image's metadata the task's objects and pixels inside the image. (A folder may
+    /// have been edited; a wrong count would otherwise surface deep in kinematics or
+    /// perception.)
+    pub fn check_shape(&self, shape: DataShape) -> Result<(), TeachingError> {
+        for (name, demo) in self.physical()? {
+            let path = self.dir.join("physical").join(format!("{name}.json"));
+            let first = &demo.frames[0];
+            if first.q.len() != shape.joints {
+                return Err(invalid(
+                    &path,
+                    format!("frames[0].q: {} joint angles; the robot has {} joints", first.q.len(), shape.joints),
+                ));
+            }
+            if first.objects.len() != shape.objects {
+                return Err(invalid(
+                    &path,
+                    format!(
+                        "frames[0].objects: {} objects; task '{}' has {}",
+                        first.objects.len(),
+                        self.session.task,
+                        shape.objects
+                    ),
+                ));
+            }
+        }
+        for (name, _) in self.files("images")? {
+            let path = self.dir.join("images").join(format!("{name}.json"));
+            let meta = self.image_meta(&name)?;
+            if meta.objects.len() != shape.objects {
+                return Err(invalid(
+                    &path,
+                    format!(
+                        "objects: {} objects; task '{}' has {}",
+                        meta.objects.len(),
+                        self.session.task,
+                        shape.objects
+                    ),
+                ));
+            }
+            if meta.object_pixels.len() > shape.objects {
+                return Err(invalid(
+                    &path,
+                    format!("object_pixels: {} pixels for {} objects", meta.object_pixels.len(), shape.objects),
+                ));
+            }
+            let (w, h) = (f64::from(meta.width), f64::from(meta.height));
+            for (j, p) in meta.object_pixels.iter().enumerate() {
+                if p.object >= shape.objects {
+                    return Err(invalid(
+                        &path,
+                        format!("object_pixels[{j}].object: {} is not an object of {}", p.object, shape.objects),
+                    ));
+                }
+                let [u, v] = p.pixel;
+                if !(u.is_finite() && v.is_finite() && (0.0..=w).contains(&u) && (0.0..=h).contains(&v)) {
+                    return Err(invalid(
+                        &path,
+                        format!(
+                            "object_pixels[{j}].pixel: ({u}, {v}) is outside the {} x {} image",
+                            meta.width, meta.height
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// The folder's drawings (each with what perception found in its image) and physical

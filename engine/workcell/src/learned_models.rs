@@ -9,7 +9,7 @@ use l2d2_learn::{
 };
 use l2d2_plugin::models::{
     ConvHeadSpec, ConvSpec, FitSettings, LearnedModel, MlpSpec, ModelActivation, ModelBackend, ModelCost, ModelRequest,
-    TransformerSpec,
+    OVERHEAD_PER_LAYER, TransformerSpec,
 };
 
 /// The engine's models for plugins.
@@ -26,6 +26,7 @@ impl ModelBackend for EngineModels {
                     parameters: c.parameters(),
                     activations_per_row: c.ensemble * c.widths().iter().sum::<usize>(),
                     work_per_row: c.parameters() as f64,
+                    overhead_per_pass: OVERHEAD_PER_LAYER * c.widths().len().saturating_sub(1) as f64,
                     row_shape: (c.inputs, c.outputs),
                 }
             }
@@ -38,6 +39,8 @@ impl ModelBackend for EngineModels {
                     activations_per_row: c.activations_per_row(),
                     // Every parameter once per token, and attention's scores.
                     work_per_row: c.parameters() as f64 * l + c.layers as f64 * 2.0 * l * l * d,
+                    // Attention, two projections and two norms a layer, and the head.
+                    overhead_per_pass: OVERHEAD_PER_LAYER * (6 * c.layers + 2) as f64,
                     row_shape: (c.row_len(), c.outputs),
                 }
             }
@@ -48,6 +51,7 @@ impl ModelBackend for EngineModels {
                     parameters: c.parameters(),
                     activations_per_row: c.activations_per_row(),
                     work_per_row: c.work_per_row(),
+                    overhead_per_pass: OVERHEAD_PER_LAYER * (c.filters.len() * c.views + 3) as f64,
                     row_shape: (c.row_len(), c.outputs()),
                 }
             }
@@ -114,7 +118,13 @@ fn conv_config(c: &ConvSpec) -> ConvConfig {
 }
 
 fn options(s: &FitSettings) -> TrainOptions {
-    TrainOptions { steps: s.steps, batch_size: s.batch_size, learning_rate: s.learning_rate, seed: s.seed }
+    TrainOptions {
+        steps: s.steps,
+        batch_size: s.batch_size,
+        learning_rate: s.learning_rate,
+        seed: s.seed,
+        deadline: s.deadline,
+    }
 }
 
 /// An MLP ensemble with the standardisation of its data.
@@ -195,7 +205,7 @@ mod tests {
     use l2d2_plugin::models::{MAX_BATCH_ACTIVATIONS, ModelHandle};
 
     fn opts(steps: usize) -> FitSettings {
-        FitSettings { steps, batch_size: 64, learning_rate: 3e-3, seed: 1 }
+        FitSettings { steps, batch_size: 64, learning_rate: 3e-3, seed: 1, deadline: None }
     }
 
     /// The plugin layer's limit on one batch is the transformer's prediction chunk.

@@ -73,6 +73,13 @@ fn learned_models_are_bounded_per_plugin_in_number_size_attention_and_training()
         assert!(m.contains("activations in training, over the 64000000 a batch may hold"), "{m}");
         assert!(m.contains("multiply-adds of training; one fit may ask for at most 1e12"), "{m}");
     }
+    // A second instance, while the first holds its seven models: all instances together hold
+    // at most 48 million parameters, so it gets four.
+    let mut b2 = plugins.baseline("fixture-model-hoarder", Arc::new(l2d2::workbench::host_context(&scene))).unwrap();
+    let e = b2.fit(7, std::slice::from_ref(&example)).unwrap_err();
+    assert!(e.message.contains("kept 4: all plugin instances together hold models with 44"), "{}", e.message);
+    assert!(e.message.contains("pass the 48000000 the engine holds for plugins"), "{}", e.message);
+    drop(b2);
     // The largest attention the engine admits, predicted 8 rows at once: the engine runs
     // them in chunks it can hold (one row of activations is 135 MB; 8 at once would be 1 GB).
     let before = l2d2_tests::peak_rss_kib().unwrap_or(0);
@@ -86,6 +93,55 @@ fn learned_models_are_bounded_per_plugin_in_number_size_attention_and_training()
     // The engine carries on.
     let r = run_bin(env!("CARGO_BIN_EXE_l2d2-under-test"), &["expert", "--task", "lift", "--seeds", "1"]);
     assert_eq!(r.code, 0, "{}", r.stderr);
+}
+
+#[test]
+fn the_engines_work_for_a_plugin_counts_against_its_time_budget() {
+    use l2d2::plugin::{BaselineExample, TeacherInputs};
+    use l2d2::sketch::{Drawing, ImageRef};
+    use std::time::{Duration, Instant};
+    let dir = temp_dir("engine-work");
+    install_fixture(&dir, "engine-work-loop");
+    // A budget below the per-call deadline: only the budget can end these calls, as the
+    // plugin's own code takes almost no time between the engine's fits and predictions.
+    let sandbox = l2d2::plugin::SandboxConfig { instance_budget: Duration::from_millis(1000), ..Default::default() };
+    let plugins = plugins_with(&dir, sandbox, &[]);
+    let scene = Scene::builtin_default();
+    let ctx = Arc::new(l2d2::workbench::host_context(&scene));
+    let drawing = Drawing::new(
+        ImageRef { id: "x".into(), width: 1080, height: 810 },
+        vec![l2d2::Pixel::new(10.0, 10.0), l2d2::Pixel::new(20.0, 20.0)],
+        vec![],
+        vec![],
+    )
+    .unwrap();
+    let inputs = TeacherInputs { drawing, second_drawing: None, heights: vec![], object_pixels: vec![] };
+    let example = BaselineExample { inputs: inputs.clone(), trajectory: vec![] };
+
+    let mut b = plugins.baseline("fixture-engine-work-loop", ctx.clone()).unwrap();
+    let t = Instant::now();
+    let e = b.fit(0, std::slice::from_ref(&example)).unwrap_err();
+    let took = t.elapsed();
+    let m = &e.message;
+    assert!(
+        m.contains("fit refused after")
+            && (m.contains("time budget is spent") || m.contains("time allowed for it ran out"))
+            || m.contains("ran out of its budget"),
+        "{e}"
+    );
+    assert!(took < Duration::from_secs(10), "a 1 s budget took {took:?}");
+    // The budget is spent: the next call does not start.
+    let e = b.fit(1, std::slice::from_ref(&example)).unwrap_err();
+    assert_eq!(e.kind, PluginErrorKind::Timeout, "{e}");
+    assert!(e.message.contains("its budget for one run (1 s)"), "{e}");
+
+    // A loop of predictions ends the same way, in a fresh instance.
+    let mut b = plugins.baseline("fixture-engine-work-loop", ctx).unwrap();
+    b.fit(1, std::slice::from_ref(&example)).unwrap();
+    let t = Instant::now();
+    let e = b.reconstruct(&inputs).unwrap_err();
+    assert!(e.message.contains("budget"), "{e}");
+    assert!(t.elapsed() < Duration::from_secs(10), "a 1 s budget took {:?}", t.elapsed());
 }
 
 fn plugins_with(dir: &std::path::Path, sandbox: l2d2::plugin::SandboxConfig, grants: &[&str]) -> Plugins {

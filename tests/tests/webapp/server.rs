@@ -102,8 +102,10 @@ fn the_server_limits_bodies_and_keeps_every_name_inside_the_folder() {
     let server = Server::start(&["--task", "lift", "--data", &d, "--images", "2", "--body-limit", "65536"]);
     // A body over the limit is refused before it is read.
     let big = vec![b' '; 200_000];
-    let (status, _) = server.request("POST", "/api/drawings", &big);
+    let (status, body) = server.request("POST", "/api/drawings", &big);
     assert_eq!(status, 413);
+    let body: serde_json::Value = serde_json::from_slice(&body).expect("the API's JSON error body");
+    assert!(body["error"].as_str().is_some_and(|e| !e.is_empty()), "{body}");
     // A stroke within the body limit but absurdly long is refused by the engine's bound.
     let server_big = {
         drop(server);
@@ -135,6 +137,39 @@ fn the_server_limits_bodies_and_keeps_every_name_inside_the_folder() {
     }
     assert!(files(&data.join("drawings")).is_empty());
     assert_eq!(files(&root), BTreeSet::from(["lift".to_string(), "secret.png".to_string()]));
+
+    // Another site's page cannot drive the server: not by a form or fetch from its origin, not
+    // by rebinding its own name to 127.0.0.1; nothing is saved and the answer is the API's JSON.
+    let addr = server_big.addr.as_str();
+    let body = drawing_json("lift-0", &stroke(), None).to_string();
+    let own = format!("http://{addr}");
+    for (headers, status, needle) in [
+        (vec![("Host", addr), ("Content-Type", "application/json"), ("Origin", "http://evil.example")], 403, "origin"),
+        (
+            vec![("Host", addr), ("Content-Type", "application/json"), ("Sec-Fetch-Site", "cross-site")],
+            403,
+            "another site",
+        ),
+        (vec![("Host", addr), ("Content-Type", "text/plain"), ("Origin", own.as_str())], 415, "application/json"),
+        (vec![("Host", "evil.example:8642"), ("Content-Type", "application/json")], 403, "DNS rebinding"),
+    ] {
+        let (got, out) = super::http_with(addr, "POST", "/api/drawings", &headers, body.as_bytes());
+        let out: serde_json::Value = serde_json::from_slice(&out).expect("a JSON error body");
+        assert_eq!(got, status, "{headers:?}: {out}");
+        assert!(out["error"].as_str().unwrap().contains(needle), "{headers:?}: {out}");
+    }
+    let (got, _) = super::http_with(addr, "GET", "/api/session", &[("Host", "evil.example")], b"");
+    assert_eq!(got, 403, "a foreign Host is not answered, reads included");
+    assert!(files(&data.join("drawings")).is_empty());
+    // The page itself (same origin, as a browser sends it) still saves.
+    let page = [
+        ("Host", addr),
+        ("Content-Type", "application/json"),
+        ("Origin", own.as_str()),
+        ("Sec-Fetch-Site", "same-origin"),
+    ];
+    let (got, out) = super::http_with(addr, "POST", "/api/drawings", &page, body.as_bytes());
+    assert_eq!(got, 201, "{}", String::from_utf8_lossy(&out));
 }
 
 #[test]
@@ -205,6 +240,9 @@ fn a_person_tele_operates_trains_and_watches_through_the_api() {
     assert_eq!(status, 409, "no recording yet: {out}");
     let (status, start) = server.json("POST", "/api/teleop/start", &json!({"seed": 3}));
     assert_eq!(status, 200, "{start}");
+    let (status, again) = server.json("POST", "/api/teleop/start", &json!({"seed": 4}));
+    assert_eq!(status, 409, "a second start while recording: {again}");
+    assert!(again["error"].as_str().unwrap().contains("finish it"), "{again}");
     let z0 = start["tcp"][2].as_f64().unwrap();
     for _ in 0..10 {
         let (status, st) = server.json(

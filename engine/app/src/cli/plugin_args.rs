@@ -35,8 +35,9 @@ pub struct PluginArgs {
     /// make the engine hold one cap per rule).
     #[arg(long, value_name = "MIB", default_value_t = 512, global = true)]
     pub plugin_total_memory_mib: usize,
-    /// Time one plugin instance may spend in all its calls together, seconds (a plugin that
-    /// stays just under the per-call deadline cannot make a command run for hours).
+    /// Time one plugin instance may spend in all its calls together, seconds: its own code and
+    /// the engine's work for it (training and querying its learned models) alike, so a plugin
+    /// that stays under the per-call deadline or loops over cheap fits cannot run for hours.
     #[arg(long, value_name = "S", default_value_t = 600, global = true)]
     pub plugin_budget_s: u64,
 }
@@ -88,11 +89,43 @@ impl PluginArgs {
                 return Err(CliError::domain(format!("--native-segmenter: {} {why}", lib.display())));
             }
         }
-        let p = Plugins::new(&self.options()?).map_err(CliError::domain)?;
+        let opts = self.options()?;
+        let p = Plugins::new(&opts).map_err(CliError::domain)?;
         for problem in &p.registry.problems {
             l2d2_core::log::write(l2d2_core::log::Level::Warn, "plugins", &problem.to_string());
         }
+        self.check_names(&p, &opts.grants)?;
         Ok(p)
+    }
+
+    /// A `--grant` or `--override` naming no plugin is a typo that would otherwise pass in
+    /// silence (the capability never reaches the plugin meant): exit 2 with the names there are.
+    fn check_names(&self, plugins: &Plugins, grants: &Grants) -> Result<(), CliError> {
+        let entries = plugins.registry.entries();
+        let known = |name: &str| {
+            entries.iter().any(|e| e.manifest.name == name)
+                || plugins.registry.problems.iter().any(|p| p.plugin == name)
+        };
+        let list = |entries: &[l2d2_plugin::registry::PluginEntry]| {
+            let mut names: Vec<&str> = entries.iter().map(|e| e.manifest.name.as_str()).collect();
+            names.sort_unstable();
+            names.dedup();
+            names.join(", ")
+        };
+        if let Some(name) = grants.names().into_iter().find(|n| !known(n)) {
+            return Err(CliError::usage(format!(
+                "--grant {name}: no plugin is named '{name}' (plugins: {})",
+                list(entries)
+            )));
+        }
+        let builtin = l2d2_plugin::Registry::builtin();
+        if let Some(name) = self.overrides.iter().find(|n| !builtin.entries().iter().any(|e| &e.manifest.name == *n)) {
+            return Err(CliError::usage(format!(
+                "--override {name}: no built-in plugin is named '{name}' (built-ins: {})",
+                list(builtin.entries())
+            )));
+        }
+        Ok(())
     }
 }
 

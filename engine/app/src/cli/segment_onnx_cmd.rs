@@ -68,13 +68,35 @@ pub fn segment_onnx(a: SegmentOnnxArgs, pa: &PluginArgs) -> CliResult {
         .wasm_bytes(usize::MAX)
         .map_err(CliError::domain)?
         .into_owned();
-    let shown = a.model.display();
-    let size = std::fs::metadata(&a.model).map_err(|e| CliError::domain(format!("--model {shown}: {e}")))?.len();
-    if size > MAX_MODEL_BYTES {
-        return Err(CliError::domain(format!("--model {shown}: {size} bytes; at most {MAX_MODEL_BYTES}")));
+    let builtin = l2d2_plugin::Registry::builtin();
+    if builtin.entries().iter().any(|e| e.manifest.name == a.name) && !pa.overrides.contains(&a.name) {
+        return Err(CliError::usage(format!(
+            "--name {0}: a built-in plugin is named '{0}'; pick another name, or pass --override {0} \
+             (then every command that loads the folder needs --override {0} too)",
+            a.name
+        )));
     }
-    let model = std::fs::read(&a.model).map_err(|e| CliError::domain(format!("--model {shown}: {e}")))?;
-    let labels_text = std::fs::read_to_string(&a.labels)
+    let shown = a.model.display();
+    let opts = pa.options()?;
+    // The sandbox holds the file and the weights tract builds from it: a model over half the
+    // instance's memory cannot run, so it is refused before anything is written.
+    let memory = opts.sandbox.as_ref().map_or(64 << 20, |s| s.memory_bytes) as u64;
+    let cap = MAX_MODEL_BYTES.min(memory / 2);
+    let model = l2d2_core::files::read_bytes_capped(&a.model, cap).map_err(|e| {
+        CliError::domain(format!(
+            "--model {shown}: {e}{}",
+            if e.kind() == std::io::ErrorKind::InvalidData && cap < MAX_MODEL_BYTES {
+                format!(
+                    " (a model may be half of --plugin-memory-mib, {} MiB; raise it for a larger model)",
+                    memory >> 20
+                )
+            } else {
+                String::new()
+            }
+        ))
+    })?;
+    let size = model.len() as u64;
+    let labels_text = l2d2_core::files::read_input(&a.labels)
         .map_err(|e| CliError::domain(format!("--labels {}: {e}", a.labels.display())))?;
     let labels: Vec<String> = labels_text.trim_end().lines().map(|l| l.trim().to_string()).collect();
     let Some(first) = labels.first().filter(|l| !l.is_empty()) else {
@@ -92,7 +114,7 @@ pub fn segment_onnx(a: SegmentOnnxArgs, pa: &PluginArgs) -> CliResult {
     std::fs::write(out.path().join("model").join("name.txt"), format!("{}\n", a.name)).map_err(fail)?;
 
     // Run it once, as `segment` will, before the folder is swapped in.
-    let mut opts = pa.options()?;
+    let mut opts = opts;
     opts.grants = l2d2_plugin::host::Grants::parse(std::slice::from_ref(&a.name)).map_err(CliError::usage)?;
     let plugins = l2d2_plugin::Plugins::new(&opts).map_err(CliError::domain)?;
     let entry = l2d2_plugin::registry::PluginEntry::from_file(&out.path().join(format!("{}.wasm", a.name)))

@@ -55,5 +55,37 @@ fn a_folder_of_the_reproductions_data_trains_the_reproductions_policy() {
     let a = roll_out(&bench, &loaded, &seeds, None, &mut |_| {}).unwrap();
     let b = roll_out(&bench, &job_model, &seeds, None, &mut |_| {}).unwrap();
     assert_eq!(a, b);
+
+    // An edited model folder is input like any other: refused by file and field, before the
+    // engine allocates what it claims or rolls anything out.
+    let m = dir.join("model");
+    let shape = m.join("policy.json");
+    let original = std::fs::read_to_string(&shape).unwrap();
+    let mut cfg_json: serde_json::Value = serde_json::from_str(&original).unwrap();
+    cfg_json["hidden"] = serde_json::json!(vec![4096; 16]);
+    cfg_json["ensemble"] = serde_json::json!(64);
+    std::fs::write(&shape, cfg_json.to_string()).unwrap();
+    let e = TrainedModel::load(&m).unwrap_err().to_string();
+    assert!(e.contains("policy.json") && e.contains("a model file may have at most 16000000"), "{e}");
+    std::fs::write(&shape, &original).unwrap();
+    // Weights that are not finite.
+    let mut nan = loaded.clone();
+    nan.policy.weights.as_mut().unwrap().layers[1].0[3] = f32::NAN;
+    nan.save(&dir.join("nan")).unwrap();
+    let e = TrainedModel::load(&dir.join("nan")).unwrap_err().to_string();
+    assert!(e.contains("policy.bpk") && e.contains("layer 1 weights: value 3 is NaN"), "{e}");
+    // A device instead of the weights.
+    #[cfg(unix)]
+    {
+        std::fs::remove_file(dir.join("nan/policy.bpk")).unwrap();
+        std::os::unix::fs::symlink("/dev/zero", dir.join("nan/policy.bpk")).unwrap();
+        let e = TrainedModel::load(&dir.join("nan")).unwrap_err().to_string();
+        assert!(e.contains("not a regular file"), "{e}");
+    }
+    // model.json naming another task: its policy reads other features.
+    let mut other = loaded.clone();
+    other.info.task = "stack".into();
+    let e = roll_out(&bench, &other, &seeds, None, &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("model.json says task 'stack'") && e.contains("trained for another task"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }

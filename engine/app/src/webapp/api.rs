@@ -17,7 +17,9 @@
 //! | `GET /api/train` | the job's status and, when done, the success table |
 //! | `GET /api/train/rollouts/{seed}` | the animated rollout of a seed (GIF) |
 //!
-//! Errors are `{"error": "..."}` with 400 (bad input), 404, 409 (conflict) or 413 (too large).
+//! Errors are `{"error": "..."}` with 400 (bad input), 403 (another site's page, or a host
+//! name other than an IP address or `localhost`: see [`super::guard`]), 404, 409 (conflict),
+//! 413 (too large) or 415 (a request that changes something without a JSON content type).
 
 use std::sync::Arc;
 
@@ -90,6 +92,7 @@ pub(super) fn router(state: Shared) -> Router {
         .route("/api/train/rollouts/{seed}", get(rollout_gif))
         .fallback(|| async { not_found("no such page or API route (the API is listed in the README)") })
         .layer(DefaultBodyLimit::max(limit))
+        .layer(axum::middleware::from_fn(super::guard::layer))
         .with_state(state)
 }
 
@@ -247,6 +250,14 @@ struct StartBody {
 async fn teleop_start(State(s): State<Shared>, body: Bytes) -> ApiResult {
     let start: StartBody = if body.is_empty() { StartBody { seed: None } } else { parse_json(&body, "body")? };
     let state = blocking(move || {
+        if lock(&s.teleop).is_some() {
+            return Err(ApiError(
+                StatusCode::CONFLICT,
+                "a tele-operation is being recorded: finish it (POST /api/teleop/finish) or discard it \
+                 (POST /api/teleop/discard) before starting another"
+                    .into(),
+            ));
+        }
         let seed = match start.seed {
             Some(seed) => seed,
             None => s.cfg.teleop_first_seed + s.folder.physical().map_err(teaching)?.len() as u64,

@@ -10,6 +10,7 @@
 //! rendered are reused and the first image without a drawing comes up.
 
 mod api;
+pub mod guard;
 mod queue;
 mod teleop;
 mod training;

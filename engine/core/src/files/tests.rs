@@ -123,6 +123,47 @@ fn inputs_are_capped_and_a_byte_order_mark_is_dropped() {
     assert_eq!(read_capped(&f, 100).unwrap(), "u,v\n");
     assert!(read_capped(&f, 3).unwrap_err().to_string().contains("larger than"));
     assert_eq!(read_capped(&d, 100).unwrap_err().to_string(), "is a folder, not a file");
+    assert!(read_bytes_capped(&f, 3).unwrap_err().to_string().contains("larger than 3 bytes"));
+    // Devices and pipes are refused by what they are: /dev/zero never ends and opening a FIFO
+    // would wait for a writer forever.
     #[cfg(unix)]
-    assert!(read_capped(Path::new("/dev/zero"), 1 << 20).unwrap_err().to_string().contains("larger than 1 MiB"));
+    {
+        for dev in ["/dev/zero", "/dev/null"] {
+            let e = read_bytes_capped(Path::new(dev), 1 << 20).unwrap_err().to_string();
+            assert!(e.contains("not a regular file"), "{dev}: {e}");
+        }
+        let fifo = d.join("fifo");
+        let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+        // SAFETY: a valid NUL-terminated path.
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+        assert!(read_input(&fifo).unwrap_err().to_string().contains("not a regular file"));
+        assert!(read_image(&fifo).unwrap_err().to_string().contains("not a regular file"));
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn an_output_folder_behind_a_link_stays_a_link_and_sub_folders_keep_the_users_files() {
+    let d = temp("set-link");
+    let real = d.join("real");
+    std::fs::create_dir_all(real.join("model")).unwrap();
+    std::fs::write(real.join("model").join("mine.bin"), b"mine").unwrap();
+    std::fs::write(real.join("model").join("model.onnx"), b"old").unwrap();
+    let link = d.join("link");
+    std::os::unix::fs::symlink(&real, &link).unwrap();
+
+    let set = OutputFolder::begin(&link).unwrap();
+    std::fs::create_dir(set.path().join("model")).unwrap();
+    write_atomic(&set.path().join("model").join("model.onnx"), b"new").unwrap();
+    set.commit().unwrap();
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink(), "the link was replaced");
+    assert_eq!(std::fs::read(real.join("model").join("model.onnx")).unwrap(), b"new");
+    assert_eq!(std::fs::read(real.join("model").join("mine.bin")).unwrap(), b"mine", "the user's file is kept");
+    let mut names: Vec<_> = std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name()).collect();
+    names.sort();
+    assert_eq!(names, ["link", "real"], "nothing left beside them");
+
+    let dangling = d.join("dangling");
+    std::os::unix::fs::symlink(d.join("nowhere"), &dangling).unwrap();
+    assert!(OutputFolder::begin(&dangling).unwrap_err().to_string().contains("leads to no folder"));
 }

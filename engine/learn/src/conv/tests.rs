@@ -1,7 +1,7 @@
 use super::*;
 
 fn opts(steps: usize, seed: u64) -> TrainOptions {
-    TrainOptions { steps, batch_size: 32, learning_rate: 3e-3, seed }
+    TrainOptions { steps, batch_size: 32, learning_rate: 3e-3, seed, deadline: None }
 }
 
 /// Rows of `views` 16 x 16 one-channel images, each with a bright 3 x 3 square at a random place;

@@ -6,8 +6,8 @@ use wasmtime::component::Resource;
 use super::HostState;
 use crate::bindings::{self, wit, wit_host};
 use crate::models::{
-    ConvHeadSpec, ConvSpec, FitSettings, MAX_PLUGIN_FIT_WORK, MAX_PLUGIN_MODELS, MAX_PLUGIN_PARAMETERS, MlpSpec,
-    ModelHandle, ModelRequest, TransformerSpec,
+    ConvHeadSpec, ConvSpec, FitSettings, MAX_PLUGIN_FIT_WORK, MAX_PLUGIN_MODELS, MAX_PLUGIN_PARAMETERS,
+    MAX_TOTAL_PARAMETERS, MlpSpec, ModelHandle, ModelRequest, TransformerSpec,
 };
 use l2d2_core::camera::{Pixel, Projection};
 use l2d2_core::log::{self, Level};
@@ -95,15 +95,26 @@ impl wit_host::Host for HostState {
 impl HostState {
     /// Makes a model for the plugin, within the limits on what one plugin may hold.
     fn new_model(&mut self, request: ModelRequest, seed: u64) -> Result<Resource<ModelHandle>, String> {
+        use std::sync::atomic::Ordering;
         let backend = self.ctx.models.clone().ok_or("this engine offers no learned models to plugins")?;
-        let handle = ModelHandle::create(&*backend, request, seed)?;
-        // The engine's memory a plugin holds across calls: bounded in total, not per model.
+        self.check_budget()?;
+        let handle = self.timed(|_| ModelHandle::create(&*backend, request, seed))?;
+        // The engine's memory a plugin holds across calls: bounded in total, not per model,
+        // and across all instances together.
         let p = handle.parameters();
         let u = &mut self.models;
         if u.live + 1 > MAX_PLUGIN_MODELS || u.parameters + p > MAX_PLUGIN_PARAMETERS {
             return Err(format!(
                 "this plugin holds {} models with {} parameters; with this one ({p}) it would pass the limit of {MAX_PLUGIN_MODELS} models and {MAX_PLUGIN_PARAMETERS} parameters a plugin: drop a model first",
                 u.live, u.parameters
+            ));
+        }
+        let booked = u.pool.fetch_update(Ordering::SeqCst, Ordering::SeqCst, |used| {
+            (used + p <= MAX_TOTAL_PARAMETERS).then_some(used + p)
+        });
+        if let Err(used) = booked {
+            return Err(format!(
+                "all plugin instances together hold models with {used} parameters; with this one ({p}) they would pass the {MAX_TOTAL_PARAMETERS} the engine holds for plugins"
             ));
         }
         u.live += 1;
@@ -163,6 +174,8 @@ impl wit_host::HostLearnedModel for HostState {
         rows: u32,
         options: wit::FitOptions,
     ) -> Result<wit::FitReport, String> {
+        self.check_budget()?;
+        let deadline = Some(self.budget_end());
         self.timed(|s| {
             let m = s.table.get_mut(&model).map_err(|e| e.to_string())?;
             let opts = FitSettings {
@@ -170,6 +183,7 @@ impl wit_host::HostLearnedModel for HostState {
                 batch_size: options.batch_size.max(1) as usize,
                 learning_rate: options.learning_rate,
                 seed: options.seed,
+                deadline,
             };
             // Host time spent training for a plugin: bounded by the work it asks for, per
             // instance as well as per call (the per-call bound is in `ModelHandle::fit`).
@@ -190,6 +204,7 @@ impl wit_host::HostLearnedModel for HostState {
     }
 
     fn predict(&mut self, model: Resource<ModelHandle>, inputs: Vec<f32>, rows: u32) -> Result<Vec<f32>, String> {
+        self.check_budget()?;
         self.timed(|s| {
             let m = s.table.get(&model).map_err(|e| e.to_string())?;
             m.predict(&inputs, rows as usize)
@@ -200,6 +215,7 @@ impl wit_host::HostLearnedModel for HostState {
         let handle = self.table.delete(model)?;
         self.models.live = self.models.live.saturating_sub(1);
         self.models.parameters = self.models.parameters.saturating_sub(handle.parameters());
+        self.models.pool.fetch_sub(handle.parameters(), std::sync::atomic::Ordering::SeqCst);
         Ok(())
     }
 }

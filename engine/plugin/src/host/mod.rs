@@ -42,8 +42,10 @@ pub struct SandboxConfig {
     pub output_cap_bytes: usize,
     /// Where compiled components are cached (`None`: no disk cache).
     pub cache_dir: Option<PathBuf>,
-    /// Plugin time one instance may spend over its life, all calls together: a plugin that
-    /// stays just under the per-call deadline cannot make a command run for hours.
+    /// Time one instance may spend over its life, all calls together, its own code and the
+    /// engine's work for it (training, prediction, kinematics) alike: a plugin that stays just
+    /// under the per-call deadline, or loops over cheap fits, cannot make a command run for
+    /// hours.
     pub instance_budget: Duration,
     /// Largest component file the engine compiles.
     pub max_component_bytes: usize,
@@ -117,6 +119,19 @@ impl Grants {
         Ok(g)
     }
 
+    /// The plugin names granted anything, in the order given, each once.
+    pub fn names(&self) -> Vec<&str> {
+        let mut names: Vec<&str> = self.all.iter().map(String::as_str).collect();
+        let mut rest: Vec<&str> = self.granted.keys().map(String::as_str).collect();
+        rest.sort_unstable();
+        for n in rest {
+            if !names.contains(&n) {
+                names.push(n);
+            }
+        }
+        names
+    }
+
     /// Whether `plugin` may have `cap`.
     pub fn allows(&self, plugin: &str, cap: &Capability) -> bool {
         self.all.iter().any(|n| n == plugin) || self.granted.get(plugin).is_some_and(|c| c.contains(cap))
@@ -177,12 +192,20 @@ impl Drop for MemoryLimiter {
     }
 }
 
-/// What one instance's learned models take from the engine.
+/// What one instance's learned models take from the engine. Its parameters are also booked
+/// in the host's pool of all instances, and go back to it when the instance's store is dropped.
 #[derive(Debug, Default)]
 struct ModelUsage {
     live: usize,
     parameters: usize,
     fit_work: f64,
+    pool: Arc<std::sync::atomic::AtomicUsize>,
+}
+
+impl Drop for ModelUsage {
+    fn drop(&mut self) {
+        self.pool.fetch_sub(self.parameters, std::sync::atomic::Ordering::SeqCst);
+    }
 }
 
 /// Per-store state: WASI context, resources, limits, captured output and the host services.
@@ -208,6 +231,9 @@ pub struct HostState {
     call_started: Instant,
     host_time: Duration,
     timeout: Duration,
+    /// What is left of the instance's budget at the start of this call: its own code and the
+    /// engine's work for it (training, prediction) together may not pass it.
+    budget_left: Duration,
 }
 
 impl WasiView for HostState {
@@ -221,7 +247,25 @@ impl HostState {
         self.ctx.cameras.iter().find(|(n, _)| n == name).map(|(_, c)| c)
     }
 
-    /// Runs a host import and books its time so it does not count against the deadline.
+    /// The instant the instance's budget runs out, counting the engine's work for it.
+    fn budget_end(&self) -> Instant {
+        self.call_started + self.budget_left
+    }
+
+    /// Refuses engine work (a fit, a prediction, a new model) once the instance's budget is
+    /// spent; a plugin that ignores the refusal then runs into its per-call deadline.
+    fn check_budget(&self) -> Result<(), String> {
+        if Instant::now() >= self.budget_end() {
+            return Err(format!(
+                "this plugin's time budget is spent (its own code and the engine's work for it, {:.1} s left at the start of this call): no more engine work in this run",
+                self.budget_left.as_secs_f64()
+            ));
+        }
+        Ok(())
+    }
+
+    /// Runs a host import and books its time so it does not count against the per-call
+    /// deadline (it still counts against the instance's budget).
     fn timed<R>(&mut self, f: impl FnOnce(&mut Self) -> R) -> R {
         let t = Instant::now();
         let r = f(self);
@@ -321,6 +365,9 @@ struct Shared {
     memo: Mutex<HashMap<String, (Component, InterfaceVersion)>>,
     /// Linear memory all live instances hold, bytes (see `SandboxConfig::total_memory_bytes`).
     memory_pool: Arc<std::sync::atomic::AtomicUsize>,
+    /// Parameters of the learned models all live instances hold (see
+    /// [`crate::models::MAX_TOTAL_PARAMETERS`]).
+    model_pool: Arc<std::sync::atomic::AtomicUsize>,
 }
 
 /// The plugin host. Cheap to clone; one per process is enough.
@@ -391,6 +438,7 @@ impl PluginHost {
                 config,
                 memo: Mutex::new(HashMap::new()),
                 memory_pool: Arc::new(std::sync::atomic::AtomicUsize::new(0)),
+                model_pool: Arc::new(std::sync::atomic::AtomicUsize::new(0)),
             }),
         })
     }
@@ -508,12 +556,13 @@ impl PluginHost {
             log_bytes: 0,
             log_dropped: 0,
             output_cap: cfg.output_cap_bytes,
-            models: ModelUsage::default(),
+            models: ModelUsage { pool: self.shared.model_pool.clone(), ..ModelUsage::default() },
             plugin: t.name.clone(),
             ctx: t.ctx.clone(),
             call_started: Instant::now(),
             host_time: Duration::ZERO,
             timeout: cfg.timeout,
+            budget_left: cfg.instance_budget,
         };
         let mut store = Store::new(&self.shared.engine, state);
         store.limiter(|s| &mut s.limiter);
@@ -524,7 +573,8 @@ impl PluginHost {
         store.epoch_deadline_callback(|ctx| {
             let s = ctx.data();
             let spent = s.call_started.elapsed().saturating_sub(s.host_time);
-            if spent >= s.timeout {
+            // The per-call deadline counts the plugin's own code; the budget counts everything.
+            if spent >= s.timeout || s.call_started.elapsed() >= s.budget_left {
                 return Ok(UpdateDeadline::Interrupt);
             }
             let left = (s.timeout - spent).as_millis() as u64 / TICK.as_millis() as u64;
@@ -712,7 +762,7 @@ impl<W: WorldBinding> Sandboxed<W> {
                 self.template.name.as_str(),
                 call,
                 format!(
-                    "has spent {:.1} s in calls, its budget for one run ({:.0} s): the command stops here",
+                    "has spent {:.1} s in calls (its own code and the engine's work for it), its budget for one run ({:.0} s): the command stops here",
                     self.spent.as_secs_f64(),
                     budget.as_secs_f64()
                 ),
@@ -726,6 +776,7 @@ impl<W: WorldBinding> Sandboxed<W> {
             s.call_started = Instant::now();
             s.host_time = Duration::ZERO;
             s.timeout = deadline;
+            s.budget_left = budget - self.spent;
             // A refusal an earlier call handled says nothing about this call's failure.
             s.limiter.refused = None;
         }
@@ -734,8 +785,8 @@ impl<W: WorldBinding> Sandboxed<W> {
             let _ = self.store.set_fuel(fuel);
         }
         let result = f(&self.world, &mut self.store);
-        let s = self.store.data();
-        self.spent += s.call_started.elapsed().saturating_sub(s.host_time);
+        // The engine's work for the plugin counts too: a loop of tiny fits cannot outlast it.
+        self.spent += self.store.data().call_started.elapsed();
         match result {
             Ok(v) => {
                 if !hot {
@@ -746,9 +797,9 @@ impl<W: WorldBinding> Sandboxed<W> {
             Err(e) => {
                 self.live = false;
                 let mut err = self.host.classify(&mut self.store, e, &self.template.name, call);
-                if err.kind == PluginErrorKind::Timeout && deadline < timeout {
+                if err.kind == PluginErrorKind::Timeout && (deadline < timeout || self.spent >= budget) {
                     err.message = format!(
-                        "ran out of its budget for one run: {:.1} s in calls, {:.0} s allowed",
+                        "ran out of its budget for one run: {:.1} s in calls (its own code and the engine's work for it), {:.0} s allowed",
                         self.spent.as_secs_f64(),
                         budget.as_secs_f64()
                     );

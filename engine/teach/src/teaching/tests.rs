@@ -104,3 +104,73 @@ fn names_stay_inside_the_folder_and_bad_files_are_named() {
     assert!(e.contains("not a teaching folder"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn an_edited_folder_is_refused_by_file_and_field_before_its_data_is_used() {
+    let dir = tmp("edited");
+    let f = TeachingFolder::open_or_create(&dir, Session::new("lift", "builtin", "overhead"), false).unwrap();
+    let shape = DataShape { joints: 6, objects: 1 };
+    f.save_physical("p", &demo(), None).unwrap();
+    assert!(f.check_shape(shape).is_ok());
+    let path = dir.join("physical/p.json");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let edit = |from: &str, to: &str| {
+        assert!(text.contains(from), "{from} not in the file");
+        std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
+    };
+    // Frames of two robots in one file.
+    let q0 = "\"q\":[0.0,-1.2,";
+    edit(q0, "\"q\":[");
+    let e = f.physical().unwrap_err().to_string();
+    assert!(e.contains("frames[1]: 6 joint angles and 1 objects; frames[0] has 4 and 1"), "{e}");
+    // The same count in every frame, but not the robot's.
+    let short: String = text.replace("-1.2,0.3333333333333333,", "");
+    std::fs::write(&path, &short).unwrap();
+    let e = f.check_shape(shape).unwrap_err().to_string();
+    assert!(e.contains("frames[0].q: 4 joint angles; the robot has 6 joints"), "{e}");
+    // No objects, another task, an absurd pose.
+    std::fs::write(&path, text.replace("\"objects\":[{", "\"objects\":[],\"_\":[{")).unwrap();
+    assert!(f.physical().is_err());
+    let none = {
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let mut v = v;
+        for fr in v["frames"].as_array_mut().unwrap() {
+            fr["objects"] = serde_json::json!([]);
+        }
+        v.to_string()
+    };
+    std::fs::write(&path, none).unwrap();
+    let e = f.check_shape(shape).unwrap_err().to_string();
+    assert!(e.contains("frames[0].objects: 0 objects; task 'lift' has 1"), "{e}");
+    edit("\"task\":\"lift\"", "\"task\":\"push\"");
+    let e = f.physical().unwrap_err().to_string();
+    assert!(e.contains("task: a demonstration of 'push'; this folder teaches 'lift'"), "{e}");
+    let mut far: serde_json::Value = serde_json::from_str(&text).unwrap();
+    far["frames"][0]["tcp"]["xyz"][0] = serde_json::json!(1e300);
+    std::fs::write(&path, far.to_string()).unwrap();
+    let e = f.physical().unwrap_err().to_string();
+    assert!(e.contains("is more than 100 m from the robot's base"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[cfg(unix)]
+#[test]
+fn links_planted_in_a_folder_are_never_written_through() {
+    let dir = tmp("links");
+    let outside = tmp("links-outside");
+    std::fs::create_dir_all(&outside).unwrap();
+    std::fs::write(outside.join("victim.json"), b"keep me").unwrap();
+    let f = TeachingFolder::open_or_create(&dir, Session::new("lift", "builtin", "overhead"), true).unwrap();
+    std::fs::create_dir_all(dir.join("drawings")).unwrap();
+    std::os::unix::fs::symlink(outside.join("victim.json"), dir.join("drawings/a.json")).unwrap();
+    f.save_drawing("a", &drawing(), None).unwrap();
+    assert_eq!(std::fs::read(outside.join("victim.json")).unwrap(), b"keep me");
+    assert!(!std::fs::symlink_metadata(dir.join("drawings/a.json")).unwrap().file_type().is_symlink());
+    // A planted folder link is refused by name.
+    std::os::unix::fs::symlink(&outside, dir.join("physical")).unwrap();
+    let e = f.save_physical("p", &demo(), None).unwrap_err().to_string();
+    assert!(e.contains("physical") && e.contains("is a symbolic link"), "{e}");
+    assert_eq!(std::fs::read_dir(&outside).unwrap().count(), 1, "nothing written outside");
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&outside);
+}

@@ -328,6 +328,7 @@ impl TrainingSet {
             batch_size: cfg.batch_size,
             learning_rate: cfg.learning_rate,
             seed: cfg.seed,
+            deadline: None,
         };
         let report = model.fit(&self.xs, &self.ys, self.rows, &opts)?;
         let checkpoint = FcnCheckpoint {

@@ -6,10 +6,9 @@ const $ = (id) => document.getElementById(id);
 
 async function api(method, path, body) {
   const opts = { method, headers: {} };
-  if (body !== undefined) {
-    opts.headers["Content-Type"] = "application/json";
-    opts.body = typeof body === "string" ? body : JSON.stringify(body);
-  }
+  // The server refuses a change without a JSON content type (another site's form cannot send one).
+  if (method !== "GET") opts.headers["Content-Type"] = "application/json";
+  if (body !== undefined) opts.body = typeof body === "string" ? body : JSON.stringify(body);
   const res = await fetch(path, opts);
   let data = null;
   try { data = await res.json(); } catch (_) { data = null; }
@@ -483,6 +482,13 @@ $("teleop-start").addEventListener("click", async () => {
     showTeleopState(st);
     teleopLoop();
   } catch (e) {
+    if (e.status === 409) {
+      // A recording started before this page was (re)loaded is still open on the server.
+      say($("teleop-message"), "a recording is still open: drive on, finish or discard it", "error");
+      setRecording(true);
+      teleopLoop();
+      return;
+    }
     say($("teleop-message"), e.message, "error");
   }
 });
