@@ -71,6 +71,14 @@ fn the_user_study_pools_participants_and_tests_time_across_them() {
         "l2d2,teleop,rt-traj",
         "--train-seeds",
         "1",
+        // One policy member, no augmented copies: the test is about the study's pooling and
+        // statistics, not success rates.
+        "--ensemble",
+        "1",
+        "--perturbed-copies",
+        "0",
+        "--grasp-copies",
+        "0",
         "--out",
         out.to_str().unwrap(),
         "--json",

@@ -17,6 +17,14 @@ fn a_seeded_quick_reproduction_is_deterministic_and_writes_its_report() {
             "lift",
             "--threads",
             "1",
+            // One policy member, no augmented copies: this test is about the report and its
+            // determinism, not about success rates, and this trains 3x faster.
+            "--ensemble",
+            "1",
+            "--perturbed-copies",
+            "0",
+            "--grasp-copies",
+            "0",
             "--out",
         ]
         .into_iter()
@@ -160,6 +168,13 @@ fn master_seeds_are_independent_samples_and_the_report_tests_across_them() {
         "3",
         "--seed",
         "5",
+        // One policy member, no augmented copies: the test is about seeds and statistics.
+        "--ensemble",
+        "1",
+        "--perturbed-copies",
+        "0",
+        "--grasp-copies",
+        "0",
         "--out",
         out.to_str().unwrap(),
     ]);
@@ -281,7 +296,23 @@ fn mapping_trains_from_w_or_from_recorded_pairs_and_saves_a_checkpoint() {
 #[test]
 fn shards_merge_into_exactly_the_unsharded_report() {
     let whole = temp_dir("shard-whole");
-    let common = ["reproduce", "--quick", "--methods", "teleop-min,teleop", "--tasks", "lift", "--train-seeds", "1"];
+    // One policy member, no augmented copies: success rates do not matter here.
+    let common = [
+        "reproduce",
+        "--quick",
+        "--methods",
+        "teleop-min,teleop",
+        "--tasks",
+        "lift",
+        "--train-seeds",
+        "1",
+        "--ensemble",
+        "1",
+        "--perturbed-copies",
+        "0",
+        "--grasp-copies",
+        "0",
+    ];
     let run = |extra: &[&str], out: &std::path::Path| {
         let mut args: Vec<&str> = common.to_vec();
         args.extend_from_slice(&["--master-seeds", "2", "--out", out.to_str().unwrap()]);
