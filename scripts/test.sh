@@ -47,6 +47,12 @@ cargo fmt --all --manifest-path plugins/Cargo.toml -- --check
 cargo fmt --manifest-path examples/plugin-template/Cargo.toml -- --check
 cargo fmt --manifest-path tests/native-segmenter/Cargo.toml -- --check
 
+# The test build comes first: the built-in plugins' WebAssembly build (l2d2-builtins' build
+# script, which has no dependencies) then runs beside the engine's dependencies on the other
+# core. Linting first made it the whole of a 12-minute step that nothing else overlapped.
+step "build the tests"
+cargo test --release --workspace --locked --no-run
+
 step "lints (engine workspace)"
 cargo clippy --release --workspace --all-targets --locked -- -D warnings
 
@@ -54,9 +60,6 @@ step "lints (plugins workspace, wasm32-wasip2)"
 # The engine's build script built the plugins into target/wasm-plugins: sharing that folder
 # reuses its host-built proc macros (wit-bindgen, serde) instead of compiling them again.
 cargo clippy --release --manifest-path plugins/Cargo.toml --target wasm32-wasip2 --target-dir target/wasm-plugins --all-targets --locked -- -D warnings
-
-step "build the tests"
-cargo test --release --workspace --locked --no-run
 
 step "tests"
 cargo test --release --workspace --locked

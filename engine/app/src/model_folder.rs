@@ -14,14 +14,14 @@ use serde::{Deserialize, Serialize};
 
 use l2d2_core::demo::ImageSize;
 use l2d2_core::world::SegmentScore;
-use l2d2_eval::experiment::{ExperimentConfig, TaskParts, eval_seed, train_mapping};
-use l2d2_eval::rollout::rollout_observed;
+use l2d2_eval::rollout::{RolloutConfig, rollout_observed};
 use l2d2_learn::LearnError;
 use l2d2_learn::mapping::MappingNet;
 use l2d2_learn::policy::Policy;
 use l2d2_teach::error::EngineError;
 use l2d2_teach::method::Method;
 use l2d2_teach::teaching::{DataShape, TeachingError, TeachingFolder};
+use l2d2_teach::training::{TaskParts, TrainSettings, eval_seed, train_mapping};
 use l2d2_workcell::perception::Perception;
 use l2d2_workcell::render::animation::Animation;
 use l2d2_workcell::render::{Pose3d, Renderer};
@@ -168,16 +168,16 @@ pub fn train(
             physical,
         });
     }
-    // The reproduction's settings and seeds (`run_job`'s), so a folder holding the
+    // The engine's training settings, which the reproduction starts from too, and its seeds
+    // for master seed 0 (where the job seed is the training seed): a folder holding the
     // reproduction's data trains the reproduction's policy.
-    let cfg = ExperimentConfig::short_horizon();
-    let job_seed = cfg.job_seed(seed);
-    let parts = TaskParts::of(&mut env, eval_seed(cfg.seed, 0)).map_err(EngineError::from)?;
+    let (settings, rollout) = (TrainSettings::default(), RolloutConfig::default());
+    let parts = TaskParts::of(&mut env, eval_seed(0, 0)).map_err(EngineError::from)?;
     stage(TrainStage::Mapping);
-    let mapping =
-        train_mapping(bench.scene(), &camera, &cfg.mapping, job_seed).map_err(|e| EngineError::learning("f_phi", e))?;
+    let mapping = train_mapping(bench.scene(), &camera, &settings.mapping, seed)
+        .map_err(|e| EngineError::learning("f_phi", e))?;
     stage(TrainStage::Policy);
-    let trained = cfg.context(bench, &parts, &mapping, camera, job_seed).train(method, &data)?;
+    let trained = settings.context(bench, &parts, &mapping, camera, seed, rollout.step_s).train(method, &data)?;
     let info = ModelInfo {
         format: MODEL_FORMAT.into(),
         version: MODEL_VERSION,
@@ -269,9 +269,9 @@ pub fn roll_out(
     done: &mut dyn FnMut(&RolloutRow),
 ) -> Result<Vec<RolloutRow>, ModelError> {
     let (_, camera) = bench.drawing_camera().map_err(EngineError::from)?;
-    let cfg = ExperimentConfig::short_horizon();
+    let (settings, rollout) = (TrainSettings::default(), RolloutConfig::default());
     let mut env = bench.env(&model.info.task).map_err(EngineError::from)?;
-    let parts = TaskParts::of(&mut env, eval_seed(cfg.seed, 0)).map_err(EngineError::from)?;
+    let parts = TaskParts::of(&mut env, eval_seed(0, 0)).map_err(EngineError::from)?;
     let expected = l2d2_core::demo::feature_width(parts.tracked.len());
     if model.policy.inputs() != expected {
         return Err(ModelError::Shape {
@@ -282,7 +282,7 @@ pub fn roll_out(
         });
     }
     let renderer = Renderer::new(bench.scene(), camera);
-    let mut segmenter = bench.segmenter(&cfg.segmenter).map_err(EngineError::from)?;
+    let mut segmenter = bench.segmenter(&settings.segmenter).map_err(EngineError::from)?;
     let image = ImageSize { width: f64::from(camera.intrinsics.width), height: f64::from(camera.intrinsics.height) };
     if let Some(a) = animate {
         l2d2_core::files::create_folder(&a.dir)
@@ -291,7 +291,7 @@ pub fn roll_out(
     let mut rows = Vec::with_capacity(seeds.len());
     for &seed in seeds {
         let mut perception = Perception::new(
-            cfg.perception,
+            settings.perception,
             camera,
             Some(renderer.with_camera(camera)),
             Some(segmenter.as_mut()),
@@ -318,7 +318,7 @@ pub fn roll_out(
             &model.mapping,
             &mut perception,
             image,
-            &cfg.rollout,
+            &rollout,
             &mut observe,
         )
         .map_err(EngineError::from)?;

@@ -88,10 +88,11 @@ pub fn create_folder(dir: &Path) -> std::io::Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| file_in_the_way(dir).unwrap_or(e))
 }
 
-/// "F is a file, not a folder" when a file F stands where `path` needs a folder.
+/// "F is a file, not a folder" when a file (or a device) F stands where `path` needs a folder.
 fn file_in_the_way(path: &Path) -> Option<std::io::Error> {
-    let file = path.ancestors().find(|a| !a.as_os_str().is_empty() && a.is_file())?;
-    Some(invalid(format!("{} is a file, not a folder", file.display())))
+    let file = path.ancestors().find(|a| !a.as_os_str().is_empty() && a.exists() && !a.is_dir())?;
+    let what = if file.is_file() { "a file" } else { "a device or pipe" };
+    Some(invalid(format!("{} is {what}, not a folder", file.display())))
 }
 
 /// Writes `bytes` to `path` as the module docs describe: atomically for a file (temporary
@@ -487,7 +488,12 @@ pub fn read_image(path: &Path) -> std::io::Result<image::RgbaImage> {
     limits.max_image_width = Some(MAX_IMAGE_SIDE);
     limits.max_image_height = Some(MAX_IMAGE_SIDE);
     reader.limits(limits);
-    let img = reader.decode().map_err(|e| data(format!("cannot decode the {format:?} image: {e}")))?;
+    let img = reader.decode().map_err(|e| match e {
+        image::ImageError::Limits(_) => data(format!(
+            "the {format:?} image is larger than this tool reads: at most {MAX_IMAGE_SIDE} x {MAX_IMAGE_SIDE} pixels ({e})"
+        )),
+        e => data(format!("cannot decode the {format:?} image: {e}")),
+    })?;
     if img.width() == 0 || img.height() == 0 {
         return Err(data("the image has no pixels".into()));
     }

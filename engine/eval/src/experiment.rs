@@ -14,13 +14,15 @@ use l2d2_core::rng::Rng;
 use l2d2_core::scene::Scene;
 use l2d2_core::sketch::{ImageRef, Smoothing};
 use l2d2_core::world::GripperAction;
-use l2d2_learn::mapping::{MappingConfig, MappingNet, MappingReport, PixelPairs};
+use l2d2_learn::mapping::{MappingConfig, MappingReport};
 use l2d2_learn::policy::PolicyConfig;
 use l2d2_plugin::PluginError;
 use l2d2_teach::error::EngineError;
-use l2d2_teach::method::{Context, DrawnScene, Intent, Method, MethodId, ReconstructionDiagnostics, TeachingData};
+use l2d2_teach::method::{DrawnScene, Intent, Method, MethodId, ReconstructionDiagnostics, TeachingData};
 use l2d2_teach::teacher::{DrawerProfile, HeightProfile, OperatorProfile, TimeModel, draw_with_keypoints, teleoperate};
 use l2d2_teach::teaching::{ImageMeta, TeachingError, TeachingFolder};
+use l2d2_teach::training::TrainSettings;
+pub use l2d2_teach::training::{TaskParts, eval_seed, train_mapping};
 use l2d2_workcell::perception::{Perception, PerceptionMode, tracked_objects};
 use l2d2_workcell::render::{Pose3d, Renderer};
 use l2d2_workcell::workbench::Workbench;
@@ -104,6 +106,9 @@ impl ExperimentConfig {
     /// sketches (RT-Traj), 60 demonstrations drawn in two views (S2S, 120 drawings), 10
     /// held-out configurations, 3 training seeds.
     pub fn short_horizon() -> Self {
+        // The training settings are the engine's defaults, which the product trains with too.
+        let TrainSettings { mapping, policy, perception, smoothing, points, segmenter, time } =
+            TrainSettings::default();
         Self {
             experiment: "short-horizon".into(),
             tasks: vec!["lift".into(), "push".into()],
@@ -117,21 +122,21 @@ impl ExperimentConfig {
             physical_all: 60,
             eval_configs: 10,
             train_seeds: 3,
-            mapping: MappingConfig::default(),
-            policy: PolicyConfig::default(),
-            perception: PerceptionMode::Image { width: 270, every_steps: 10 },
+            mapping,
+            policy,
+            perception,
             perception_label: String::new(),
             drawer: DrawerProfile::expert(),
             operator: OperatorProfile::expert(),
             heights: HeightProfile::expert(),
-            time: TimeModel::default(),
+            time,
             rollout: RolloutConfig::default(),
-            smoothing: Smoothing::default(),
-            points: 100,
+            smoothing,
+            points,
             threads: 2,
             seed: 0,
             master_seeds: 1,
-            segmenter: "color".into(),
+            segmenter,
             perception_check: true,
             images: ImageSource::Synthetic,
             image_check: true,
@@ -325,12 +330,6 @@ pub struct ImageCheckJob {
     pub other: Vec<f64>,
 }
 
-/// Seeds of the held-out configurations of master seed `master` (the same for every method
-/// and training seed; master seed 0 keeps the single-seed protocol's configurations).
-pub fn eval_seed(master: u64, i: usize) -> u64 {
-    9_000_000u64.wrapping_add(master.wrapping_mul(10_007)).wrapping_add(i as u64)
-}
-
 /// Seed of the `i`-th scene of `kind` (1 drawings, 2 physical, 3 the synthetic source, 4 a
 /// baseline's training demonstrations) for training seed `train_seed`.
 pub(crate) fn scene_seed(train_seed: u64, kind: u64, i: usize) -> u64 {
@@ -363,7 +362,7 @@ pub fn teach_into(
     let specs = env.info().objects.clone();
     let renderer = Renderer::new(bench.scene(), *camera);
     let mut segmenter = bench.segmenter(&cfg.segmenter)?;
-    let teaching = |e: TeachingError| EngineError::Teaching(e.to_string());
+    let teaching = EngineError::Folder;
     // Drawer and operator draw from streams of their own, so a run without the drawing
     // methods gets the same physical demonstrations as one with them.
     let mut rng = Rng::derive(cfg.seed ^ train_seed, &format!("teach-{task}"));
@@ -585,17 +584,6 @@ pub fn draw_on(
     Ok(SceneDrawing { drawn, canvas, objects: obs.objects, tracked })
 }
 
-/// Trains f_phi for `camera` (task-agnostic D_map from W).
-pub fn train_mapping(
-    scene: &Scene,
-    camera: &Camera,
-    cfg: &MappingConfig,
-    seed: u64,
-) -> Result<MappingNet, l2d2_learn::LearnError> {
-    let pairs = PixelPairs::synthetic(camera, &scene.workspace, cfg.samples, seed);
-    MappingNet::train(&pairs, cfg, Some(&scene.workspace), seed)
-}
-
 /// What one job produced for one method.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct JobMethod {
@@ -705,7 +693,8 @@ fn run_job(
     tick();
     let mut env = bench.env(task)?;
     let parts = TaskParts::of(&mut env, eval_seed(cfg.seed, 0))?;
-    let ctx = cfg.context(bench, &parts, &mapping, *camera, seed);
+    let settings = cfg.train_settings();
+    let ctx = settings.context(bench, &parts, &mapping, *camera, seed, cfg.rollout.step_s);
     let image = ImageSize { width: f64::from(camera.intrinsics.width), height: f64::from(camera.intrinsics.height) };
     let mut segmenter = bench.segmenter(&cfg.segmenter)?;
     let renderer = Renderer::new(scene, *camera);
@@ -807,30 +796,6 @@ fn run_job(
     Ok(out)
 }
 
-/// What the methods need to know of a task: its objects, its rules, and which objects
-/// perception tracks.
-#[derive(Debug, Clone)]
-pub struct TaskParts {
-    /// The task's objects.
-    pub specs: Vec<l2d2_core::world::ObjectSpec>,
-    /// Its dynamics rules, by name.
-    pub rules: Vec<String>,
-    /// The tracked objects.
-    pub tracked: Vec<usize>,
-}
-
-impl TaskParts {
-    /// Read off `env`'s task on the scene of `seed`.
-    pub fn of(env: &mut l2d2_workcell::sim::Env, seed: u64) -> Result<Self, PluginError> {
-        let obs = env.reset(seed)?;
-        Ok(Self {
-            specs: env.info().objects.clone(),
-            rules: env.info().dynamics.clone(),
-            tracked: tracked_objects(&obs.objects),
-        })
-    }
-}
-
 impl ExperimentConfig {
     /// The seed of f_phi and the methods for training seed `train_seed` under this master
     /// seed (for master seed 0, the training seed itself).
@@ -838,33 +803,16 @@ impl ExperimentConfig {
         self.seed.wrapping_mul(1_000_003) ^ train_seed
     }
 
-    /// The methods' shared context under this configuration, with drawing camera `camera`,
-    /// f_phi `mapping` and training seed `seed`.
-    pub fn context<'a>(
-        &'a self,
-        bench: &'a Workbench,
-        parts: &'a TaskParts,
-        mapping: &'a MappingNet,
-        camera: Camera,
-        seed: u64,
-    ) -> Context<'a> {
-        Context {
-            scene: bench.scene(),
-            plugins: bench.plugins(),
-            host: bench.host(),
-            rules: &parts.rules,
-            camera,
-            specs: &parts.specs,
-            tracked: &parts.tracked,
-            mapping,
-            policy: &self.policy,
-            points: self.points,
-            step_s: self.rollout.step_s,
-            smoothing: self.smoothing,
+    /// The settings its methods train under.
+    pub fn train_settings(&self) -> TrainSettings {
+        TrainSettings {
+            mapping: self.mapping.clone(),
+            policy: self.policy.clone(),
             perception: self.perception,
-            segmenter: &self.segmenter,
-            time: &self.time,
-            seed,
+            smoothing: self.smoothing,
+            points: self.points,
+            segmenter: self.segmenter.clone(),
+            time: self.time,
         }
     }
 }
@@ -1081,12 +1029,14 @@ pub enum MergeError {
         have: usize,
     },
     /// A shard whose jobs are not the ones its index names.
-    #[error("{source_name}: holds job {job}, which is not shard {index}/{count}'s (or is missing jobs)")]
+    #[error("{source_name}: holds jobs [{got}]; shard {index}/{count} of this run has jobs [{expected}]")]
     Jobs {
         /// Which input.
         source_name: String,
-        /// The offending job.
-        job: usize,
+        /// The jobs it holds.
+        got: String,
+        /// The jobs its shard has.
+        expected: String,
         /// Its shard index.
         index: usize,
         /// Of how many.
@@ -1122,8 +1072,14 @@ pub fn merge(partials: Vec<(String, PartialReport)>) -> Result<ExperimentOutcome
         let expected: Vec<usize> = (0..all.len()).filter(|k| p.shard.has(*k)).collect();
         let got: Vec<usize> = p.jobs.iter().map(|j| j.index).collect();
         if got != expected {
-            let job = got.iter().zip(&expected).find(|(g, e)| g != e).map_or(usize::MAX, |(g, _)| *g);
-            return Err(MergeError::Jobs { source_name: name, job, index: p.shard.index, count });
+            let list = |v: &[usize]| v.iter().map(usize::to_string).collect::<Vec<_>>().join(", ");
+            return Err(MergeError::Jobs {
+                source_name: name,
+                got: list(&got),
+                expected: list(&expected),
+                index: p.shard.index,
+                count,
+            });
         }
         if p.shard.index == 0 {
             mapping = p.mapping.clone();

@@ -16,13 +16,16 @@ pub enum EngineError {
     #[error(transparent)]
     Scene(#[from] SceneError),
     /// Training a network failed.
-    #[error("training {what}: {message}")]
+    #[error("training {what}: {source}")]
     Learning {
         /// What was being trained, e.g. "the mapping" or "the Teleop policy".
         what: String,
-        /// Why.
-        message: String,
+        /// Why: the learning layer's error, kept whole for callers that match on it.
+        source: l2d2_learn::LearnError,
     },
+    /// A teaching folder could not be read or written (the error names the file).
+    #[error(transparent)]
+    Folder(#[from] crate::teaching::TeachingError),
     /// Turning a drawing into a demonstration failed.
     #[error("aggregating a drawing: {0}")]
     Aggregation(String),
@@ -44,7 +47,7 @@ pub enum EngineError {
 
 impl EngineError {
     /// A training failure of `what`.
-    pub fn learning(what: impl Into<String>, message: impl std::fmt::Display) -> Self {
-        Self::Learning { what: what.into(), message: message.to_string() }
+    pub fn learning(what: impl Into<String>, source: l2d2_learn::LearnError) -> Self {
+        Self::Learning { what: what.into(), source }
     }
 }

@@ -2,7 +2,8 @@
 //!
 //! The simulated teachers who draw and tele-operate ([`teacher`]), the aggregation of drawings
 //! into demonstrations ([`aggregate`]), the methods that turn teaching data into a policy
-//! ([`method`]), teaching folders on disk ([`teaching`]) and the engine's error type
+//! ([`method`]), the training service the product and the reproduction share
+//! ([`training`]), teaching folders on disk ([`teaching`]) and the engine's error type
 //! ([`error`]).
 
 pub mod aggregate;
@@ -10,3 +11,4 @@ pub mod error;
 pub mod method;
 pub mod teacher;
 pub mod teaching;
+pub mod training;

@@ -142,3 +142,29 @@ fn every_bad_input_gets_its_exit_code_and_a_message_that_names_it() {
     assert!(failures.is_empty(), "{} of {} cases failed:\n{}", failures.len(), cases.len(), failures.join("\n"));
     assert!(cases.len() >= 90, "the corpus shrank to {} cases", cases.len());
 }
+
+/// A full standard output (a disk out of space, `> /dev/full`) is a named failure, exit 1,
+/// for a plain table, JSON and a listing alike; never a panic.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_full_standard_output_exits_1_with_a_message() {
+    for args in [
+        &["fk", "--q", "0.3,-1.2,1.1,-0.4,1.0,0.7"][..],
+        &["fk", "--q", "0.3,-1.2,1.1,-0.4,1.0,0.7", "--json"],
+        &["plugins", "list"],
+    ] {
+        let full = std::fs::OpenOptions::new().write(true).open("/dev/full").expect("/dev/full");
+        let out = Command::new(env!("CARGO_BIN_EXE_l2d2-under-test"))
+            .args(args)
+            .env_remove("L2D2_PLUGIN_PATH")
+            .stdin(Stdio::null())
+            .stdout(full)
+            .stderr(Stdio::piped())
+            .output()
+            .expect("run the binary");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+        assert!(stderr.contains("cannot write to standard output: No space left on device"), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
+}

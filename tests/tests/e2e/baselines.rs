@@ -58,7 +58,7 @@ fn an_unknown_method_names_the_methods_and_installed_baselines() {
 #[test]
 fn the_user_study_pools_participants_and_tests_time_across_them() {
     let out = temp_dir("user-study");
-    let r = l2d2(&[
+    let mut args = vec![
         "reproduce",
         "--experiment",
         "user-study",
@@ -71,18 +71,13 @@ fn the_user_study_pools_participants_and_tests_time_across_them() {
         "l2d2,teleop,rt-traj",
         "--train-seeds",
         "1",
-        // One policy member, no augmented copies: the test is about the study's pooling and
-        // statistics, not success rates.
-        "--ensemble",
-        "1",
-        "--perturbed-copies",
-        "0",
-        "--grasp-copies",
-        "0",
         "--out",
         out.to_str().unwrap(),
         "--json",
-    ]);
+    ];
+    // The study's pooling and statistics are checked, not success rates.
+    args.extend_from_slice(&super::LEAN_POLICY);
+    let r = l2d2(&args);
     assert_eq!(r.code, 0, "{}", r.stderr);
     let j = r.json();
     let c = &j["config"];

@@ -17,19 +17,13 @@ fn a_seeded_quick_reproduction_is_deterministic_and_writes_its_report() {
             "lift",
             "--threads",
             "1",
-            // One policy member, no augmented copies: this test is about the report and its
-            // determinism, not about success rates, and this trains 3x faster.
-            "--ensemble",
-            "1",
-            "--perturbed-copies",
-            "0",
-            "--grasp-copies",
-            "0",
             "--out",
         ]
         .into_iter()
         .map(String::from)
         .chain(std::iter::once(d.display().to_string()))
+        // The report and its determinism are checked, not success rates.
+        .chain(super::LEAN_POLICY.iter().map(|f| f.to_string()))
         .collect::<Vec<_>>()
     };
     // Both runs at once: one core each.
@@ -155,7 +149,7 @@ fn behaviour_cloning_masters_a_three_stage_task_from_sixty_physical_demonstratio
 #[test]
 fn master_seeds_are_independent_samples_and_the_report_tests_across_them() {
     let out = temp_dir("repro-seeds");
-    let r = l2d2(&[
+    let mut args = vec![
         "reproduce",
         "--quick",
         "--methods",
@@ -168,16 +162,12 @@ fn master_seeds_are_independent_samples_and_the_report_tests_across_them() {
         "3",
         "--seed",
         "5",
-        // One policy member, no augmented copies: the test is about seeds and statistics.
-        "--ensemble",
-        "1",
-        "--perturbed-copies",
-        "0",
-        "--grasp-copies",
-        "0",
         "--out",
         out.to_str().unwrap(),
-    ]);
+    ];
+    // Seeds and statistics are checked, not success rates.
+    args.extend_from_slice(&super::LEAN_POLICY);
+    let r = l2d2(&args);
     assert_eq!(r.code, 0, "{}", r.stderr);
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
@@ -296,25 +286,11 @@ fn mapping_trains_from_w_or_from_recorded_pairs_and_saves_a_checkpoint() {
 #[test]
 fn shards_merge_into_exactly_the_unsharded_report() {
     let whole = temp_dir("shard-whole");
-    // One policy member, no augmented copies: success rates do not matter here.
-    let common = [
-        "reproduce",
-        "--quick",
-        "--methods",
-        "teleop-min,teleop",
-        "--tasks",
-        "lift",
-        "--train-seeds",
-        "1",
-        "--ensemble",
-        "1",
-        "--perturbed-copies",
-        "0",
-        "--grasp-copies",
-        "0",
-    ];
+    let common = ["reproduce", "--quick", "--methods", "teleop-min,teleop", "--tasks", "lift", "--train-seeds", "1"];
     let run = |extra: &[&str], out: &std::path::Path| {
         let mut args: Vec<&str> = common.to_vec();
+        // Shards and threads are checked, not success rates.
+        args.extend_from_slice(&super::LEAN_POLICY);
         args.extend_from_slice(&["--master-seeds", "2", "--out", out.to_str().unwrap()]);
         args.extend_from_slice(extra);
         let r = l2d2(&args);

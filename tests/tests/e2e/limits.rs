@@ -8,6 +8,24 @@ use l2d2::scene::Scene;
 
 use crate::{install_fixture, run_bin, temp_dir};
 
+/// A two-point drawing as a baseline's training example (its trajectory left empty): what the
+/// hostile baselines below are fed.
+fn example() -> l2d2::plugin::BaselineExample {
+    use l2d2::plugin::{BaselineExample, TeacherInputs};
+    use l2d2::sketch::{Drawing, ImageRef};
+    let drawing = Drawing::new(
+        ImageRef { id: "x".into(), width: 1080, height: 810 },
+        vec![l2d2::Pixel::new(10.0, 10.0), l2d2::Pixel::new(20.0, 20.0)],
+        vec![],
+        vec![],
+    )
+    .unwrap();
+    BaselineExample {
+        inputs: TeacherInputs { drawing, second_drawing: None, heights: vec![], object_pixels: vec![] },
+        trajectory: vec![],
+    }
+}
+
 #[test]
 fn plugin_output_is_capped_tagged_and_never_fails_an_honest_plugin() {
     let dir = temp_dir("chatty");
@@ -38,8 +56,6 @@ fn plugin_output_is_capped_tagged_and_never_fails_an_honest_plugin() {
 
 #[test]
 fn learned_models_are_bounded_per_plugin_in_number_size_attention_and_training() {
-    use l2d2::plugin::{BaselineExample, TeacherInputs};
-    use l2d2::sketch::{Drawing, ImageRef};
     let dir = temp_dir("hoarder");
     install_fixture(&dir, "model-hoarder");
     let plugins = Plugins::new(&PluginsOptions {
@@ -51,17 +67,7 @@ fn learned_models_are_bounded_per_plugin_in_number_size_attention_and_training()
     .unwrap();
     let scene = Scene::builtin_default();
     let mut b = plugins.baseline("fixture-model-hoarder", Arc::new(l2d2::workbench::host_context(&scene))).unwrap();
-    let drawing = Drawing::new(
-        ImageRef { id: "x".into(), width: 1080, height: 810 },
-        vec![l2d2::Pixel::new(10.0, 10.0), l2d2::Pixel::new(20.0, 20.0)],
-        vec![],
-        vec![],
-    )
-    .unwrap();
-    let example = BaselineExample {
-        inputs: TeacherInputs { drawing, second_drawing: None, heights: vec![], object_pixels: vec![] },
-        trajectory: vec![],
-    };
+    let example = example();
     // Twice: a new method drops the old one's models, so the same totals hold again.
     for round in 0..2 {
         let e = b.fit(round, std::slice::from_ref(&example)).unwrap_err();
@@ -97,8 +103,6 @@ fn learned_models_are_bounded_per_plugin_in_number_size_attention_and_training()
 
 #[test]
 fn the_engines_work_for_a_plugin_counts_against_its_time_budget() {
-    use l2d2::plugin::{BaselineExample, TeacherInputs};
-    use l2d2::sketch::{Drawing, ImageRef};
     use std::time::{Duration, Instant};
     let dir = temp_dir("engine-work");
     install_fixture(&dir, "engine-work-loop");
@@ -108,15 +112,8 @@ fn the_engines_work_for_a_plugin_counts_against_its_time_budget() {
     let plugins = plugins_with(&dir, sandbox, &[]);
     let scene = Scene::builtin_default();
     let ctx = Arc::new(l2d2::workbench::host_context(&scene));
-    let drawing = Drawing::new(
-        ImageRef { id: "x".into(), width: 1080, height: 810 },
-        vec![l2d2::Pixel::new(10.0, 10.0), l2d2::Pixel::new(20.0, 20.0)],
-        vec![],
-        vec![],
-    )
-    .unwrap();
-    let inputs = TeacherInputs { drawing, second_drawing: None, heights: vec![], object_pixels: vec![] };
-    let example = BaselineExample { inputs: inputs.clone(), trajectory: vec![] };
+    let example = example();
+    let inputs = example.inputs.clone();
 
     let mut b = plugins.baseline("fixture-engine-work-loop", ctx.clone()).unwrap();
     let t = Instant::now();

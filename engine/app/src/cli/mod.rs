@@ -144,8 +144,29 @@ enum Command {
     Teach(webapp_cmd::TeachArgs),
 }
 
+/// A full or failing standard output (`l2d2 fk > /dev/full`) makes `println!` panic; every
+/// command prints through it, so the one place to turn that into the promised exit 1 with a
+/// message is the panic hook. Any other panic still reports as a bug does.
+fn exit_on_unwritable_stdout() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let text = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if let Some(why) = text.strip_prefix("failed printing to stdout: ") {
+            eprintln!("error: cannot write to standard output: {why}");
+            std::process::exit(1);
+        }
+        default(info);
+    }));
+}
+
 /// Runs the command line with the process arguments.
 pub fn main() -> ExitCode {
+    exit_on_unwritable_stdout();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {

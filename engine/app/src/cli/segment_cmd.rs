@@ -490,6 +490,12 @@ pub fn segment_train(a: SegmentTrainArgs, pa: &PluginArgs) -> CliResult {
         ..FcnTrainConfig::default()
     };
     let scale = 1usize << cfg.filters.len().min(16);
+    if scale > 512 {
+        return Err(CliError::usage(format!(
+            "--filters: {} layers need a crop that is a multiple of {scale}, and --crop is at most 512: use at most 9 layers",
+            cfg.filters.len()
+        )));
+    }
     if cfg.crop == 0 || !cfg.crop.is_multiple_of(scale) || cfg.crop > 512 {
         return Err(CliError::usage(format!(
             "--crop {}: expected a multiple of {scale} (2^layers of --filters) up to 512",

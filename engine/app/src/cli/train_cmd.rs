@@ -72,11 +72,19 @@ impl From<ModelError> for CliError {
     }
 }
 
-/// The session's scene with its drawing camera chosen as the session says.
-fn workbench(scene: &str, camera: &str, pa: &PluginArgs) -> Result<Workbench, CliError> {
+/// The session's scene with its drawing camera chosen as the session says. `origin` names the
+/// folder file the scene path comes from: a folder may have been edited, so the path must at
+/// least name a scene file (`.toml`), not any file whose first line an error would show.
+fn workbench(scene: &str, camera: &str, origin: &Path, pa: &PluginArgs) -> Result<Workbench, CliError> {
     let mut s = if scene == "builtin" {
         Scene::builtin_default()
     } else {
+        if Path::new(scene).extension().is_none_or(|e| e != "toml") {
+            return Err(CliError::domain(format!(
+                "{}: `scene`: \"{scene}\" is not a scene file (expected \"builtin\" or a path ending in .toml)",
+                origin.display()
+            )));
+        }
         Scene::load(Path::new(scene)).map_err(CliError::domain)?
     };
     s.check_for_tasks()?;
@@ -92,7 +100,7 @@ pub fn train(a: TrainArgs, pa: &PluginArgs) -> CliResult {
     })?;
     let folder = TeachingFolder::open(&a.data)?;
     let session = folder.session().clone();
-    let bench = workbench(&session.scene, &session.camera, pa)?;
+    let bench = workbench(&session.scene, &session.camera, &a.data.join("session.json"), pa)?;
     PluginArgs::require(bench.plugins(), PluginKind::Task, &session.task, "the folder's task")?;
     let bar = super::progress(2, &format!("train {} on {}", method.label(), a.data.display()), a.json);
     let model = model_folder::train(&bench, &folder, method, a.seed, &mut |stage| {
@@ -127,7 +135,7 @@ pub fn rollout_cmd(a: RolloutArgs, pa: &PluginArgs) -> CliResult {
     if let Some(t) = a.task.as_ref().filter(|t| **t != info.task) {
         return Err(CliError::usage(format!("--task {t}: the model was trained for '{}'", info.task)));
     }
-    let bench = workbench(&info.scene, &info.camera, pa)?;
+    let bench = workbench(&info.scene, &info.camera, &a.model.join("model.json"), pa)?;
     PluginArgs::require(bench.plugins(), PluginKind::Task, &info.task, "the model's task")?;
     let animate = a.out.as_deref().map(AnimationSettings::into_dir);
     let bar = super::progress(seeds.len() as u64, &format!("rollout {}", info.task), a.json);

@@ -1,6 +1,6 @@
 use super::*;
 use l2d2_core::scene::Scene;
-use l2d2_eval::experiment::teach_into;
+use l2d2_eval::experiment::{ExperimentConfig, TaskParts, eval_seed, teach_into, train_mapping};
 use l2d2_plugin::{Plugins, PluginsOptions};
 use l2d2_teach::teaching::Session;
 
@@ -40,7 +40,11 @@ fn a_folder_of_the_reproductions_data_trains_the_reproductions_policy() {
     let mapping = train_mapping(bench.scene(), &camera, &cfg.mapping, seed).unwrap();
     let mut env = bench.env("lift").unwrap();
     let parts = TaskParts::of(&mut env, eval_seed(cfg.seed, 0)).unwrap();
-    let job = cfg.context(&bench, &parts, &mapping, camera, seed).train(Method::L2d2, &in_memory).unwrap();
+    let settings = cfg.train_settings();
+    let job = settings
+        .context(&bench, &parts, &mapping, camera, seed, cfg.rollout.step_s)
+        .train(Method::L2d2, &in_memory)
+        .unwrap();
 
     let model = train(&bench, &folder, Method::L2d2, train_seed, &mut |_| {}).unwrap();
     assert!(model.policy == job.policy, "the folder trains the reproduction's policy");

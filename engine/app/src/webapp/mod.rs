@@ -120,7 +120,7 @@ impl App {
         progress: &mut dyn FnMut(usize),
     ) -> Result<Self, AppError> {
         let prepared = queue::prepare(&bench, &folder, &cfg, progress)?;
-        let exp = l2d2_eval::experiment::ExperimentConfig::short_horizon();
+        let exp = l2d2_teach::training::TrainSettings::default();
         let state = AppState {
             bench,
             folder,

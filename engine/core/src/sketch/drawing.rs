@@ -30,6 +30,9 @@ pub const FORMAT: &str = "l2d2-drawing";
 /// The version this engine writes and reads.
 pub const VERSION: u32 = 1;
 
+/// The largest rotation-slider angle a drawing may give, rad (a full turn either way).
+pub const MAX_ANGLE_RAD: f64 = 2.0 * std::f64::consts::PI + 1e-9;
+
 /// The image a drawing was made on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -130,13 +133,19 @@ impl Drawing {
         Ok(d)
     }
 
-    /// Checks every field; `origin` names the source in errors.
+    /// Checks every field; `origin` names the source in errors: the image's size (at most
+    /// [`crate::files::MAX_IMAGE_SIDE`] a side), every point inside it, every index within
+    /// the stroke, every angle finite and within a full turn either way.
     pub fn validate(&self, origin: &str) -> Result<(), DrawingError> {
         let bad = |field: String, message: String| DrawingError::Invalid { origin: origin.into(), field, message };
-        if self.image.width == 0 || self.image.height == 0 {
+        let side = crate::files::MAX_IMAGE_SIDE;
+        if self.image.width == 0 || self.image.height == 0 || self.image.width > side || self.image.height > side {
             return Err(bad(
                 "image".into(),
-                format!("expected a positive size, found {} x {}", self.image.width, self.image.height),
+                format!(
+                    "expected a size of 1 to {side} pixels a side, found {} x {}",
+                    self.image.width, self.image.height
+                ),
             ));
         }
         if self.stroke.is_empty() {
@@ -165,10 +174,11 @@ impl Drawing {
                     format!("{} is out of range: the stroke has {n} points", r.index),
                 ));
             }
-            if r.rpy_rad.iter().any(|v| !v.is_finite()) {
+            // The sliders turn through at most a full turn either way.
+            if r.rpy_rad.iter().any(|v| !(v.is_finite() && v.abs() <= MAX_ANGLE_RAD)) {
                 return Err(bad(
                     format!("rotations[{i}].rpy_rad"),
-                    format!("expected finite angles, found {:?}", r.rpy_rad),
+                    format!("expected finite angles within +-2 pi, found {:?}", r.rpy_rad),
                 ));
             }
         }
