@@ -407,7 +407,7 @@ pub fn read_bytes_capped(path: &Path, max: u64) -> std::io::Result<Vec<u8>> {
     use std::io::Read;
     let f = open_regular(path)?;
     let mut bytes = Vec::new();
-    f.take(max + 1).read_to_end(&mut bytes)?;
+    f.take(max.saturating_add(1)).read_to_end(&mut bytes)?;
     if bytes.len() as u64 > max {
         let cap = if max >= 1 << 20 { format!("{} MiB", max >> 20) } else { format!("{max} bytes") };
         return Err(std::io::Error::new(

@@ -139,14 +139,10 @@ impl EnsembleMlp {
         h
     }
 
-    /// The weights as plain vectors.
-    pub fn to_weights(&self, config: &MlpConfig) -> MlpWeights {
-        self.try_to_weights(config).expect("a trained model has finite f32 weights of its shape")
-    }
-
-    /// As [`EnsembleMlp::to_weights`], saying which layer is not of `config`'s shape or holds
-    /// a weight that is not finite (NaN or infinite: a broken or edited model file).
-    pub fn try_to_weights(&self, config: &MlpConfig) -> Result<MlpWeights, String> {
+    /// The weights as plain vectors, or which layer is not of `config`'s shape or holds a
+    /// weight that is not finite (NaN or infinite: a broken or edited model file, or training
+    /// that diverged).
+    pub fn to_weights(&self, config: &MlpConfig) -> Result<MlpWeights, String> {
         let widths = config.widths();
         if self.layers.len() + 1 != widths.len() {
             return Err(format!("{} layers, the shape {widths:?} has {}", self.layers.len(), widths.len() - 1));
@@ -364,7 +360,7 @@ impl MlpWeights {
         let device = super::inference_device();
         let shell = EnsembleMlp::from_weights(&MlpWeights::init(&config, 0), &device);
         let model = shell.try_load_record(record).map_err(|e| LearnError::checkpoint(path, e))?;
-        model.try_to_weights(&config).map_err(|e| LearnError::checkpoint(path, e))
+        model.to_weights(&config).map_err(|e| LearnError::checkpoint(path, e))
     }
 }
 

@@ -186,7 +186,8 @@ pub fn train(
             progress(step + 1);
         }
     }
-    let out = model.valid().to_weights(cfg);
+    // A plugin's data can make training diverge: an error, not a panic or a NaN policy.
+    let out = model.valid().to_weights(cfg).map_err(|e| LearnError::Data(format!("training diverged: {e}")))?;
     Ok((
         out,
         TrainReport { steps: opts.steps, final_loss: if tail_n > 0 { tail_loss / tail_n as f64 } else { f64::NAN } },

@@ -38,25 +38,18 @@ impl PluginEntry {
     /// The component bytes, refusing more than `max` (a device such as /dev/zero has no size
     /// to check beforehand).
     pub fn wasm_bytes(&self, max: usize) -> Result<Cow<'static, [u8]>, PluginError> {
-        use std::io::Read;
         match &self.wasm {
             WasmSource::Static(b) => Ok(Cow::Borrowed(b)),
             WasmSource::File(p) => {
                 let fail = |m: String| PluginError::invalid(&self.manifest.name, "load", m);
-                let f =
-                    l2d2_core::files::open_regular(p).map_err(|e| fail(format!("cannot read {}: {e}", p.display())))?;
-                let mut bytes = Vec::new();
-                f.take(max as u64 + 1)
-                    .read_to_end(&mut bytes)
-                    .map_err(|e| fail(format!("cannot read {}: {e}", p.display())))?;
-                if bytes.len() > max {
-                    return Err(fail(format!(
+                l2d2_core::files::read_bytes_capped(p, max as u64).map(Cow::Owned).map_err(|e| match e.kind() {
+                    std::io::ErrorKind::InvalidData => fail(format!(
                         "{} is larger than {:.1} MiB, the most the engine compiles",
                         p.display(),
                         max as f64 / 1048576.0
-                    )));
-                }
-                Ok(Cow::Owned(bytes))
+                    )),
+                    _ => fail(format!("cannot read {}: {e}", p.display())),
+                })
             }
         }
     }
