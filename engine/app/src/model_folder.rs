@@ -74,6 +74,9 @@ pub enum ModelError {
     /// A checkpoint could not be written or read (the error names the file).
     #[error(transparent)]
     Checkpoint(LearnError),
+    /// The model folder cannot be written (the error names it).
+    #[error(transparent)]
+    Output(std::io::Error),
     /// A model file is missing or wrong.
     #[error("{path}: {message}")]
     File {
@@ -196,14 +199,25 @@ pub fn train(
 impl TrainedModel {
     /// Writes the model folder `out`, replacing it whole (staged, then renamed).
     pub fn save(&self, out: &Path) -> Result<(), ModelError> {
-        let file = |e: std::io::Error| ModelError::File { path: out.to_path_buf(), message: e.to_string() };
-        let set = l2d2_core::files::OutputFolder::begin(out).map_err(file)?;
+        self.save_into(Self::begin_output(out)?)
+    }
+
+    /// Starts the model folder `out` before any training, so an unwritable `--out` fails at
+    /// once instead of after the work.
+    pub fn begin_output(out: &Path) -> Result<l2d2_core::files::OutputFolder, ModelError> {
+        l2d2_core::files::OutputFolder::begin(out).map_err(ModelError::Output)
+    }
+
+    /// Writes the model into a folder from [`TrainedModel::begin_output`] and swaps it in.
+    pub fn save_into(&self, set: l2d2_core::files::OutputFolder) -> Result<(), ModelError> {
+        let out = set.target().to_path_buf();
+        let file = |e: std::io::Error| ModelError::File { path: out.clone(), message: e.to_string() };
         self.policy.save(&set.path().join("policy.bpk"))?;
         self.mapping.save(&set.path().join("mapping.bpk"))?;
         let json = serde_json::to_vec_pretty(&self.info)
             .map_err(|e| ModelError::File { path: out.join("model.json"), message: e.to_string() })?;
         l2d2_core::files::write_atomic(&set.path().join("model.json"), &json).map_err(file)?;
-        set.commit().map_err(file)
+        set.commit().map_err(ModelError::Output)
     }
 
     /// Reads a model folder written by [`TrainedModel::save`].
@@ -211,7 +225,7 @@ impl TrainedModel {
         let path = dir.join("model.json");
         let bad = |message: String| ModelError::File { path: path.clone(), message };
         let text = l2d2_core::files::read_input(&path).map_err(|e| bad(e.to_string()))?;
-        let info: ModelInfo = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
+        let info: ModelInfo = serde_json::from_str(&text).map_err(|e| bad(l2d2_core::files::json_error(&text, &e)))?;
         if info.format != MODEL_FORMAT || info.version != MODEL_VERSION {
             return Err(bad(format!(
                 "expected {MODEL_FORMAT} version {MODEL_VERSION}, found {} version {}",

@@ -37,6 +37,12 @@ fn invalid(message: String) -> std::io::Error {
     std::io::Error::new(std::io::ErrorKind::InvalidInput, message)
 }
 
+/// The system's error with the path it concerns ("cannot create /x/out: Read-only file
+/// system"), its kind kept; the system's own message names no path.
+fn at(action: &str, path: &Path, e: std::io::Error) -> std::io::Error {
+    std::io::Error::new(e.kind(), format!("cannot {action} {}: {e}", path.display()))
+}
+
 /// Resolves what writing to `path` means (see the module docs).
 pub fn output_target(path: &Path) -> std::io::Result<OutputTarget> {
     if is_stdout(path) {
@@ -80,6 +86,44 @@ fn parent_of(path: &Path) -> &Path {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     }
+}
+
+/// `path` made absolute with its existing part resolved (links followed) and the rest, which
+/// does not exist yet, appended as written: where a path leads, for comparing two of them.
+pub fn resolved(path: &Path) -> PathBuf {
+    let absolute =
+        if path.is_absolute() { path.to_path_buf() } else { std::env::current_dir().unwrap_or_default().join(path) };
+    let mut rest = Vec::new();
+    let mut existing = absolute.as_path();
+    loop {
+        if let Ok(real) = std::fs::canonicalize(existing) {
+            let mut out = real;
+            for part in rest.iter().rev() {
+                match part {
+                    std::path::Component::ParentDir => {
+                        out.pop();
+                    }
+                    std::path::Component::CurDir => {}
+                    other => out.push(other.as_os_str()),
+                }
+            }
+            return out;
+        }
+        match (existing.parent(), existing.components().next_back()) {
+            (Some(parent), Some(last)) => {
+                rest.push(last);
+                existing = parent;
+            }
+            _ => return absolute,
+        }
+    }
+}
+
+/// Whether folder `a` is folder `b` or lies inside it, or the other way round (links
+/// followed): an output written there would replace or mix with the input.
+pub fn nested(a: &Path, b: &Path) -> bool {
+    let (a, b) = (resolved(a), resolved(b));
+    a.starts_with(&b) || b.starts_with(&a)
 }
 
 /// Creates `dir` and its parents, saying which part of the path is in the way when one is a
@@ -272,12 +316,16 @@ impl OutputFolder {
             return Err(invalid(format!("{} is a file, not a folder", target.display())));
         }
         let parent = parent_of(target);
-        create_folder(parent)?;
+        // create_folder names a file in the way itself (InvalidInput); other failures get the path.
+        create_folder(parent)
+            .map_err(|e| if e.kind() == std::io::ErrorKind::InvalidInput { e } else { at("create", parent, e) })?;
         sweep_stale_temporaries(parent);
         sweep_stale_temporaries(target);
         let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
         let staging = parent.join(format!(".{name}{STAGING_MARKER}{}", unique_suffix()));
-        std::fs::create_dir(&staging)?;
+        // The staging folder sits beside the target, so this is where an unwritable target
+        // shows; the message names the target, the folder the user gave.
+        std::fs::create_dir(&staging).map_err(|e| at("write", target, e))?;
         Ok(Self { target: target.to_path_buf(), staging, committed: false })
     }
 
@@ -295,11 +343,11 @@ impl OutputFolder {
     /// [`REPORT_ENTRIES`]) move into the new folder; the old run's files are deleted.
     pub fn commit(mut self) -> std::io::Result<()> {
         if std::fs::symlink_metadata(&self.target).is_err() {
-            std::fs::rename(&self.staging, &self.target)?;
+            std::fs::rename(&self.staging, &self.target).map_err(|e| at("write", &self.target, e))?;
             self.committed = true;
             return Ok(());
         }
-        exchange(&self.staging, &self.target)?;
+        exchange(&self.staging, &self.target).map_err(|e| at("replace", &self.target, e))?;
         self.committed = true;
         // `staging` now holds the old set: keep the user's files, drop the rest.
         let old = self.staging.clone();
@@ -446,6 +494,23 @@ pub fn toml_error(text: &str, e: &toml::de::Error) -> String {
         snippet.push_str("...");
     }
     format!("line {line_no}, column {}: {message} (at `{}`)", column + 1, snippet.trim())
+}
+
+/// A JSON error as serde gives it, with a hint where the value is one JSON has no word for
+/// (`NaN`, `Infinity`: what some writers put for a non-finite number).
+pub fn json_error(text: &str, e: &serde_json::Error) -> String {
+    let message = e.to_string();
+    let (line, column) = (e.line(), e.column());
+    let at = text.lines().nth(line.saturating_sub(1)).and_then(|l| {
+        let start = l.char_indices().nth(column.saturating_sub(1)).map(|(i, _)| i)?;
+        Some(&l[start..])
+    });
+    match at {
+        Some(rest) if ["NaN", "Infinity", "-Infinity", "nan", "inf", "-inf"].iter().any(|w| rest.starts_with(w)) => {
+            format!("{message} (a non-finite number: JSON has no NaN or Infinity, and every value here must be finite)")
+        }
+        _ => message,
+    }
 }
 
 /// Encodes an RGB buffer as PNG.

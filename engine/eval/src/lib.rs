@@ -2,6 +2,7 @@
 //! reports (JSON, Markdown, PNG charts).
 
 pub mod baseline_method;
+pub mod data_efficiency;
 pub mod experiment;
 pub mod plot;
 pub mod report;

@@ -927,12 +927,12 @@ fn chart_methods() -> Vec<&'static str> {
         .iter()
         .map(Method::label)
         .chain(l2d2_teach::method::PAPER_BASELINES.iter().map(|(_, label)| *label))
-        .chain([Method::L2d2Staged.label()])
+        .chain([Method::L2d2Staged.label(), Method::L2d2Anchored.label()])
         .collect()
 }
 
 /// The palette slot of method `mi` of `methods`: a known method's own (the paper's built-in
-/// four, its two sketch baselines, L2D2-S), so it looks the same in every report; other methods
+/// four, its two sketch baselines, L2D2-S, L2D2-A), so it looks the same in every report; other methods
 /// (a lab's baselines) take the slots after them in turn.
 fn colour_slot(methods: &[&str], mi: usize) -> usize {
     let known = chart_methods();
@@ -943,7 +943,8 @@ fn colour_slot(methods: &[&str], mi: usize) -> usize {
 }
 
 fn grouped_bars(path: &Path, tasks: &[String], methods: &[&str], bars: Bars<'_>) -> Result<(), PlotError> {
-    // One colour a method: the paper's six, L2D2-S and one more before colours repeat.
+    // One colour a method: the paper's six, L2D2-S, L2D2-A and two for a lab's own baselines,
+    // then colours repeat.
     let colours = [
         RGBColor(230, 97, 1),
         RGBColor(94, 60, 153),
@@ -953,6 +954,8 @@ fn grouped_bars(path: &Path, tasks: &[String], methods: &[&str], bars: Bars<'_>)
         RGBColor(102, 102, 102),
         RGBColor(231, 41, 138),
         RGBColor(102, 166, 30),
+        RGBColor(31, 120, 180),
+        RGBColor(166, 118, 29),
     ];
     render_png(path, 900, 520, |root| {
         root.fill(&WHITE)?;
@@ -1084,6 +1087,8 @@ mod tests {
         }
         // A lab's baselines take the slots after the known methods, in turn.
         let labs = ["my-map", "L2D2", "other"];
-        assert_eq!((colour_slot(&labs, 0), colour_slot(&labs, 1), colour_slot(&labs, 2)), (7, 0, 8));
+        assert_eq!((colour_slot(&labs, 0), colour_slot(&labs, 1), colour_slot(&labs, 2)), (8, 0, 9));
+        // L2D2-A keeps its own slot, after L2D2-S.
+        assert_eq!(slot(&["Teleop", "L2D2-A"], "L2D2-A"), 7);
     }
 }

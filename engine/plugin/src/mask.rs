@@ -19,6 +19,26 @@ impl Mask {
         Self { width, height, data: vec![0; width as usize * height as usize] }
     }
 
+    /// This mask at another size, by nearest neighbour (a segmenter's mask of a shrunk image,
+    /// brought back to the original's size).
+    pub fn resized(&self, width: u32, height: u32) -> Mask {
+        if (width, height) == (self.width, self.height) || self.width == 0 || self.height == 0 {
+            return if (width, height) == (self.width, self.height) {
+                self.clone()
+            } else {
+                Mask::empty(width, height)
+            };
+        }
+        let (sw, sh) = (u64::from(self.width), u64::from(self.height));
+        let columns: Vec<usize> = (0..u64::from(width)).map(|x| (x * sw / u64::from(width)) as usize).collect();
+        let mut data = Vec::with_capacity(width as usize * height as usize);
+        for y in 0..u64::from(height) {
+            let row = (y * sh / u64::from(height)) as usize * self.width as usize;
+            data.extend(columns.iter().map(|&x| self.data[row + x]));
+        }
+        Mask { width, height, data }
+    }
+
     /// Number of set pixels.
     pub fn area(&self) -> usize {
         self.data.iter().filter(|v| **v != 0).count()
@@ -83,5 +103,22 @@ impl Mask {
         let (w, h) = (self.width as i64, self.height as i64);
         (0..w).any(|x| self.contains(x, 0) || self.contains(x, h - 1))
             || (0..h).any(|y| self.contains(0, y) || self.contains(w - 1, y))
+    }
+}
+
+#[cfg(test)]
+mod resize_tests {
+    use super::*;
+
+    #[test]
+    fn a_mask_scales_by_nearest_neighbour() {
+        let mut m = Mask::empty(4, 2);
+        m.data[1] = 1; // (1, 0)
+        m.data[6] = 1; // (2, 1)
+        let big = m.resized(8, 4);
+        assert_eq!(big.area(), 8);
+        assert!(big.contains(2, 0) && big.contains(3, 1) && big.contains(4, 2) && big.contains(5, 3));
+        assert!(!big.contains(0, 0) && !big.contains(6, 3));
+        assert_eq!(m.resized(4, 2), m);
     }
 }

@@ -429,7 +429,17 @@ enum SegmenterWorld {
 pub(crate) struct WasmSegmenter {
     world: SegmenterWorld,
     name: String,
+    /// The most pixels an image may have as the segmenter gets it (see
+    /// [`SEGMENT_BYTES_PER_PIXEL`]); a larger one is shrunk first.
+    max_pixels: u64,
 }
+
+/// Sandbox memory a segmenter is taken to need per image pixel: the image itself (4 bytes),
+/// its masks and working copies (the built-in color segmenter needed 71 MiB for 2.1 megapixels,
+/// about 35 bytes a pixel). An image with more pixels than the instance's memory cap allows at
+/// this rate (1.4 megapixels at the default 64 MiB) is shrunk for the segmenter and its
+/// detections scaled back, so a 12-megapixel photo is segmented instead of ending out of memory.
+pub const SEGMENT_BYTES_PER_PIXEL: u64 = 48;
 
 impl WasmSegmenter {
     pub fn load(
@@ -457,7 +467,67 @@ impl WasmSegmenter {
         };
         let name = entry.manifest.name.clone();
         check_identity(&name, &reported_name, &entry.origin())?;
-        Ok(Self { world, name })
+        let max_pixels = host.config().memory_bytes as u64 / SEGMENT_BYTES_PER_PIXEL;
+        Ok(Self { world, name, max_pixels })
+    }
+
+    /// The component's detections for an image it can hold.
+    fn segment_as_given(
+        &mut self,
+        image: &image::RgbaImage,
+        prompts: &[String],
+    ) -> Result<Vec<Detection>, PluginError> {
+        let img = wit::Image { width: image.width(), height: image.height(), rgba: image.as_raw().clone() };
+        let raw = match &mut self.world {
+            SegmenterWorld::V0_1(sb) => {
+                sb.call("segment", false, |w, s| w.l2d2_plugin_segmenter_api().call_segment(s, &img, prompts))?
+            }
+            SegmenterWorld::V0_2(sb) => {
+                sb.call("segment", false, |w, s| w.l2d2_plugin_segmenter_api().call_segment(s, &img, prompts))?
+            }
+            SegmenterWorld::V0_3(sb) => {
+                sb.call("segment", false, |w, s| w.l2d2_plugin_segmenter_api().call_segment(s, &img, prompts))?
+            }
+        };
+        let dets = reported(raw, &self.name, "segment")?;
+        dets.into_iter()
+            .map(|d| {
+                let det = Detection {
+                    prompt_index: d.prompt_index as usize,
+                    label: d.label,
+                    score: d.score,
+                    mask: Mask { width: d.mask.width, height: d.mask.height, data: d.mask.data },
+                    centroid: convert::from_pixel(&d.centroid),
+                    bbox: (convert::from_pixel(&d.bbox.min), convert::from_pixel(&d.bbox.max)),
+                };
+                check_detection(det, image.width(), image.height(), prompts.len()).map_err(bad(&self.name, "segment"))
+            })
+            .collect()
+    }
+}
+
+/// The size an image of `width` x `height` is shrunk to so it has at most `max_pixels`
+/// (aspect kept), or None when it already fits.
+pub(crate) fn shrunk_size(width: u32, height: u32, max_pixels: u64) -> Option<(u32, u32)> {
+    let pixels = u64::from(width) * u64::from(height);
+    if pixels <= max_pixels {
+        return None;
+    }
+    let f = (max_pixels as f64 / pixels as f64).sqrt();
+    let side = |s: u32| ((f64::from(s) * f).floor() as u32).max(1);
+    Some((side(width), side(height)))
+}
+
+/// A detection on a shrunk image, scaled back to the `width` x `height` original: the mask
+/// by nearest neighbour, the centroid and box by the size ratio.
+pub(crate) fn scaled_back(d: Detection, width: u32, height: u32) -> Detection {
+    let (sx, sy) = (f64::from(width) / f64::from(d.mask.width), f64::from(height) / f64::from(d.mask.height));
+    let scale = |p: Pixel| Pixel::new((p.u * sx).min(f64::from(width)), (p.v * sy).min(f64::from(height)));
+    Detection {
+        mask: d.mask.resized(width, height),
+        centroid: scale(d.centroid),
+        bbox: (scale(d.bbox.0), scale(d.bbox.1)),
+        ..d
     }
 }
 
@@ -495,32 +565,12 @@ impl Segmenter for WasmSegmenter {
     }
 
     fn segment(&mut self, image: &image::RgbaImage, prompts: &[String]) -> Result<Vec<Detection>, PluginError> {
-        let img = wit::Image { width: image.width(), height: image.height(), rgba: image.as_raw().clone() };
-        let raw = match &mut self.world {
-            SegmenterWorld::V0_1(sb) => {
-                sb.call("segment", false, |w, s| w.l2d2_plugin_segmenter_api().call_segment(s, &img, prompts))?
-            }
-            SegmenterWorld::V0_2(sb) => {
-                sb.call("segment", false, |w, s| w.l2d2_plugin_segmenter_api().call_segment(s, &img, prompts))?
-            }
-            SegmenterWorld::V0_3(sb) => {
-                sb.call("segment", false, |w, s| w.l2d2_plugin_segmenter_api().call_segment(s, &img, prompts))?
-            }
+        let Some((w, h)) = shrunk_size(image.width(), image.height(), self.max_pixels) else {
+            return self.segment_as_given(image, prompts);
         };
-        let dets = reported(raw, &self.name, "segment")?;
-        dets.into_iter()
-            .map(|d| {
-                let det = Detection {
-                    prompt_index: d.prompt_index as usize,
-                    label: d.label,
-                    score: d.score,
-                    mask: Mask { width: d.mask.width, height: d.mask.height, data: d.mask.data },
-                    centroid: convert::from_pixel(&d.centroid),
-                    bbox: (convert::from_pixel(&d.bbox.min), convert::from_pixel(&d.bbox.max)),
-                };
-                check_detection(det, image.width(), image.height(), prompts.len()).map_err(bad(&self.name, "segment"))
-            })
-            .collect()
+        let small = image::imageops::resize(image, w, h, image::imageops::FilterType::Triangle);
+        let dets = self.segment_as_given(&small, prompts)?;
+        Ok(dets.into_iter().map(|d| scaled_back(d, image.width(), image.height())).collect())
     }
 }
 
@@ -746,5 +796,36 @@ impl Baseline for WasmBaseline {
             .map(|(i, s)| convert::from_robot_state(s, &format!("trajectory[{i}]")))
             .collect::<Result<_, _>>()
             .map_err(bad(&self.name, "reconstruct"))
+    }
+}
+
+#[cfg(test)]
+mod shrink_tests {
+    use super::*;
+
+    #[test]
+    fn only_images_over_the_pixel_budget_are_shrunk_and_detections_come_back_at_full_size() {
+        let budget = (64u64 << 20) / SEGMENT_BYTES_PER_PIXEL;
+        assert_eq!(shrunk_size(1280, 960, budget), None, "1.2 megapixels fit the default cap");
+        assert!(shrunk_size(1920, 1080, budget).is_some(), "full HD is shrunk");
+        let (w, h) = shrunk_size(8192, 8192, budget).unwrap();
+        assert!(u64::from(w) * u64::from(h) <= budget && w == h && w > 1100, "{w} x {h}");
+        let (w, h) = shrunk_size(4000, 3000, budget).unwrap();
+        assert!((f64::from(w) / f64::from(h) - 4.0 / 3.0).abs() < 0.01, "aspect kept: {w} x {h}");
+        let mut mask = Mask::empty(10, 10);
+        mask.data[5 * 10 + 5] = 1;
+        let d = Detection {
+            prompt_index: 0,
+            label: "cube".into(),
+            score: 0.9,
+            mask,
+            centroid: Pixel::new(5.5, 5.5),
+            bbox: (Pixel::new(5.0, 5.0), Pixel::new(6.0, 6.0)),
+        };
+        let big = scaled_back(d, 40, 20);
+        assert_eq!((big.mask.width, big.mask.height, big.mask.area()), (40, 20, 8));
+        assert_eq!(big.centroid, Pixel::new(22.0, 11.0));
+        assert_eq!(big.bbox, (Pixel::new(20.0, 10.0), Pixel::new(24.0, 12.0)));
+        assert!(check_detection(big, 40, 20, 1).is_ok());
     }
 }

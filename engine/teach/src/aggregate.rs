@@ -12,6 +12,8 @@ use l2d2_core::spatial::{Pose, rotation_from_sliders};
 use l2d2_core::world::{ObjectSpec, ObjectState, RobotState, Workcell};
 use l2d2_learn::mapping::{MapScratch, MappingNet};
 use l2d2_learn::stage::{StageCorrection, StrokeContext};
+
+use crate::anchor::{StageProfile, ray_at_height, stage_places};
 use l2d2_plugin::PluginError;
 
 /// Why a drawing could not be aggregated.
@@ -44,6 +46,24 @@ pub enum AggregateError {
     Rule(#[from] PluginError),
 }
 
+/// How aggregation turns stroke pixels (and objects' centroids) into 3D positions.
+#[derive(Debug, Clone, Copy)]
+pub enum Lifting<'a> {
+    /// Through f_phi (the paper's L2D2 and L2D2-D).
+    Mapping,
+    /// Through f_phi plus L2D2-S's stage-aware correction.
+    Corrected(&'a StageCorrection),
+    /// L2D2-A: each stroke point on its ray at the height the physical demonstrations show for
+    /// its stage, the path re-timed at their speed (states `step_s` apart), each object on its
+    /// ray at its resting height on the table (see [`crate::anchor`]).
+    Anchored {
+        /// Heights and speeds by stage.
+        profile: &'a StageProfile,
+        /// Seconds between the physical demonstrations' states.
+        step_s: f64,
+    },
+}
+
 /// Everything aggregation needs besides the drawing.
 pub struct Aggregator<'a> {
     /// f_phi.
@@ -62,8 +82,8 @@ pub struct Aggregator<'a> {
     pub points: usize,
     /// Stroke smoothing.
     pub smoothing: Smoothing,
-    /// Stage-aware correction of f_phi's stroke points (the L2D2-S variant), if any.
-    pub correction: Option<&'a StageCorrection>,
+    /// How stroke pixels become positions.
+    pub lifting: Lifting<'a>,
 }
 
 impl Aggregator<'_> {
@@ -93,7 +113,15 @@ impl Aggregator<'_> {
         let mut scratch = MapScratch::default();
         // Positions through f_phi, then smoothed again in 3D (as the paper's code did).
         let mut raw: Vec<Point3<f64>> = stroke.points.iter().map(|p| self.mapping.map(p, &mut scratch).0).collect();
-        if let Some(c) = self.correction {
+        if let Lifting::Anchored { profile, .. } = self.lifting {
+            // A point whose ray misses its height in front of the camera keeps f_phi's.
+            for (p, lifted) in raw.iter_mut().zip(profile.lift(self.camera, &stroke.points, &stroke.closed)) {
+                if let Some(l) = lifted {
+                    *p = l;
+                }
+            }
+        }
+        if let Lifting::Corrected(c) = self.lifting {
             let n = raw.len().max(2) - 1;
             let mut changes = 0u32;
             let mut mlp = l2d2_learn::Scratch::default();
@@ -110,13 +138,45 @@ impl Aggregator<'_> {
                 *p += c.residual(&ctx, &mut mlp);
             }
         }
-        let axis = |k: usize| savitzky_golay(&raw.iter().map(|p| p[k]).collect::<Vec<_>>(), &self.smoothing);
-        let (xs, ys, zs) = (axis(0), axis(1), axis(2));
-        let tcp: Vec<Point3<f64>> = (0..raw.len()).map(|i| Point3::new(xs[i], ys[i], zs[i])).collect();
-        // Objects: f_phi of their centroids; the untracked ones as given.
+        // Anchored points are smooth already (smoothed pixels at the profile's heights); smoothing
+        // them again in 3D would round off a push's end into an early lift.
+        let mut tcp: Vec<Point3<f64>> = if let Lifting::Anchored { .. } = self.lifting {
+            raw
+        } else {
+            let axis = |k: usize| savitzky_golay(&raw.iter().map(|p| p[k]).collect::<Vec<_>>(), &self.smoothing);
+            let (xs, ys, zs) = (axis(0), axis(1), axis(2));
+            (0..raw.len()).map(|i| Point3::new(xs[i], ys[i], zs[i])).collect()
+        };
+        let (mut rotations, mut closed) = (stroke.rotations.clone(), stroke.closed.clone());
+        // (An empty stroke has no points to re-time; Drawing::new refuses one.)
+        if let Lifting::Anchored { profile, step_s } = self.lifting {
+            // Spaced in time as the physical demonstrations are, not along the image.
+            let timed = profile.retime(&tcp, &stage_places(&stroke.points, &stroke.closed), step_s);
+            let at = |x: f64| (x.floor() as usize).min(stroke.points.len() - 1);
+            rotations = timed
+                .iter()
+                .map(|&(x, _)| {
+                    let (i, f) = (at(x), x.fract());
+                    let j = (i + 1).min(stroke.rotations.len() - 1);
+                    std::array::from_fn(|k| {
+                        stroke.rotations[i][k] + (stroke.rotations[j][k] - stroke.rotations[i][k]) * f
+                    })
+                })
+                .collect();
+            closed = timed.iter().map(|&(x, _)| stroke.closed[at(x)]).collect();
+            tcp = timed.into_iter().map(|(_, p)| p).collect();
+        }
+        // Objects: f_phi of their centroids (L2D2-A: on the table, where the centroid's ray
+        // meets the height of the object's resting centre); the untracked ones as given.
         let mut objects: Vec<ObjectState> = vec![ObjectState::resting(Pose::identity()); self.specs.len()];
         for (j, &i) in self.tracked.iter().enumerate() {
-            let (p, _) = self.mapping.map(&object_pixels[j], &mut scratch);
+            let (mut p, _) = self.mapping.map(&object_pixels[j], &mut scratch);
+            if let Lifting::Anchored { .. } = self.lifting {
+                let rest_z = self.cell.table_top_z + self.specs[i].shape.half_extents().z;
+                if let Some(on_table) = ray_at_height(self.camera, &object_pixels[j], rest_z) {
+                    p = on_table;
+                }
+            }
             objects[i] = ObjectState::resting(Pose::translation(p.x, p.y, p.z));
         }
         for (i, s) in untracked {
@@ -125,20 +185,20 @@ impl Aggregator<'_> {
             }
         }
         let robot_at = |i: usize, opening: f64| RobotState {
-            tcp: Pose::from_parts(tcp[i].into(), rotation_from_sliders(&stroke.rotations[i])),
+            tcp: Pose::from_parts(tcp[i].into(), rotation_from_sliders(&rotations[i])),
             gripper_opening: opening,
-            gripper_closed: stroke.closed[i],
+            gripper_closed: closed[i],
         };
         let max_open = self.cell.gripper.max_opening_m;
-        let first = robot_at(0, if stroke.closed[0] { 0.0 } else { max_open });
+        let first = robot_at(0, if closed[0] { 0.0 } else { max_open });
         l2d2_workcell::sim::carry(&mut objects, &first.tcp);
         self.rules.start(self.cell, self.specs, &objects, &first)?;
         let mut states = Vec::with_capacity(tcp.len());
         for (i, p) in tcp.iter().enumerate() {
             // A drawing has no timing: the fingers are still open on the point where the close
             // button was pressed, and shut from the next one.
-            let just_closed = stroke.closed[i] && (i == 0 || !stroke.closed[i - 1]);
-            let opening = if !stroke.closed[i] || just_closed { max_open } else { 0.0 };
+            let just_closed = closed[i] && (i == 0 || !closed[i - 1]);
+            let opening = if !closed[i] || just_closed { max_open } else { 0.0 };
             let robot = robot_at(i, opening);
             l2d2_workcell::sim::carry(&mut objects, &robot.tcp);
             // Claims do not matter here: a drawing's aggregation applies no gravity.
@@ -156,8 +216,8 @@ impl Aggregator<'_> {
             let rule_objects = self.tracked.iter().map(|&j| objects[j].position()).collect();
             states.push(DemoState {
                 tcp: *p,
-                rotation: stroke.rotations[i],
-                closed: stroke.closed[i],
+                rotation: rotations[i],
+                closed: closed[i],
                 objects: features,
                 rule_objects,
             });

@@ -40,6 +40,14 @@ pub enum EngineError {
         /// Why.
         message: String,
     },
+    /// A failure while working on one demonstration or drawing, with which one.
+    #[error("{what}: {source}")]
+    In {
+        /// Which, e.g. "drawing 'lift-3'" or "physical demonstration 2 of 10".
+        what: String,
+        /// What failed.
+        source: Box<EngineError>,
+    },
     /// A worker thread panicked (a bug in the engine).
     #[error("a worker thread panicked: {0}")]
     Worker(String),
@@ -49,5 +57,10 @@ impl EngineError {
     /// A training failure of `what`.
     pub fn learning(what: impl Into<String>, source: l2d2_learn::LearnError) -> Self {
         Self::Learning { what: what.into(), source }
+    }
+
+    /// This error, said to have happened while working on `what`.
+    pub fn within(self, what: impl Into<String>) -> Self {
+        Self::In { what: what.into(), source: Box::new(self) }
     }
 }

@@ -1,12 +1,13 @@
 //! # l2d2-teach: teaching a task
 //!
 //! The simulated teachers who draw and tele-operate ([`teacher`]), the aggregation of drawings
-//! into demonstrations ([`aggregate`]), the methods that turn teaching data into a policy
+//! into demonstrations ([`aggregate`], with L2D2-A's geometric lifting in [`anchor`]), the methods that turn teaching data into a policy
 //! ([`method`]), the training service the product and the reproduction share
 //! ([`training`]), teaching folders on disk ([`teaching`]) and the engine's error type
 //! ([`error`]).
 
 pub mod aggregate;
+pub mod anchor;
 pub mod error;
 pub mod method;
 pub mod teacher;

@@ -407,7 +407,8 @@ impl TeachingFolder {
         check_name(name).map_err(|m| invalid(&self.dir.join("images"), m))?;
         let path = self.dir.join("images").join(format!("{name}.json"));
         let text = l2d2_core::files::read_input(&path).map_err(|e| io(&path, e))?;
-        let meta: ImageMeta = serde_json::from_str(&text).map_err(|e| invalid(&path, e.to_string()))?;
+        let meta: ImageMeta =
+            serde_json::from_str(&text).map_err(|e| invalid(&path, l2d2_core::files::json_error(&text, &e)))?;
         check_version(&path, &meta.format, IMAGE_FORMAT, meta.version)?;
         Ok(meta)
     }
@@ -465,7 +466,8 @@ impl TeachingFolder {
             .into_iter()
             .map(|(name, path)| {
                 let text = l2d2_core::files::read_input(&path).map_err(|e| io(&path, e))?;
-                let f: PhysicalFile = serde_json::from_str(&text).map_err(|e| invalid(&path, e.to_string()))?;
+                let f: PhysicalFile =
+                    serde_json::from_str(&text).map_err(|e| invalid(&path, l2d2_core::files::json_error(&text, &e)))?;
                 check_version(&path, &f.format, PHYSICAL_FORMAT, f.version)?;
                 if f.frames.is_empty() {
                     return Err(invalid(&path, "frames: expected at least one recorded frame"));
@@ -686,7 +688,7 @@ pub fn pixels(meta: &ImageMeta) -> Vec<Pixel> {
 
 fn read_session(path: &Path) -> Result<Session, TeachingError> {
     let text = l2d2_core::files::read_input(path).map_err(|e| io(path, e))?;
-    let s: Session = serde_json::from_str(&text).map_err(|e| invalid(path, e.to_string()))?;
+    let s: Session = serde_json::from_str(&text).map_err(|e| invalid(path, l2d2_core::files::json_error(&text, &e)))?;
     check_version(path, &s.format, SESSION_FORMAT, s.version)?;
     Ok(s)
 }

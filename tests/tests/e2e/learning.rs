@@ -213,7 +213,7 @@ fn reproduce_refuses_bad_settings_before_any_work() {
         (vec!["--camera", "nowhere"], "--camera: no camera 'nowhere' in scene"),
         (
             vec!["--methods", "teleop,nope"],
-            "--methods: no method or baseline plugin named 'nope' (methods: L2D2, Teleop, L2D2-D, Teleop-min, L2D2-S, RT-Traj, S2S)",
+            "--methods: no method or baseline plugin named 'nope' (methods: L2D2, Teleop, L2D2-D, Teleop-min, L2D2-S, L2D2-A, RT-Traj, S2S)",
         ),
         (vec!["--master-seeds", "0"], "--master-seeds must be within 1..=100, found 0"),
     ] {

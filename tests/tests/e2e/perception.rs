@@ -321,3 +321,31 @@ fn the_reproduction_draws_on_synthetic_images_by_default_and_compares_them_with_
     assert!(row["p"].as_f64().is_some_and(|p| (0.0..=1.0).contains(&p)), "{row}");
     assert!(md.contains("## Synthetic against rendered images"), "{md}");
 }
+
+#[test]
+fn an_image_larger_than_the_sandbox_holds_is_segmented_at_a_smaller_size() {
+    // 7 x the render: 7560 x 5670 = 43 megapixels, 171 MiB of RGBA, far over what a 64 MiB
+    // segmenter instance can hold; the engine shrinks it for the segmenter and scales back.
+    let dir = temp_dir("segment-large");
+    let img = dir.join("lift.png");
+    assert_eq!(l2d2(&["render", "--task", "lift", "--seed", "3", "-o", img.to_str().unwrap()]).code, 0);
+    let centroid = |path: &std::path::Path| {
+        let r = l2d2(&["segment", "--image", path.to_str().unwrap(), "--prompts", "red cube", "--json"]);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        let j = r.json();
+        assert_eq!(j["objects"][0]["outcome"], "found", "{j}");
+        let d = &j["detections"][0];
+        let c: Vec<f64> = d["centroid"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        (c[0], c[1], d["area_px"].as_u64().unwrap(), j["width"].as_u64().unwrap())
+    };
+    let small = centroid(&img);
+    let big = dir.join("lift-x7.png");
+    let rgb = image::open(&img).unwrap().to_rgb8();
+    image::imageops::resize(&rgb, 1080 * 7, 810 * 7, image::imageops::FilterType::Nearest).save(&big).unwrap();
+    let large = centroid(&big);
+    assert_eq!(large.3, 7560, "the detection is reported at the image's own size");
+    let off = ((large.0 / 7.0 - small.0).powi(2) + (large.1 / 7.0 - small.1).powi(2)).sqrt();
+    assert!(off < 1.5, "centroid {:.1} px (of the small image) from the render's", off);
+    let ratio = large.2 as f64 / (small.2 as f64 * 49.0);
+    assert!((0.8..1.25).contains(&ratio), "mask area {} against {} x 49", large.2, small.2);
+}

@@ -66,11 +66,12 @@ fn simulated_teachers_fill_a_teaching_folder_a_person_could_have_made() {
     let r = l2d2(&["draw", "--task", "lfit", "--data", &d, "-n", "1"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
 
-    // Train L2D2 on the folder as the reproduction trains it, then roll its policy out.
+    // Train the default method (L2D2-A) on the folder as the reproduction trains it, then roll
+    // its policy out.
     let model = root.join("model").display().to_string();
-    let r = l2d2(&["train", "--data", &d, "--method", "l2d2", "--out", &model, "--json"]);
+    let r = l2d2(&["train", "--data", &d, "--out", &model, "--json"]);
     assert_eq!(r.code, 0, "{}", r.stderr);
-    assert_eq!(r.json(), serde_json::json!({"method": "L2D2", "drawings": 3, "physical": 2, "out": model}));
+    assert_eq!(r.json(), serde_json::json!({"method": "L2D2-A", "drawings": 3, "physical": 2, "out": model}));
     let anim = root.join("rollouts");
     let a = anim.display().to_string();
     let r = l2d2(&["rollout", "--model", &model, "--seeds", "0..2", "--out", &a, "--json"]);

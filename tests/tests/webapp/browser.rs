@@ -274,16 +274,17 @@ fn a_person_draws_tele_operates_trains_and_watches_in_a_real_browser() {
         let closed: Vec<bool> = demo["frames"].as_array().unwrap().iter().map(|f| f["closed"].as_bool().unwrap()).collect();
         assert!(!closed[0] && closed[closed.len() - 1], "the gripper closed on Space");
 
-        // Train L2D2 on the one drawing and the one demonstration, and watch the rollouts.
+        // Train the default method (L2D2-A) on the one drawing and the one demonstration, and
+        // watch the rollouts.
         click(&c, "tab-train").await;
-        assert_eq!(c.execute("return document.getElementById('method').value", vec![]).await.unwrap(), "L2D2");
+        assert_eq!(c.execute("return document.getElementById('method').value", vec![]).await.unwrap(), "L2D2-A");
         click(&c, "train").await;
         wait_until(&c, "training and rollouts", "return document.getElementById('train-status').textContent.includes('success')", Duration::from_secs(400)).await;
         wait_until(&c, "the animations", "const im = [...document.querySelectorAll('#rollouts img')]; return im.length === 2 && im.every(i => i.complete && i.naturalWidth > 0)", Duration::from_secs(20)).await;
         let rows = c.execute("return document.querySelectorAll('#train-table tbody tr').length", vec![]).await.unwrap();
         assert_eq!(rows, 2);
         screenshot(&c, "webapp-train").await;
-        assert!(data.join("models/l2d2/rollouts/rollout-1001.gif").is_file());
+        assert!(data.join("models/l2d2-a/rollouts/rollout-1001.gif").is_file());
         c.close().await.unwrap();
     });
 }

@@ -29,6 +29,7 @@ fn the_api_saves_checked_drawings_and_refuses_bad_ones_with_the_engines_message(
     assert_eq!(status, 200);
     assert_eq!((s["task"].as_str(), s["camera"].as_str()), (Some("lift"), Some("overhead")));
     assert_eq!((s["image"]["width"].as_u64(), s["images"].as_u64()), (Some(1080), Some(3)));
+    assert_eq!(s["methods"][0], "L2D2-A", "the page offers the default method first: {s}");
     let [u, v] = [s["gripper_pixel"][0].as_f64().unwrap(), s["gripper_pixel"][1].as_f64().unwrap()];
     assert!((0.0..1080.0).contains(&u) && (0.0..810.0).contains(&v), "gripper at ({u}, {v})");
 

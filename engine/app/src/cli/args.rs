@@ -1,9 +1,38 @@
 //! Parsing the number lists people type on the command line, with errors that say which
 //! option and which value was wrong.
 
+use std::fmt::Display;
+use std::ops::RangeInclusive;
+
 use nalgebra::Point3;
 
 use super::CliError;
+
+/// Checks a count, size or limit option against its range, with the one message every command
+/// gives: "--steps must be within 1..=1000000, found 0".
+pub fn check_within<T: PartialOrd + Display + Copy>(
+    option: &str,
+    value: T,
+    range: RangeInclusive<T>,
+) -> Result<T, CliError> {
+    if range.contains(&value) {
+        Ok(value)
+    } else {
+        Err(CliError::usage(format!("{option} must be within {}..={}, found {value}", range.start(), range.end())))
+    }
+}
+
+/// Checks that seeds `seed .. seed + count` exist (the largest seed is u64::MAX).
+pub fn check_seed_span(seed_option: &str, seed: u64, count_option: &str, count: u64) -> Result<(), CliError> {
+    match seed.checked_add(count) {
+        Some(_) => Ok(()),
+        None => Err(CliError::usage(format!(
+            "{seed_option} {seed} + {count_option} {count} passes the largest seed ({}); expected {seed_option} at most {}",
+            u64::MAX,
+            u64::MAX - count
+        ))),
+    }
+}
 
 /// Parses `"a,b,c"` into exactly `expected` finite numbers (any count when `None`). `option`
 /// names the flag in errors.
@@ -63,5 +92,16 @@ mod tests {
         let pts = parse_points("--points", "0,0,1;1,2,3;").map_err(|e| e.message).ok();
         assert_eq!(pts.map(|p| p.len()), Some(2));
         assert!(parse_points("--points", "0,0;1,2,3").is_err());
+    }
+
+    #[test]
+    fn counts_and_seed_spans_are_checked_alike() {
+        assert_eq!(check_within("-n", 5usize, 1..=10).ok(), Some(5));
+        let e = check_within("-n", 0usize, 1..=10).unwrap_err();
+        assert_eq!((e.code, e.message.as_str()), (2, "-n must be within 1..=10, found 0"));
+        assert!(check_seed_span("--seed", u64::MAX - 3, "-n", 3).is_ok());
+        let e = check_seed_span("--seed", u64::MAX - 2, "-n", 3).unwrap_err();
+        assert!(e.message.contains("--seed 18446744073709551613 + -n 3 passes the largest seed"), "{}", e.message);
+        assert!(e.message.contains("at most 18446744073709551612"), "{}", e.message);
     }
 }

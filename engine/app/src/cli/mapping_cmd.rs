@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use clap::{Args, Subcommand};
 use serde::Serialize;
 
+use super::args::check_within;
 use super::{CliError, CliResult, print_json};
 use l2d2_core::scene::Scene;
 use l2d2_learn::mapping::{ErrorStats, MappingConfig, MappingNet, MappingReport, PixelPairs};
@@ -72,16 +73,10 @@ pub fn run(cmd: MappingCommand) -> CliResult {
     let (name, camera) = scene.camera_by_name_or_index(a.camera.as_deref())?;
     let mut cfg = MappingConfig::default();
     if let Some(n) = a.steps {
-        if !(1..=1_000_000).contains(&n) {
-            return Err(CliError::usage(format!("--steps must be within 1..=1000000, found {n}")));
-        }
-        cfg.steps = n;
+        cfg.steps = check_within("--steps", n, 1..=1_000_000)?;
     }
     if let Some(k) = a.ensemble {
-        if !(1..=64).contains(&k) {
-            return Err(CliError::usage(format!("--ensemble must be within 1..=64, found {k}")));
-        }
-        cfg.ensemble = k;
+        cfg.ensemble = check_within("--ensemble", k, 1..=64)?;
     }
     let (data, train, held_out) = match &a.pairs {
         Some(path) => {

@@ -6,6 +6,7 @@ use std::time::Duration;
 use clap::Args;
 
 use super::CliError;
+use super::args::check_within;
 use l2d2_plugin::{DiscoveryOptions, Grants, Plugins, PluginsOptions, SandboxConfig};
 
 /// Plugin discovery and sandbox options (global: valid before or after the subcommand).
@@ -48,18 +49,10 @@ impl PluginArgs {
         if self.plugin_timeout_ms == 0 {
             return Err(CliError::usage("--plugin-timeout-ms must be positive"));
         }
-        if self.plugin_memory_mib == 0 || self.plugin_memory_mib > 4096 {
-            return Err(CliError::usage("--plugin-memory-mib must be within 1..=4096"));
-        }
-        if self.plugin_total_memory_mib < self.plugin_memory_mib || self.plugin_total_memory_mib > 65536 {
-            return Err(CliError::usage(format!(
-                "--plugin-total-memory-mib must be within --plugin-memory-mib ({})..=65536, found {}",
-                self.plugin_memory_mib, self.plugin_total_memory_mib
-            )));
-        }
-        if self.plugin_budget_s == 0 || self.plugin_budget_s > 1_000_000 {
-            return Err(CliError::usage("--plugin-budget-s must be within 1..=1000000"));
-        }
+        check_within("--plugin-memory-mib", self.plugin_memory_mib, 1..=4096)?;
+        // At least one instance's cap: the total bounds all instances together.
+        check_within("--plugin-total-memory-mib", self.plugin_total_memory_mib, self.plugin_memory_mib..=65536)?;
+        check_within("--plugin-budget-s", self.plugin_budget_s, 1..=1_000_000)?;
         Ok(PluginsOptions {
             discovery: DiscoveryOptions { dirs: self.dirs.clone(), use_env: true, overrides: self.overrides.clone() },
             grants: Grants::parse(&self.grants).map_err(CliError::usage)?,

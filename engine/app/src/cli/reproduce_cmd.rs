@@ -4,9 +4,11 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 
+use super::args::{check_seed_span, check_within};
 use super::plugin_args::PluginArgs;
 use super::{CliError, CliResult, print_json};
 use l2d2_core::scene::Scene;
+use l2d2_eval::data_efficiency::{DataEfficiencyConfig, run_sweep};
 use l2d2_eval::experiment::{
     ExperimentConfig, PARTIAL_VERSION, PartialReport, Shard, jobs, mapping_reports, run, run_jobs, ticks,
 };
@@ -22,6 +24,10 @@ pub enum Experiment {
     UserStudy,
     /// Section 5.3: Set-table; L2D2 (100 drawings + 25 physical) and Teleop (125 physical).
     LongHorizon,
+    /// Beyond the paper: Lift and Pick-and-place with physical {1, 2, 5, 10} x drawings {0, 10,
+    /// 25, 50}, Teleop (physical only), L2D2 and L2D2-A; a plot of success against physical
+    /// demonstrations, one line per drawing count (`--quick`: Lift, {1, 5, 10} x {0, 50}).
+    DataEfficiency,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -55,6 +61,7 @@ pub enum PerceptionArg {
 l2d2 reproduce --experiment short-horizon --quick --out out/short-horizon\n  \
 l2d2 reproduce --experiment short-horizon --train-seeds 5 --out out/five-seeds\n  \
 l2d2 reproduce --experiment user-study --quick --out out/user-study\n  \
+l2d2 reproduce --experiment data-efficiency --quick --out out/data-efficiency\n  \
 l2d2 reproduce --master-seeds 5 --methods teleop --tasks lift,push,pick-place,scoop,set-table --out out/learner")]
 pub struct ReproduceArgs {
     /// Which experiment.
@@ -97,7 +104,7 @@ pub struct ReproduceArgs {
     #[arg(long, value_name = "TASK,...", value_delimiter = ',')]
     tasks: Vec<String>,
     /// Only these methods, by name (comma-separated, any case; default: the experiment's, for
-    /// the short horizon L2D2, Teleop, L2D2-D, Teleop-min, RT-Traj and S2S). L2D2-S adds stage-aware grounding (beyond the paper). Any
+    /// the short horizon L2D2, Teleop, L2D2-D, Teleop-min, RT-Traj and S2S). L2D2-S adds stage-aware grounding and L2D2-A anchored lifting (both beyond the paper). Any
     /// installed baseline plugin runs by its name (a lab's own, from `--plugins`).
     #[arg(long, value_name = "METHOD,...", value_delimiter = ',')]
     methods: Vec<String>,
@@ -174,12 +181,17 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
         Experiment::UserStudy => ExperimentConfig::user_study(),
         Experiment::LongHorizon if a.quick => ExperimentConfig::long_horizon().quickened(),
         Experiment::LongHorizon => ExperimentConfig::long_horizon(),
+        Experiment::DataEfficiency if a.quick => DataEfficiencyConfig::quick().base,
+        Experiment::DataEfficiency => DataEfficiencyConfig::full().base,
     };
+    let sweep = matches!(a.experiment, Experiment::DataEfficiency);
+    if sweep && a.shard.is_some() {
+        return Err(CliError::usage(
+            "--shard: the data-efficiency sweep runs whole (shard a short-horizon run instead)",
+        ));
+    }
     if let Some(n) = a.train_seeds {
-        if n == 0 || n > 100 {
-            return Err(CliError::usage(format!("--train-seeds must be within 1..=100, found {n}")));
-        }
-        cfg.train_seeds = n;
+        cfg.train_seeds = check_within("--train-seeds", n, 1..=100)?;
     }
     if let Some(p) = a.perception {
         cfg.perception = match p {
@@ -226,7 +238,26 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     if !a.tasks.is_empty() {
         cfg.tasks = a.tasks.clone();
     }
-    if !a.methods.is_empty() {
+    // The sweep's drawing methods (Teleop runs in every sweep as the physical-only line).
+    let mut sweep_methods = if a.quick { DataEfficiencyConfig::quick() } else { DataEfficiencyConfig::full() }.methods;
+    if sweep && !a.methods.is_empty() {
+        sweep_methods.clear();
+        for name in &a.methods {
+            match Method::from_name(name) {
+                Some(m) if m.uses_drawings() => {
+                    if !sweep_methods.contains(&m) {
+                        sweep_methods.push(m)
+                    }
+                }
+                Some(Method::Teleop) => {}
+                _ => {
+                    return Err(CliError::usage(format!(
+                        "--methods: '{name}' is not a built-in drawing method; the data-efficiency sweep runs L2D2, L2D2-D, L2D2-S or L2D2-A beside Teleop"
+                    )));
+                }
+            }
+        }
+    } else if !a.methods.is_empty() {
         let mut methods = Vec::new();
         for name in &a.methods {
             let m = MethodId::parse(name);
@@ -237,10 +268,7 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
         cfg.methods = methods;
     }
     if let Some(k) = a.ensemble {
-        if k == 0 || k > 64 {
-            return Err(CliError::usage(format!("--ensemble must be within 1..=64, found {k}")));
-        }
-        cfg.policy.ensemble = k;
+        cfg.policy.ensemble = check_within("--ensemble", k, 1..=64)?;
     }
     if let Some(k) = a.lookahead {
         cfg.policy.lookahead = k;
@@ -257,15 +285,10 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     cfg.policy
         .validate()
         .map_err(|e| CliError::usage(format!("--lookahead/--perturbed-copies/--perturbation: {e}")))?;
-    if a.threads == 0 || a.threads > 64 {
-        return Err(CliError::usage(format!("--threads must be within 1..=64, found {}", a.threads)));
-    }
-    cfg.threads = a.threads;
+    cfg.threads = check_within("--threads", a.threads, 1..=64)?;
     cfg.seed = a.seed;
-    if a.master_seeds == 0 || a.master_seeds > 100 {
-        return Err(CliError::usage(format!("--master-seeds must be within 1..=100, found {}", a.master_seeds)));
-    }
-    cfg.master_seeds = a.master_seeds;
+    cfg.master_seeds = check_within("--master-seeds", a.master_seeds, 1..=100)?;
+    check_seed_span("--seed", a.seed, "--master-seeds", a.master_seeds as u64)?;
     let shard = a.shard.as_deref().map(Shard::parse).transpose().map_err(CliError::usage)?;
     // One workbench for the whole run (every worker thread, every master seed).
     let bench = pa.workbench(scene)?;
@@ -305,6 +328,14 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
         cfg.checkpoints = Some(set.path().join("checkpoints"));
     }
     let cfg = cfg.labelled();
+    if sweep {
+        let sweep = DataEfficiencyConfig {
+            base: cfg,
+            methods: sweep_methods,
+            ..if a.quick { DataEfficiencyConfig::quick() } else { DataEfficiencyConfig::full() }
+        };
+        return data_efficiency(&bench, &sweep, set, &a);
+    }
     let started = std::time::Instant::now();
     if let Some(shard) = shard {
         let label = format!("{} (shard {}/{})", cfg.experiment, shard.index, shard.count);
@@ -370,6 +401,39 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
             "{:<10} {:<11} {:>8.2} {:>6.2} {:>5} {:>20} {:>12.0} s",
             r.task, r.method, r.success_mean, r.success_sem, r.n_rollouts, across, r.teaching_time_s
         );
+    }
+    println!("report: {}", a.out.join("report.md").display());
+    Ok(())
+}
+
+/// `reproduce --experiment data-efficiency`: every cell, then report.json, report.md and
+/// success.png.
+fn data_efficiency(
+    bench: &l2d2_workcell::workbench::Workbench,
+    sweep: &DataEfficiencyConfig,
+    set: l2d2_core::files::OutputFolder,
+    a: &ReproduceArgs,
+) -> CliResult {
+    let bar = super::progress(sweep.ticks(), "data-efficiency", a.json);
+    let report = run_sweep(bench, sweep, &|| bar.inc(1)).map_err(CliError::domain)?;
+    bar.finish_and_clear();
+    let json = serde_json::to_vec_pretty(&report).map_err(|e| CliError::domain(e.to_string()))?;
+    let write = |e: String| CliError::domain(format!("writing {}: {e}", a.out.display()));
+    l2d2_core::files::write_atomic(&set.path().join("report.json"), &json).map_err(|e| write(e.to_string()))?;
+    l2d2_core::files::write_atomic(&set.path().join("report.md"), report.markdown().as_bytes())
+        .map_err(|e| write(e.to_string()))?;
+    report.chart(&set.path().join("success.png")).map_err(|e| write(e.to_string()))?;
+    set.commit().map_err(|e| write(e.to_string()))?;
+    if a.json {
+        return print_json(&report);
+    }
+    println!("data-efficiency sweep, {} master seed(s), {:.0} s", sweep.base.master_seeds, report.wall_s);
+    println!("{:<11} {:<24} {:>9} {:>8} {:>20}", "task", "line", "physical", "success", "across seeds (95%)");
+    for c in &report.cells {
+        let line =
+            if c.drawings == 0 { "Teleop".to_string() } else { format!("{} + {} drawings", c.method, c.drawings) };
+        let across = c.ci95.map_or("-".into(), |(lo, hi)| format!("[{lo:.2}, {hi:.2}]"));
+        println!("{:<11} {:<24} {:>9} {:>8.2} {:>20}", c.task, line, c.physical, c.success_mean, across);
     }
     println!("report: {}", a.out.join("report.md").display());
     Ok(())

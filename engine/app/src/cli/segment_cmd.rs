@@ -9,6 +9,7 @@ use std::time::Instant;
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 
+use super::args::{check_seed_span, check_within};
 use super::plugin_args::PluginArgs;
 use super::{CliError, CliResult, print_json, progress};
 use l2d2_core::scene::Scene;
@@ -229,9 +230,8 @@ struct EvalOut {
 
 /// Runs `l2d2 segment-eval`.
 pub fn segment_eval(a: SegmentEvalArgs, pa: &PluginArgs) -> CliResult {
-    if a.scenes == 0 || a.scenes > 100_000 {
-        return Err(CliError::usage(format!("--scenes must be within 1..=100000, found {}", a.scenes)));
-    }
+    check_within("--scenes", a.scenes, 1..=100_000)?;
+    check_seed_span("--seed", a.seed, "--scenes", a.scenes)?;
     let scene = Scene::load_or_default(a.scene.as_deref()).map_err(CliError::domain)?;
     scene.check_for_tasks()?;
     let bench = pa.workbench(scene)?;
@@ -470,9 +470,8 @@ struct TrainOut<'a> {
 
 /// Runs `l2d2 segment-train`.
 pub fn segment_train(a: SegmentTrainArgs, pa: &PluginArgs) -> CliResult {
-    if a.scenes == 0 || a.scenes > 100_000 {
-        return Err(CliError::usage(format!("--scenes must be within 1..=100000, found {}", a.scenes)));
-    }
+    check_within("--scenes", a.scenes, 1..=100_000)?;
+    check_seed_span("--scene-seed", a.scene_seed, "--scenes", a.scenes)?;
     if !l2d2_plugin::folder::valid_name(&a.name) {
         return Err(CliError::usage(format!("--name \"{}\": expected 1 to 64 letters, digits, '-' or '_'", a.name)));
     }

@@ -7,6 +7,7 @@ use clap::Args;
 use nalgebra::Point3;
 use serde::Serialize;
 
+use super::args::check_within;
 use super::plugin_args::PluginArgs;
 use super::{CliError, CliResult, print_json};
 use l2d2_core::scene::Scene;
@@ -133,9 +134,7 @@ pub fn render(a: RenderArgs, pa: &PluginArgs) -> CliResult {
     PluginArgs::require(bench.plugins(), l2d2_plugin::PluginKind::Task, &a.task, "--task")?;
     let (_, mut camera) = scene.camera_by_name_or_index(a.camera.as_deref())?;
     if let Some(w) = a.width {
-        if !(16..=8192).contains(&w) {
-            return Err(CliError::usage(format!("--width must be within 16..=8192, found {w}")));
-        }
+        check_within("--width", w, 16..=8192)?;
         camera = camera.with_width(w);
     }
     let mut env = bench.env(&a.task).map_err(CliError::domain)?;

@@ -7,6 +7,7 @@ use std::time::Instant;
 use clap::Args;
 use serde::Serialize;
 
+use super::args::check_within;
 use super::plugin_args::PluginArgs;
 use super::{CliError, CliResult, print_json, progress};
 use l2d2_core::scene::Scene;
@@ -92,9 +93,7 @@ fn image_seed(seed: u64, i: usize) -> u64 {
 
 /// Runs `l2d2 synth`.
 pub fn synth(a: SynthArgs, pa: &PluginArgs) -> CliResult {
-    if a.count == 0 || a.count > 10_000 {
-        return Err(CliError::usage(format!("-n must be within 1..=10000, found {}", a.count)));
-    }
+    check_within("-n", a.count, 1..=10_000)?;
     let scene = Scene::load_or_default(a.scene.as_deref()).map_err(CliError::domain)?;
     scene.check_for_tasks()?;
     let bench = pa.workbench(scene)?;

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 
+use super::args::{check_seed_span, check_within};
 use super::plugin_args::PluginArgs;
 use super::{CliError, CliResult, print_json};
 use l2d2_core::rng::Rng;
@@ -143,12 +144,8 @@ pub(super) fn open_folder(
 
 /// The workbench, the folder and the checks both commands make before any work.
 fn open(a: &TeachingArgs, pa: &PluginArgs) -> Result<(Workbench, TeachingFolder), CliError> {
-    if a.count == 0 || a.count > 100_000 {
-        return Err(CliError::usage(format!("-n must be within 1..=100000, found {}", a.count)));
-    }
-    if a.seed.checked_add(a.count as u64).is_none() {
-        return Err(CliError::usage(format!("--seed {} + -n {} passes the largest seed", a.seed, a.count)));
-    }
+    check_within("-n", a.count, 1..=100_000)?;
+    check_seed_span("--seed", a.seed, "-n", a.count as u64)?;
     open_folder(&a.task, &a.data, a.scene.as_deref(), a.force, pa)
 }
 

@@ -18,16 +18,19 @@ use l2d2_workcell::workbench::Workbench;
 #[derive(Debug, Args)]
 #[command(after_help = "Example:\n  l2d2 draw --task lift --data teach/lift -n 50\n  \
 l2d2 teleop --task lift --data teach/lift -n 10 --simulated\n  \
-l2d2 train --data teach/lift --method l2d2 --out models/lift\n\n\
-L2D2: f_phi for the folder's camera, grounded on its physical demonstrations (Eq. 10), the\n\
-drawings aggregated through it, theta' on them and theta'' fine-tuned on the physical data\n\
-(Eq. 11). L2D2-D: the drawings alone. Teleop and Teleop-min: the physical data alone.")]
+l2d2 train --data teach/lift --out models/lift\n\n\
+L2D2-A (the default): each drawn point where its pixel's ray meets the height the physical\n\
+demonstrations show at that stage of the task, re-timed at their speed, objects on the table;\n\
+one policy on the drawings and the physical demonstrations together. L2D2 (the paper's):\n\
+f_phi for the folder's camera, grounded on its physical demonstrations (Eq. 10), the drawings\n\
+aggregated through it, theta' on them and theta'' fine-tuned on the physical data (Eq. 11).\n\
+L2D2-D: the drawings alone. Teleop and Teleop-min: the physical data alone.")]
 pub struct TrainArgs {
     /// Teaching folder (from `l2d2 draw`, `l2d2 teleop` or the web app).
     #[arg(long, value_name = "DIR")]
     data: PathBuf,
-    /// Method: L2D2, L2D2-D, Teleop, Teleop-min or L2D2-S.
-    #[arg(long)]
+    /// Method: L2D2-A (the default), L2D2, L2D2-D, Teleop, Teleop-min or L2D2-S.
+    #[arg(long, default_value = "L2D2-A")]
     method: String,
     /// Model folder to write (policy and f_phi checkpoints, model.json); replaced whole.
     #[arg(long, value_name = "MODEL_DIR")]
@@ -95,13 +98,24 @@ fn workbench(scene: &str, camera: &str, origin: &Path, pa: &PluginArgs) -> Resul
 /// `l2d2 train`.
 pub fn train(a: TrainArgs, pa: &PluginArgs) -> CliResult {
     let method = Method::from_name(&a.method).ok_or_else(|| {
-        let known: Vec<&str> = Method::ALL.iter().map(|m| m.label()).collect();
+        let known: Vec<&str> = Method::product_order().map(|m| m.label()).collect();
         CliError::usage(format!("--method: no method named '{}' (methods: {})", a.method, known.join(", ")))
     })?;
+    if l2d2_core::files::nested(&a.out, &a.data) {
+        return Err(CliError::usage(format!(
+            "--out {} and --data {} overlap: the model folder is replaced whole, so it must lie outside \
+             the teaching folder (e.g. --out models/{})",
+            a.out.display(),
+            a.data.display(),
+            a.data.file_name().map_or("model".into(), |n| n.to_string_lossy())
+        )));
+    }
     let folder = TeachingFolder::open(&a.data)?;
     let session = folder.session().clone();
     let bench = workbench(&session.scene, &session.camera, &a.data.join("session.json"), pa)?;
     PluginArgs::require(bench.plugins(), PluginKind::Task, &session.task, "the folder's task")?;
+    // Checked before the work: an unwritable --out fails now, not after minutes of training.
+    let out = TrainedModel::begin_output(&a.out)?;
     let bar = super::progress(2, &format!("train {} on {}", method.label(), a.data.display()), a.json);
     let model = model_folder::train(&bench, &folder, method, a.seed, &mut |stage| {
         if stage == TrainStage::Policy {
@@ -109,7 +123,7 @@ pub fn train(a: TrainArgs, pa: &PluginArgs) -> CliResult {
         }
     })?;
     bar.finish_and_clear();
-    model.save(&a.out)?;
+    model.save_into(out)?;
     let info = &model.info;
     if a.json {
         return print_json(&serde_json::json!({

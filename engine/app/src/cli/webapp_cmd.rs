@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
+use super::args::{check_seed_span, check_within};
 use super::plugin_args::PluginArgs;
 use super::sim_cmd::parse_seeds;
 use super::teach_cmd::open_folder;
@@ -68,12 +69,8 @@ impl From<AppError> for CliError {
 
 /// `l2d2 teach`.
 pub fn teach(a: TeachArgs, pa: &PluginArgs) -> CliResult {
-    if a.images == 0 || a.images > 10_000 {
-        return Err(CliError::usage(format!("--images must be within 1..=10000, found {}", a.images)));
-    }
-    if a.seed.checked_add(a.images as u64).is_none() {
-        return Err(CliError::usage(format!("--seed {} + --images {} passes the largest seed", a.seed, a.images)));
-    }
+    check_within("--images", a.images, 1..=10_000)?;
+    check_seed_span("--seed", a.seed, "--images", a.images as u64)?;
     if a.body_limit < 1024 {
         return Err(CliError::usage(format!("--body-limit must be at least 1024 bytes, found {}", a.body_limit)));
     }

@@ -114,7 +114,8 @@ fn teaching(e: TeachingError) -> ApiError {
 }
 
 fn parse_json<'a, T: Deserialize<'a>>(body: &'a [u8], what: &str) -> Result<T, ApiError> {
-    serde_json::from_slice(body).map_err(|e| bad(format!("{what}: {e}")))
+    serde_json::from_slice(body)
+        .map_err(|e| bad(format!("{what}: {}", l2d2_core::files::json_error(&String::from_utf8_lossy(body), &e))))
 }
 
 async fn session(State(s): State<Shared>) -> ApiResult {
@@ -142,7 +143,8 @@ async fn session(State(s): State<Shared>) -> ApiResult {
             "drawings": drawn,
             "physical": physical,
             "points": s.points,
-            "methods": Method::ALL.iter().map(|m| m.label()).collect::<Vec<_>>(),
+            // The default first: the page offers them in this order.
+            "methods": Method::product_order().map(|m| m.label()).collect::<Vec<_>>(),
             "teleop": TeleopLimits::default(),
             "rollout_seeds": s.cfg.rollout_seeds,
         }),

@@ -167,3 +167,43 @@ fn an_output_folder_behind_a_link_stays_a_link_and_sub_folders_keep_the_users_fi
     std::os::unix::fs::symlink(d.join("nowhere"), &dangling).unwrap();
     assert!(OutputFolder::begin(&dangling).unwrap_err().to_string().contains("leads to no folder"));
 }
+
+#[cfg(target_os = "linux")]
+#[test]
+fn an_output_folder_that_cannot_be_written_is_named() {
+    // /proc refuses new entries even to root, so this holds in any container.
+    let e = OutputFolder::begin(Path::new("/proc/l2d2-out")).unwrap_err();
+    assert!(e.to_string().starts_with("cannot write /proc/l2d2-out: "), "{e}");
+    let e = OutputFolder::begin(Path::new("/proc/l2d2-parent/out")).unwrap_err();
+    assert!(e.to_string().contains("/proc/l2d2-parent"), "{e}");
+}
+
+#[test]
+fn a_non_finite_json_number_is_explained() {
+    let text = "{\n  \"a\": 1,\n  \"b\": NaN\n}";
+    let e = serde_json::from_str::<serde_json::Value>(text).unwrap_err();
+    let m = json_error(text, &e);
+    assert!(m.contains("line 3 column 8") && m.contains("JSON has no NaN"), "{m}");
+    let text = "{\"a\": -Infinity}";
+    let e = serde_json::from_str::<serde_json::Value>(text).unwrap_err();
+    assert!(json_error(text, &e).contains("non-finite"), "{}", json_error(text, &e));
+    // Other syntax errors keep serde's message alone.
+    let text = "{\"a\": tru}";
+    let e = serde_json::from_str::<serde_json::Value>(text).unwrap_err();
+    assert_eq!(json_error(text, &e), e.to_string());
+}
+
+#[cfg(unix)]
+#[test]
+fn nested_folders_are_found_through_links_and_missing_parts() {
+    let d = temp("nested");
+    let data = d.join("data");
+    std::fs::create_dir_all(&data).unwrap();
+    std::os::unix::fs::symlink(&data, d.join("alias")).unwrap();
+    assert!(nested(&data.join("model"), &data));
+    assert!(nested(&d.join("alias/new/deeper"), &data), "through a link, into parts that do not exist");
+    assert!(nested(&data, &data.join("x/..")));
+    assert!(nested(&d, &data), "an output that holds the input");
+    assert!(!nested(&d.join("models"), &data));
+    assert!(!nested(&d.join("data-2"), &data), "a sibling whose name starts the same");
+}

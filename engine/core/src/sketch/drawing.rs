@@ -201,7 +201,7 @@ impl Drawing {
     /// Parses and validates drawing JSON, with the time it took when the file says.
     pub fn from_json_timed(text: &str, origin: &str) -> Result<(Self, Option<f64>), DrawingError> {
         let f: DrawingFile = serde_json::from_str(text)
-            .map_err(|e| DrawingError::Parse { origin: origin.into(), message: e.to_string() })?;
+            .map_err(|e| DrawingError::Parse { origin: origin.into(), message: crate::files::json_error(text, &e) })?;
         if f.format != FORMAT {
             return Err(DrawingError::Invalid {
                 origin: origin.into(),

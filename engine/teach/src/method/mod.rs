@@ -8,7 +8,8 @@ use std::sync::Arc;
 use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 
-use crate::aggregate::Aggregator;
+use crate::aggregate::{Aggregator, Lifting};
+use crate::anchor::{StageProfile, TcpSample};
 use crate::error::EngineError;
 use crate::teacher::{PhysicalDemo, TimeModel, demonstration_from_recording};
 use l2d2_core::camera::{Camera, Pixel};
@@ -19,7 +20,7 @@ use l2d2_core::world::{ObjectSpec, ObjectState};
 use l2d2_learn::mapping::{MappingNet, PixelPairs};
 use l2d2_learn::policy::{Policy, PolicyConfig};
 use l2d2_learn::stage::{StageCorrection, StageCorrectionConfig};
-use l2d2_plugin::{PluginError, Plugins};
+use l2d2_plugin::Plugins;
 use l2d2_workcell::perception::{Perception, PerceptionMode};
 use l2d2_workcell::render::Renderer;
 
@@ -42,6 +43,11 @@ pub enum Method {
     /// drawings' points corrected by what the few physical demonstrations show of each stage.
     #[serde(rename = "L2D2-S")]
     L2d2Staged,
+    /// Beyond the paper: L2D2 with anchored lifting (see [`crate::anchor`]): each drawn point
+    /// where its pixel's ray meets the height the few physical demonstrations show for its
+    /// stage, objects on the table where their rays meet it; then L2D2's training.
+    #[serde(rename = "L2D2-A")]
+    L2d2Anchored,
 }
 
 impl Method {
@@ -49,8 +55,24 @@ impl Method {
     pub const PAPER: [Method; 4] = [Method::L2d2, Method::Teleop, Method::L2d2Drawings, Method::TeleopMin];
 
     /// Every built-in method.
-    pub const ALL: [Method; 5] =
-        [Method::L2d2, Method::Teleop, Method::L2d2Drawings, Method::TeleopMin, Method::L2d2Staged];
+    pub const ALL: [Method; 6] = [
+        Method::L2d2,
+        Method::Teleop,
+        Method::L2d2Drawings,
+        Method::TeleopMin,
+        Method::L2d2Staged,
+        Method::L2d2Anchored,
+    ];
+
+    /// What the product trains unless told otherwise (`l2d2 train`, the web app's Train
+    /// button): L2D2-A, ahead of the paper's L2D2 in every measurement so far (README, "Beyond
+    /// the paper: anchored drawings").
+    pub const DEFAULT: Method = Method::L2d2Anchored;
+
+    /// Every built-in method, the default first (the order a person picks from).
+    pub fn product_order() -> impl Iterator<Item = Method> {
+        std::iter::once(Self::DEFAULT).chain(Self::ALL.into_iter().filter(|m| *m != Self::DEFAULT))
+    }
 
     /// The paper's name.
     pub fn label(&self) -> &'static str {
@@ -60,6 +82,7 @@ impl Method {
             Method::Teleop => "Teleop",
             Method::TeleopMin => "Teleop-min",
             Method::L2d2Staged => "L2D2-S",
+            Method::L2d2Anchored => "L2D2-A",
         }
     }
 
@@ -70,9 +93,12 @@ impl Method {
 
     /// Whether the method learns from drawings.
     pub fn uses_drawings(&self) -> bool {
-        matches!(self, Method::L2d2 | Method::L2d2Drawings | Method::L2d2Staged)
+        matches!(self, Method::L2d2 | Method::L2d2Drawings | Method::L2d2Staged | Method::L2d2Anchored)
     }
 }
+
+/// How many times L2D2-A counts each physical demonstration beside the anchored drawings.
+pub const PHYSICAL_WEIGHT: usize = 2;
 
 /// The paper's sketch baselines, when installed as plugins: (plugin name, paper name).
 pub const PAPER_BASELINES: [(&str, &str); 2] = [("rt-traj", "RT-Traj"), ("s2s", "S2S")];
@@ -288,15 +314,15 @@ impl Context<'_> {
 
     /// Algorithm 2's aggregation of every drawing with mapping `m`.
     pub fn aggregate(&self, drawings: &[DrawnScene], m: &MappingNet) -> Result<Vec<Demonstration>, EngineError> {
-        self.aggregate_with(drawings, m, None)
+        self.aggregate_with(drawings, m, Lifting::Mapping)
     }
 
-    /// Aggregation with mapping `m` and, for L2D2-S, a stage-aware correction.
+    /// Aggregation with mapping `m` (for the objects' features) and `lifting` for the stroke.
     pub fn aggregate_with(
         &self,
         drawings: &[DrawnScene],
         m: &MappingNet,
-        correction: Option<&StageCorrection>,
+        lifting: Lifting<'_>,
     ) -> Result<Vec<Demonstration>, EngineError> {
         let ctx = self.host.clone();
         let mut rules = l2d2_workcell::sim::RuleChain::new(
@@ -312,21 +338,23 @@ impl Context<'_> {
             rules: &mut rules,
             points: self.points,
             smoothing: self.smoothing,
-            correction,
+            lifting,
         };
         drawings
             .iter()
             .map(|d| {
-                agg.aggregate(&d.drawing, &d.object_pixels, &d.untracked).map_err(|e| match e {
-                    crate::aggregate::AggregateError::Rule(p) => EngineError::Plugin(p),
-                    other => EngineError::Aggregation(other.to_string()),
-                })
+                agg.aggregate(&d.drawing, &d.object_pixels, &d.untracked)
+                    .map_err(|e| match e {
+                        crate::aggregate::AggregateError::Rule(p) => EngineError::Plugin(p),
+                        other => EngineError::Aggregation(other.to_string()),
+                    })
+                    .map_err(|e| e.within(format!("drawing '{}'", d.drawing.image.id)))
             })
             .collect()
     }
 
     /// Physical demonstrations as policy data, their objects perceived through `m`.
-    pub fn physical(&self, demos: &[PhysicalDemo], m: &MappingNet) -> Result<Vec<Demonstration>, PluginError> {
+    pub fn physical(&self, demos: &[PhysicalDemo], m: &MappingNet) -> Result<Vec<Demonstration>, EngineError> {
         let ctx = self.host.clone();
         let mut segmenter = match self.perception {
             PerceptionMode::Image { .. } => Some(self.plugins.segmenter(self.segmenter, ctx)?),
@@ -347,7 +375,9 @@ impl Context<'_> {
                     self.tracked.to_vec(),
                     self.seed ^ (i as u64 * 7919),
                 );
-                demonstration_from_recording(d, self.step_s, self.specs, &mut p, m)
+                demonstration_from_recording(d, self.step_s, self.specs, &mut p, m).map_err(|e| {
+                    EngineError::Plugin(e).within(format!("physical demonstration {} of {}", i + 1, demos.len()))
+                })
             })
             .collect()
     }
@@ -407,37 +437,78 @@ impl Context<'_> {
                     diagnostics: None,
                 })
             }
-            Method::L2d2 | Method::L2d2Staged => {
+            Method::L2d2 | Method::L2d2Staged | Method::L2d2Anchored => {
                 // Ground f_phi in the physical data, re-aggregate the drawings with it, then
                 // train theta' on the drawings and fine-tune theta'' on the physical data.
                 let grounded = self.grounded_mapping(few).map_err(err)?;
-                let correction = if method == Method::L2d2Staged {
-                    let recordings: Vec<Vec<(Point3<f64>, bool)>> = few
-                        .iter()
-                        .map(|d| d.frames.iter().map(|f| (f.tcp.translation.vector.into(), f.closed)).collect())
-                        .collect();
-                    let cfg = StageCorrectionConfig::default();
-                    Some(StageCorrection::fit(&recordings, &self.camera, &grounded, &cfg, seed).map_err(err)?)
-                } else {
-                    None
+                let (correction, profile) = match method {
+                    Method::L2d2Staged => {
+                        let recordings: Vec<Vec<(Point3<f64>, bool)>> = few
+                            .iter()
+                            .map(|d| d.frames.iter().map(|f| (f.tcp.translation.vector.into(), f.closed)).collect())
+                            .collect();
+                        let cfg = StageCorrectionConfig::default();
+                        (
+                            Some(StageCorrection::fit(&recordings, &self.camera, &grounded, &cfg, seed).map_err(err)?),
+                            None,
+                        )
+                    }
+                    Method::L2d2Anchored => {
+                        let recordings: Vec<Vec<TcpSample>> = few
+                            .iter()
+                            .map(|d| {
+                                d.frames
+                                    .iter()
+                                    .map(|f| TcpSample {
+                                        time_s: f.time,
+                                        position: f.tcp.translation.vector.into(),
+                                        closed: f.closed,
+                                    })
+                                    .collect()
+                            })
+                            .collect();
+                        let profile = StageProfile::fit(&recordings, &self.camera)
+                            .map_err(|e| EngineError::Aggregation(format!("{}: {e}", method.label())))?;
+                        (None, Some(profile))
+                    }
+                    _ => (None, None),
                 };
-                let drawn = self.aggregate_with(&data.drawings, &grounded, correction.as_ref())?;
+                let lifting = match (&correction, &profile) {
+                    (Some(c), _) => Lifting::Corrected(c),
+                    (_, Some(profile)) => Lifting::Anchored { profile, step_s: self.step_s },
+                    _ => Lifting::Mapping,
+                };
+                let drawn = self.aggregate_with(&data.drawings, &grounded, lifting)?;
                 let physical = self.physical(few, &grounded)?;
                 // The paper's code spent about 40% of its updates fine-tuning on the physical
                 // data (500 epochs at minibatch 128 after 1000 epochs at N/10), same rate.
                 // Both stages' rows set the standardisation: the physical data hold what the
                 // drawings keep constant (perception noise on a fixed object's pixel).
-                let stage1_steps = cfg.steps * 3 / 5;
-                let drawn_rows = Rows::of(&drawn, image, &cfg.rows(seed));
-                let physical_rows = Rows::of(&physical, image, &cfg.rows(seed ^ 1));
-                let (theta1, _) = Policy::untrained(&[&drawn_rows, &physical_rows], cfg, seed)
-                    .and_then(|p| p.fine_tune(&drawn_rows, stage1_steps, cfg.learning_rate, seed, |_| {}))
-                    .map_err(err)?;
-                let (theta2, _) = theta1
-                    .fine_tune(&physical_rows, cfg.steps - stage1_steps, cfg.learning_rate, seed, |_| {})
-                    .map_err(err)?;
+                let policy = if method == Method::L2d2Anchored {
+                    // Anchored drawings are demonstrations in their own right: one policy on
+                    // all of them and the physical ones together, the physical ones counted
+                    // PHYSICAL_WEIGHT times (they alone show the pause while the fingers close).
+                    // Fine-tuning on the few physical ones last, as L2D2 does, forgets the
+                    // drawings' scenes.
+                    let mut all = drawn.clone();
+                    for _ in 0..PHYSICAL_WEIGHT {
+                        all.extend(physical.iter().cloned());
+                    }
+                    Policy::train(&Rows::of(&all, image, &cfg.rows(seed)), cfg, seed, |_| {}).map_err(err)?.0
+                } else {
+                    let stage1_steps = cfg.steps * 3 / 5;
+                    let drawn_rows = Rows::of(&drawn, image, &cfg.rows(seed));
+                    let physical_rows = Rows::of(&physical, image, &cfg.rows(seed ^ 1));
+                    let (theta1, _) = Policy::untrained(&[&drawn_rows, &physical_rows], cfg, seed)
+                        .and_then(|p| p.fine_tune(&drawn_rows, stage1_steps, cfg.learning_rate, seed, |_| {}))
+                        .map_err(err)?;
+                    theta1
+                        .fine_tune(&physical_rows, cfg.steps - stage1_steps, cfg.learning_rate, seed, |_| {})
+                        .map_err(err)?
+                        .0
+                };
                 Ok(Trained {
-                    policy: theta2,
+                    policy,
                     mapping: grounded,
                     teaching_time_s: drawing_time + physical_time(few),
                     demonstrations: (drawn.len(), physical.len()),

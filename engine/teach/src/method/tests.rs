@@ -122,7 +122,7 @@ fn aggregation_of_a_hand_made_drawing() {
         rules: &mut rules,
         points: 21,
         smoothing: Smoothing { window: 1, order: 0 },
-        correction: None,
+        lifting: crate::aggregate::Lifting::Mapping,
     };
     let demo = agg.aggregate(&d, &[pb], &[]).unwrap();
     assert_eq!(demo.states.len(), 21);
@@ -158,6 +158,77 @@ fn aggregation_of_a_hand_made_drawing() {
             .unwrap();
     let e = agg.aggregate(&other, &[pb], &[]).unwrap_err();
     assert!(e.to_string().contains("640 x 480"), "{e}");
+}
+
+#[test]
+fn anchored_aggregation_puts_the_stroke_at_the_recorded_heights_and_speed() {
+    use crate::anchor::{StageProfile, TcpSample};
+    let s = scene();
+    let bench = Workbench::new(s.clone(), Plugins::new(&PluginsOptions::default()).unwrap());
+    let cam = s.candidate("front-high").unwrap();
+    // A mapping that knows nothing of heights: trained on the slab only.
+    let net = MappingNet::train(&PixelPairs::synthetic(&cam, &slab(), 6000, 11), &quick_mapping(), None, 11).unwrap();
+    let cell = s.workcell();
+    let env = bench.env("lift").unwrap();
+    let specs = env.info().objects.clone();
+    let mut rules = l2d2_workcell::sim::RuleChain::new(vec![bench.dynamics("grasp-attach").unwrap()]);
+    // A recording: at 0.25 m height over to the cube at 0.2 m/s, close, lift at 0.1 m/s.
+    let recording = |x0: f64| -> Vec<TcpSample> {
+        let mut r = Vec::new();
+        for i in 0..=150 {
+            let f = f64::from(i) / 150.0;
+            let p = Point3::new(x0 + 0.3 * f, 0.7, 0.25 - 0.2 * f);
+            r.push(TcpSample { time_s: 0.01 * f64::from(i), position: p, closed: false });
+        }
+        for i in 1..=150 {
+            let p = Point3::new(x0 + 0.3, 0.7, 0.05 + 0.15 * f64::from(i) / 150.0);
+            r.push(TcpSample { time_s: 1.5 + 0.01 * f64::from(i), position: p, closed: true });
+        }
+        r
+    };
+    let profile = StageProfile::fit(&[recording(-0.35), recording(-0.25)], &cam).unwrap();
+    // The drawing: the same path (x from -0.3 to 0), seen only as pixels and a close mark.
+    let truth: Vec<Point3<f64>> = (0..=20)
+        .map(|i| {
+            let f = f64::from(i) / 20.0;
+            Point3::new(-0.3 + 0.3 * f, 0.7, 0.25 - 0.2 * f)
+        })
+        .chain((1..=10).map(|i| Point3::new(0.0, 0.7, 0.05 + 0.15 * f64::from(i) / 10.0)))
+        .collect();
+    let stroke: Vec<Pixel> = truth.iter().map(|p| cam.project(p).pixel().unwrap()).collect();
+    let d = Drawing::new(
+        ImageRef { id: "hand".into(), width: 1080, height: 810 },
+        stroke,
+        vec![],
+        vec![GripperEvent { index: 20, action: GripperAction::Close }],
+    )
+    .unwrap();
+    let cube = cam.project(&Point3::new(0.0, 0.7, 0.025)).pixel().unwrap();
+    let mut agg = Aggregator {
+        mapping: &net,
+        camera: &cam,
+        cell: &cell,
+        specs: &specs,
+        tracked: &[0],
+        rules: &mut rules,
+        points: 60,
+        smoothing: Smoothing { window: 1, order: 0 },
+        lifting: crate::aggregate::Lifting::Anchored { profile: &profile, step_s: 0.06 },
+    };
+    let demo = agg.aggregate(&d, &[cube], &[]).unwrap();
+    // 1.5 s of approach and 1.5 s of lift at 60 ms a state: about 50 states, not 60.
+    assert!((45..=56).contains(&demo.states.len()), "{} states", demo.states.len());
+    let grasp = demo.states.iter().position(|s| s.closed).unwrap();
+    let g = demo.states[grasp].tcp;
+    assert!((g - Point3::new(0.0, 0.7, 0.05)).norm() < 0.02, "grasp at {g}");
+    let top = demo.states.last().unwrap().tcp;
+    assert!((top - Point3::new(0.0, 0.7, 0.2)).norm() < 0.02, "lifted to {top}");
+    // The cube starts on the table (its ray at its resting height) and is lifted with the gripper.
+    let half = specs[0].shape.half_extents().z;
+    let start = demo.states[0].rule_objects[0];
+    assert!((start.z - (cell.table_top_z + half)).abs() < 1e-9 && (start.x.abs() < 0.01), "cube at {start}");
+    let end = demo.states.last().unwrap().rule_objects[0];
+    assert!(end.z > start.z + 0.1, "the cube is lifted: {start} -> {end}");
 }
 
 fn toy_demos() -> Vec<Demonstration> {
