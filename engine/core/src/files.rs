@@ -294,12 +294,21 @@ pub struct OutputFolder {
     target: PathBuf,
     staging: PathBuf,
     committed: bool,
+    /// Whether an entry of the target is this tool's (replaced) rather than the user's (kept).
+    ours: fn(&str) -> bool,
 }
 
 impl OutputFolder {
     /// Starts a new set for `target`: refuses a target that is a file, sweeps temporaries of
     /// killed runs beside and inside it, and creates the staging folder.
     pub fn begin(target: &Path) -> std::io::Result<Self> {
+        Self::begin_owning(target, is_report_entry)
+    }
+
+    /// [`OutputFolder::begin`] for a set whose own entries `ours` names (a report's are
+    /// [`REPORT_ENTRIES`]; `synth` writes NNN.png, NNN.json and NNN.masks.png): every other entry
+    /// of the target is the user's and survives.
+    pub fn begin_owning(target: &Path, ours: fn(&str) -> bool) -> std::io::Result<Self> {
         // A link stays a link: the set is swapped in where it leads, not over the link.
         let resolved;
         let target = if std::fs::symlink_metadata(target).is_ok_and(|m| m.file_type().is_symlink()) {
@@ -326,7 +335,7 @@ impl OutputFolder {
         // The staging folder sits beside the target, so this is where an unwritable target
         // shows; the message names the target, the folder the user gave.
         std::fs::create_dir(&staging).map_err(|e| at("write", target, e))?;
-        Ok(Self { target: target.to_path_buf(), staging, committed: false })
+        Ok(Self { target: target.to_path_buf(), staging, committed: false, ours })
     }
 
     /// The folder to write the new set into.
@@ -354,7 +363,8 @@ impl OutputFolder {
         if let Ok(entries) = std::fs::read_dir(&old) {
             for entry in entries.flatten() {
                 let name = entry.file_name();
-                if !is_report_entry(&name.to_string_lossy()) {
+                let name_text = name.to_string_lossy();
+                if !(self.ours)(&name_text) && owner_pid(&name_text, TMP_MARKER).is_none() {
                     keep_user_files(&entry.path(), &self.target.join(&name))?;
                 }
             }

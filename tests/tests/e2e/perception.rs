@@ -249,7 +249,17 @@ fn synth_moves_the_objects_of_one_image_and_says_where_they_went() {
     let r = run(&out, &[]);
     assert_eq!(r.code, 1);
     assert!(r.stderr.contains("has files in it; pass --force"), "{}", r.stderr);
-    assert_eq!(run(&out, &["--force"]).code, 0);
+    // --force replaces synth's own files and keeps the user's; an --out behind a link stays a
+    // link, its target replaced.
+    std::fs::write(out.join("notes.txt"), b"mine").unwrap();
+    std::fs::write(out.join("099.png"), b"an old run's image").unwrap();
+    let link = dir.join("synth-link");
+    std::os::unix::fs::symlink(&out, &link).unwrap();
+    assert_eq!(run(&link, &["--force"]).code, 0);
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink(), "the link stays a link");
+    assert_eq!(std::fs::read(out.join("notes.txt")).unwrap(), b"mine");
+    assert!(!out.join("099.png").exists(), "an old run's image does not mix with the new ones");
+    assert_eq!(std::fs::read(out.join("002.png")).unwrap(), std::fs::read(again.join("002.png")).unwrap());
 }
 
 #[test]

@@ -196,7 +196,11 @@ pub fn synth(a: SynthArgs, pa: &PluginArgs) -> CliResult {
     let synth = Synthesizer::new(&img, objects, &region, &keep_out, background.as_ref())
         .map_err(|e| CliError::domain(format!("{}: {e}", name(&a.image))))?;
 
-    let staging = staging_dir(&a.out)?;
+    // One output rule for every writer: staged, swapped in whole, a link stays a link, and the
+    // user's own files (anything but NNN.png, NNN.json, NNN.masks.png) are kept.
+    let set = l2d2_core::files::OutputFolder::begin_owning(&a.out, is_synth_entry)
+        .map_err(|e| CliError::domain(format!("--out: {e}")))?;
+    let staging = set.path().to_path_buf();
     let result = (|| -> Result<(Vec<String>, f64), CliError> {
         let bar = progress(a.count as u64, "synthesising", a.json);
         let mut names = Vec::new();
@@ -230,17 +234,9 @@ pub fn synth(a: SynthArgs, pa: &PluginArgs) -> CliResult {
         bar.finish_and_clear();
         Ok((names, seconds))
     })();
-    let (names, seconds) = match result {
-        Ok(v) => v,
-        Err(e) => {
-            let _ = std::fs::remove_dir_all(&staging);
-            return Err(e);
-        }
-    };
-    if a.out.exists() {
-        std::fs::remove_dir_all(&a.out).map_err(|e| CliError::domain(format!("replacing {}: {e}", a.out.display())))?;
-    }
-    std::fs::rename(&staging, &a.out).map_err(|e| CliError::domain(format!("writing {}: {e}", a.out.display())))?;
+    // A failed run drops the staging folder with `set` and leaves --out as it was.
+    let (names, seconds) = result?;
+    set.commit().map_err(|e| CliError::domain(format!("--out: {e}")))?;
     let ms_per_image = seconds * 1000.0 / a.count as f64;
     if a.json {
         return print_json(&SynthOut { out: a.out, images: names, ms_per_image });
@@ -271,19 +267,14 @@ fn check_out(out: &Path, force: bool) -> Result<(), CliError> {
     }
 }
 
-/// A fresh staging folder beside `out`, renamed onto it once every image is written.
-fn staging_dir(out: &Path) -> Result<PathBuf, CliError> {
-    let parent = match out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    l2d2_core::files::create_folder(&parent)
-        .map_err(|e| CliError::domain(format!("--out: {}: {e}", parent.display())))?;
-    let stem = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "synth".into());
-    let staging = parent.join(format!(".{stem}.synth-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&staging);
-    std::fs::create_dir(&staging).map_err(|e| CliError::domain(format!("--out: {}: {e}", staging.display())))?;
-    Ok(staging)
+/// Whether a name in `--out` is one `synth` writes: NNN.png, NNN.json or NNN.masks.png.
+fn is_synth_entry(name: &str) -> bool {
+    let stem = name
+        .strip_suffix(".masks.png")
+        .or_else(|| name.strip_suffix(".png"))
+        .or_else(|| name.strip_suffix(".json"))
+        .unwrap_or("");
+    stem.len() >= 3 && stem.bytes().all(|b| b.is_ascii_digit())
 }
 
 /// Encodes a one-byte-a-pixel buffer as a greyscale PNG.

@@ -207,3 +207,19 @@ fn nested_folders_are_found_through_links_and_missing_parts() {
     assert!(!nested(&d.join("models"), &data));
     assert!(!nested(&d.join("data-2"), &data), "a sibling whose name starts the same");
 }
+
+#[test]
+fn a_set_that_names_its_own_entries_replaces_them_and_keeps_the_rest() {
+    let d = temp("owning");
+    let out = d.join("images");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("007.png"), b"old").unwrap();
+    std::fs::write(out.join("notes.txt"), b"mine").unwrap();
+    let ours = |name: &str| name.ends_with(".png");
+    let set = OutputFolder::begin_owning(&out, ours).unwrap();
+    std::fs::write(set.path().join("000.png"), b"new").unwrap();
+    set.commit().unwrap();
+    assert_eq!(std::fs::read(out.join("000.png")).unwrap(), b"new");
+    assert!(!out.join("007.png").exists(), "the old set's own entry is gone");
+    assert_eq!(std::fs::read(out.join("notes.txt")).unwrap(), b"mine");
+}
