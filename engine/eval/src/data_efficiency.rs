@@ -245,16 +245,7 @@ impl DataEfficiencyReport {
     pub fn chart(&self, path: &Path) -> Result<(), PlotError> {
         let tasks = self.tasks();
         let physical = self.config.physical.clone();
-        let colours = [
-            RGBColor(102, 102, 102),
-            RGBColor(230, 97, 1),
-            RGBColor(94, 60, 153),
-            RGBColor(27, 158, 119),
-            RGBColor(231, 41, 138),
-            RGBColor(102, 166, 30),
-            RGBColor(253, 184, 99),
-            RGBColor(178, 171, 210),
-        ];
+        let colours = crate::plot::PALETTE;
         let width = 520 * tasks.len().max(1) as u32;
         render_png(path, width, 480, |root| {
             root.fill(&WHITE)?;

@@ -38,6 +38,21 @@ pub enum PlotError {
     },
 }
 
+/// The charts' colours, one a method (a report keeps each known method in its own slot; see
+/// `report::colour_slot`), then they repeat.
+pub const PALETTE: [RGBColor; 10] = [
+    RGBColor(230, 97, 1),
+    RGBColor(94, 60, 153),
+    RGBColor(253, 184, 99),
+    RGBColor(178, 171, 210),
+    RGBColor(27, 158, 119),
+    RGBColor(102, 102, 102),
+    RGBColor(231, 41, 138),
+    RGBColor(102, 166, 30),
+    RGBColor(31, 120, 180),
+    RGBColor(166, 118, 29),
+];
+
 /// Draws into an RGB canvas of `width` x `height` with `draw`, then writes it as PNG.
 pub fn render_png<F>(path: &Path, width: u32, height: u32, draw: F) -> Result<(), PlotError>
 where

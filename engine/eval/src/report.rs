@@ -945,18 +945,7 @@ fn colour_slot(methods: &[&str], mi: usize) -> usize {
 fn grouped_bars(path: &Path, tasks: &[String], methods: &[&str], bars: Bars<'_>) -> Result<(), PlotError> {
     // One colour a method: the paper's six, L2D2-S, L2D2-A and two for a lab's own baselines,
     // then colours repeat.
-    let colours = [
-        RGBColor(230, 97, 1),
-        RGBColor(94, 60, 153),
-        RGBColor(253, 184, 99),
-        RGBColor(178, 171, 210),
-        RGBColor(27, 158, 119),
-        RGBColor(102, 102, 102),
-        RGBColor(231, 41, 138),
-        RGBColor(102, 166, 30),
-        RGBColor(31, 120, 180),
-        RGBColor(166, 118, 29),
-    ];
+    let colours = crate::plot::PALETTE;
     render_png(path, 900, 520, |root| {
         root.fill(&WHITE)?;
         let mut chart = ChartBuilder::on(&root)

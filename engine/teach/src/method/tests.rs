@@ -91,16 +91,30 @@ fn fine_tuning_reduces_the_error_on_task_states() {
     assert!(after < 0.8 * before, "fine-tuning on task states: {:.1} mm -> {:.1} mm", before * 1e3, after * 1e3);
 }
 
-#[test]
-fn aggregation_of_a_hand_made_drawing() {
+/// What the hand-made drawings' aggregation needs: lift's workcell seen by the front-high
+/// camera, f_phi trained on the slab, lift's objects and its grasp rule.
+struct HandBench {
+    cam: l2d2_core::camera::Camera,
+    net: MappingNet,
+    cell: l2d2_core::world::Workcell,
+    specs: Vec<l2d2_core::world::ObjectSpec>,
+    rules: l2d2_workcell::sim::RuleChain,
+}
+
+fn hand_bench() -> HandBench {
     let s = scene();
     let bench = Workbench::new(s.clone(), Plugins::new(&PluginsOptions::default()).unwrap());
     let cam = s.candidate("front-high").unwrap();
     let net = MappingNet::train(&PixelPairs::synthetic(&cam, &slab(), 6000, 11), &quick_mapping(), None, 11).unwrap();
-    let cell = s.workcell();
     let env = bench.env("lift").unwrap();
     let specs = env.info().objects.clone();
-    let mut rules = l2d2_workcell::sim::RuleChain::new(vec![bench.dynamics("grasp-attach").unwrap()]);
+    let rules = l2d2_workcell::sim::RuleChain::new(vec![bench.dynamics("grasp-attach").unwrap()]);
+    HandBench { cam, net, cell: s.workcell(), specs, rules }
+}
+
+#[test]
+fn aggregation_of_a_hand_made_drawing() {
+    let HandBench { cam, net, cell, specs, mut rules } = hand_bench();
     // A straight stroke on the slab from A to the cube at B, closing there, then on to C.
     let (a, b, c) = (Point3::new(-0.2, 0.6, 0.025), Point3::new(0.0, 0.7, 0.025), Point3::new(0.2, 0.8, 0.025));
     let (pa, pb, pc) =
@@ -163,15 +177,8 @@ fn aggregation_of_a_hand_made_drawing() {
 #[test]
 fn anchored_aggregation_puts_the_stroke_at_the_recorded_heights_and_speed() {
     use crate::anchor::{StageProfile, TcpSample};
-    let s = scene();
-    let bench = Workbench::new(s.clone(), Plugins::new(&PluginsOptions::default()).unwrap());
-    let cam = s.candidate("front-high").unwrap();
-    // A mapping that knows nothing of heights: trained on the slab only.
-    let net = MappingNet::train(&PixelPairs::synthetic(&cam, &slab(), 6000, 11), &quick_mapping(), None, 11).unwrap();
-    let cell = s.workcell();
-    let env = bench.env("lift").unwrap();
-    let specs = env.info().objects.clone();
-    let mut rules = l2d2_workcell::sim::RuleChain::new(vec![bench.dynamics("grasp-attach").unwrap()]);
+    // The mapping knows nothing of heights: it was trained on the slab only.
+    let HandBench { cam, net, cell, specs, mut rules } = hand_bench();
     // A recording: at 0.25 m height over to the cube at 0.2 m/s, close, lift at 0.1 m/s.
     let recording = |x0: f64| -> Vec<TcpSample> {
         let mut r = Vec::new();
