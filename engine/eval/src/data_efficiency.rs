@@ -221,7 +221,7 @@ impl DataEfficiencyReport {
                 }
                 md.push('\n');
             }
-            md.push_str("\nWhat the drawings add over the physical demonstrations alone (success difference, per master seed mean):\n\n");
+            md.push_str("\nWhat the drawings add over the physical demonstrations alone (difference of mean success over every rollout):\n\n");
             for line in self.lines(&task).into_iter().filter(|l| !l.starts_with("Teleop")) {
                 let gains: Vec<String> = self
                     .config

@@ -174,6 +174,7 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     scene.check_for_tasks()?;
     let (camera_name, drawing_camera) = scene.drawing_camera()?;
     scene.check_sees_workspace(&camera_name, &drawing_camera)?;
+    let sweep_defaults = if a.quick { DataEfficiencyConfig::quick() } else { DataEfficiencyConfig::full() };
     let mut cfg = match a.experiment {
         Experiment::ShortHorizon if a.quick => ExperimentConfig::quick(),
         Experiment::ShortHorizon => ExperimentConfig::short_horizon(),
@@ -181,8 +182,7 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
         Experiment::UserStudy => ExperimentConfig::user_study(),
         Experiment::LongHorizon if a.quick => ExperimentConfig::long_horizon().quickened(),
         Experiment::LongHorizon => ExperimentConfig::long_horizon(),
-        Experiment::DataEfficiency if a.quick => DataEfficiencyConfig::quick().base,
-        Experiment::DataEfficiency => DataEfficiencyConfig::full().base,
+        Experiment::DataEfficiency => sweep_defaults.base.clone(),
     };
     let sweep = matches!(a.experiment, Experiment::DataEfficiency);
     if sweep && a.shard.is_some() {
@@ -239,7 +239,7 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
         cfg.tasks = a.tasks.clone();
     }
     // The sweep's drawing methods (Teleop runs in every sweep as the physical-only line).
-    let mut sweep_methods = if a.quick { DataEfficiencyConfig::quick() } else { DataEfficiencyConfig::full() }.methods;
+    let mut sweep_methods = sweep_defaults.methods.clone();
     if sweep && !a.methods.is_empty() {
         sweep_methods.clear();
         for name in &a.methods {
@@ -329,11 +329,7 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     }
     let cfg = cfg.labelled();
     if sweep {
-        let sweep = DataEfficiencyConfig {
-            base: cfg,
-            methods: sweep_methods,
-            ..if a.quick { DataEfficiencyConfig::quick() } else { DataEfficiencyConfig::full() }
-        };
+        let sweep = DataEfficiencyConfig { base: cfg, methods: sweep_methods, ..sweep_defaults };
         return data_efficiency(&bench, &sweep, set, &a);
     }
     let started = std::time::Instant::now();

@@ -112,6 +112,17 @@ fn hand_bench() -> HandBench {
     HandBench { cam, net, cell: s.workcell(), specs, rules }
 }
 
+/// A drawing on the 1080 x 810 image with the close button pressed at stroke point `close_at`.
+fn hand_drawing(stroke: Vec<Pixel>, close_at: usize) -> Drawing {
+    Drawing::new(
+        ImageRef { id: "hand".into(), width: 1080, height: 810 },
+        stroke,
+        vec![],
+        vec![GripperEvent { index: close_at, action: GripperAction::Close }],
+    )
+    .unwrap()
+}
+
 #[test]
 fn aggregation_of_a_hand_made_drawing() {
     let HandBench { cam, net, cell, specs, mut rules } = hand_bench();
@@ -120,13 +131,7 @@ fn aggregation_of_a_hand_made_drawing() {
     let (pa, pb, pc) =
         (cam.project(&a).pixel().unwrap(), cam.project(&b).pixel().unwrap(), cam.project(&c).pixel().unwrap());
     let stroke = vec![pa, pb, pc];
-    let d = Drawing::new(
-        ImageRef { id: "hand".into(), width: 1080, height: 810 },
-        stroke,
-        vec![],
-        vec![GripperEvent { index: 1, action: GripperAction::Close }],
-    )
-    .unwrap();
+    let d = hand_drawing(stroke, 1);
     let mut agg = Aggregator {
         mapping: &net,
         camera: &cam,
@@ -203,13 +208,7 @@ fn anchored_aggregation_puts_the_stroke_at_the_recorded_heights_and_speed() {
         .chain((1..=10).map(|i| Point3::new(0.0, 0.7, 0.05 + 0.15 * f64::from(i) / 10.0)))
         .collect();
     let stroke: Vec<Pixel> = truth.iter().map(|p| cam.project(p).pixel().unwrap()).collect();
-    let d = Drawing::new(
-        ImageRef { id: "hand".into(), width: 1080, height: 810 },
-        stroke,
-        vec![],
-        vec![GripperEvent { index: 20, action: GripperAction::Close }],
-    )
-    .unwrap();
+    let d = hand_drawing(stroke, 20);
     let cube = cam.project(&Point3::new(0.0, 0.7, 0.025)).pixel().unwrap();
     let mut agg = Aggregator {
         mapping: &net,
