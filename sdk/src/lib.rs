@@ -163,7 +163,14 @@
 //!    demonstration; the policy (the same for every method) learns from the recordings.
 //!    Each sketch costs the teacher its drawings and a scene reset (it is drawn on a photo of
 //!    a scene set up by hand); `rollout_required: true` adds the robot time, as a rollout on a
-//!    real robot would.
+//!    real robot would. A reconstruction that fails (an error, an empty trajectory, a state
+//!    that is not finite) is skipped and counted in the report's "failed reconstructions".
+//! 4. `fit`'s `FitReport::final_loss` is the report's "fit loss": the method's own training
+//!    loss at its end (an engine-trained model's: on standardised targets, unitless, averaged
+//!    over the last 5% of steps), so compare it only within one method.
+//!
+//! `l2d2 plugins check` tests a baseline the same way on a few demonstrations of a task and
+//! three held-out sketches, naming a reconstruction that is not finite or far off.
 //!
 //! A complete one, mapping each drawn point to 3D with an engine-trained network:
 //!

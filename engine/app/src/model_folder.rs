@@ -274,13 +274,15 @@ impl AnimationSettings {
 
 /// Rolls the model's policy out on the scene of each seed (perception and segmenter as the
 /// reproduction's), scores each with the task plugin and, when `animate` is given, writes a
-/// GIF per seed. `done` hears each row as it is scored.
+/// GIF per seed. `observe` sees the environment after each reset and step (to record the
+/// episode); `done` hears each row as it is scored, with the environment that ran it.
 pub fn roll_out(
     bench: &Workbench,
     model: &TrainedModel,
     seeds: &[u64],
     animate: Option<&AnimationSettings>,
-    done: &mut dyn FnMut(&RolloutRow),
+    observe: &mut dyn FnMut(&l2d2_workcell::sim::Env),
+    done: &mut dyn FnMut(&RolloutRow, &l2d2_workcell::sim::Env),
 ) -> Result<Vec<RolloutRow>, ModelError> {
     let (_, camera) = bench.drawing_camera().map_err(EngineError::from)?;
     let (settings, rollout) = (TrainSettings::default(), RolloutConfig::default());
@@ -315,6 +317,7 @@ pub fn roll_out(
         );
         let mut animation = animate.map(|a| Animation::new(&renderer, &camera, a.width, a.every_steps, 100));
         let mut observe = |env: &l2d2_workcell::sim::Env| {
+            observe(env);
             if let Some(anim) = animation.as_mut() {
                 let st = env.sim.state();
                 anim.offer(&Pose3d {
@@ -341,7 +344,7 @@ pub fn roll_out(
             anim.write_gif(&path).map_err(|e| ModelError::File { path: path.clone(), message: e.to_string() })?;
         }
         let row = RolloutRow { seed, success: o.success, segments: o.segments };
-        done(&row);
+        done(&row, &env);
         rows.push(row);
     }
     Ok(rows)

@@ -28,7 +28,7 @@ use l2d2_learn::policy::Policy;
 use l2d2_plugin::{BaselineExample, BaselineInfo, TeacherInput, TeacherInputs};
 use l2d2_teach::error::EngineError;
 use l2d2_teach::method::{Context, TeachingData, Trained};
-use l2d2_teach::teacher::{PhysicalDemo, Recorded, draw, settle_and_score, type_heights};
+use l2d2_teach::teacher::{PhysicalDemo, Recorded, draw, settle_and_score_segments, type_heights};
 use l2d2_workcell::sim::expert::{FollowerGains, KeyframeFollower};
 use l2d2_workcell::sim::{DT_S, Env};
 use l2d2_workcell::workbench::Workbench;
@@ -46,6 +46,14 @@ pub struct BaselineReport {
     pub fit_loss: f64,
     /// Mean task success of the demonstrations recorded from the teacher's inputs.
     pub demo_success: f64,
+    /// Mean score of each task segment over those recorded demonstrations, in the task's
+    /// order (where a recording falls short).
+    #[serde(default)]
+    pub demo_segments: Vec<(String, f64)>,
+    /// The teacher's sketches whose reconstruction failed (the plugin reported an error, or
+    /// returned an empty trajectory or one that is not finite): skipped, and counted here.
+    #[serde(default)]
+    pub failed_reconstructions: usize,
     /// Mean absolute error of the typed heights against the heights the teacher meant, mm
     /// (none when the method asks for no heights).
     pub height_error_mm: Option<f64>,
@@ -94,6 +102,7 @@ pub fn train_baseline(
     let asks = |i: TeacherInput| info.inputs.contains(&i);
     let (mut recorded, mut height_error, mut heights_typed) = (Vec::new(), 0.0, 0usize);
     let mut sketch_times_s = Vec::with_capacity(data.sketches.len());
+    let (mut failed, mut segment_sums): (Vec<String>, Vec<(String, f64)>) = (Vec::new(), Vec::new());
     for (i, sd) in data.sketches.iter().enumerate() {
         let scene = scene_seed(train_seed, 1, i);
         // A user study's participant, or the experiment's one teacher.
@@ -130,8 +139,30 @@ pub fn train_baseline(
             None => None,
         };
         let inputs = TeacherInputs { drawing, second_drawing, heights, object_pixels: sd.object_pixels.clone() };
-        let trajectory = plugin.reconstruct(&inputs)?;
-        let demo = execute(&mut env, sd.scene.clone(), &trajectory)?;
+        // A failed reconstruction is the method's failure on that sketch: skipped and counted,
+        // so one bad sketch does not end the run (every one failing does, below).
+        let trajectory = match reconstruct_checked(plugin.as_mut(), &inputs) {
+            Ok(t) => t,
+            Err(why) => {
+                l2d2_core::log::write(
+                    l2d2_core::log::Level::Warn,
+                    name,
+                    &format!(
+                        "{task}, training seed {train_seed}: sketch {i} skipped, its reconstruction failed: {why}"
+                    ),
+                );
+                failed.push(why);
+                sketch_times_s.push(teaching_time);
+                continue;
+            }
+        };
+        let (demo, segments) = execute_scored(&mut env, sd.scene.clone(), &trajectory)?;
+        for (k, seg) in segments.iter().enumerate() {
+            match segment_sums.get_mut(k) {
+                Some((_, sum)) => *sum += seg.score,
+                None => segment_sums.push((seg.name.clone(), seg.score)),
+            }
+        }
         if info.rollout_required {
             teaching_time += ctx.time.physical_s(1, demo.robot_time_s) - ctx.time.teleop_overhead_s;
         } else {
@@ -141,6 +172,13 @@ pub fn train_baseline(
         }
         sketch_times_s.push(teaching_time);
         recorded.push(demo);
+    }
+    if recorded.is_empty() && !failed.is_empty() {
+        return Err(EngineError::Teaching(format!(
+            "baseline plugin '{name}' failed on every one of the {} sketches of {task}; the first: {}",
+            failed.len(),
+            failed[0]
+        )));
     }
     let teaching_time: f64 = sketch_times_s.iter().sum();
     let taught_s = started.elapsed().as_secs_f64();
@@ -173,6 +211,8 @@ pub fn train_baseline(
         training_demos: n_train,
         fit_loss,
         demo_success,
+        demo_segments: segment_sums.into_iter().map(|(n, sum)| (n, sum / recorded.len().max(1) as f64)).collect(),
+        failed_reconstructions: failed.len(),
         height_error_mm: (heights_typed > 0).then(|| height_error / heights_typed as f64 * 1e3),
         sketch_times_s,
     };
@@ -364,6 +404,38 @@ fn draw_second_view(
     })
 }
 
+/// The plugin's reconstruction of `inputs`, or why it cannot be played on the robot: the
+/// plugin's error, or [`check_reconstruction`]'s finding.
+pub fn reconstruct_checked(
+    plugin: &mut dyn l2d2_plugin::Baseline,
+    inputs: &TeacherInputs,
+) -> Result<Vec<RobotState>, String> {
+    let trajectory = plugin.reconstruct(inputs).map_err(|e| e.to_string())?;
+    check_reconstruction(&trajectory)?;
+    Ok(trajectory)
+}
+
+/// Why a baseline's reconstruction cannot be played on the robot: it is empty, or a state
+/// holds NaN or infinity.
+pub fn check_reconstruction(trajectory: &[RobotState]) -> Result<(), String> {
+    if trajectory.is_empty() {
+        return Err("the reconstruction is an empty trajectory".into());
+    }
+    for (i, s) in trajectory.iter().enumerate() {
+        let t = &s.tcp;
+        let finite = t.translation.vector.iter().chain(t.rotation.coords.iter()).all(|v| v.is_finite())
+            && s.gripper_opening.is_finite();
+        if !finite {
+            return Err(format!(
+                "state {i} of {} of the reconstruction is not finite (position {:?})",
+                trajectory.len(),
+                [t.translation.x, t.translation.y, t.translation.z]
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Rolls a reconstructed trajectory out on the robot from the scene `objects`, with a
 /// [`Tracker`], recorded at 100 Hz until done or the task's horizon.
 pub fn execute(
@@ -371,12 +443,22 @@ pub fn execute(
     objects: Vec<ObjectState>,
     trajectory: &[RobotState],
 ) -> Result<PhysicalDemo, EngineError> {
+    Ok(execute_scored(env, objects, trajectory)?.0)
+}
+
+/// [`execute`], with the recording's score of each task segment.
+pub fn execute_scored(
+    env: &mut Env,
+    objects: Vec<ObjectState>,
+    trajectory: &[RobotState],
+) -> Result<(PhysicalDemo, Vec<l2d2_core::world::SegmentScore>), EngineError> {
     let obs = env.reset_with(objects)?;
     let mut tracker = Tracker::new(trajectory, obs.robot.gripper_closed);
     let mut frames = record(env, |tcp| (!tracker.done()).then(|| tracker.action(tcp)))?;
-    let success = settle_and_score(env, &mut frames)?;
+    let segments = settle_and_score_segments(env, &mut frames)?;
+    let success = l2d2_core::world::success(&segments);
     let robot_time_s = frames.len() as f64 * DT_S;
-    Ok(PhysicalDemo { frames, attempts: 1, robot_time_s, success })
+    Ok((PhysicalDemo { frames, attempts: 1, robot_time_s, success }, segments))
 }
 
 /// Speed the robot executes a reconstructed trajectory at, m/s.
@@ -479,3 +561,150 @@ impl Tracker {
 
 #[cfg(test)]
 mod tests;
+
+/// What `plugins check` finds of a baseline plugin: fitted on a few expert demonstrations of
+/// a task, it reconstructs hindsight sketches of scenes it has not seen.
+#[derive(Debug, Clone, Serialize)]
+pub struct BaselineSelfTest {
+    /// The task.
+    pub task: String,
+    /// Demonstrations it was fitted on.
+    pub fitted_on: usize,
+    /// What its `fit` returned (its own measure).
+    pub fit_loss: f64,
+    /// Each held-out sketch's reconstruction.
+    pub held_out: Vec<HeldOutReconstruction>,
+}
+
+/// One held-out sketch and its reconstruction, against the demonstration it was drawn from.
+#[derive(Debug, Clone, Serialize)]
+pub struct HeldOutReconstruction {
+    /// The scene's seed.
+    pub scene_seed: u64,
+    /// Points of the sketch's stroke.
+    pub stroke_points: usize,
+    /// States of the demonstration.
+    pub demonstrated_states: usize,
+    /// States of the reconstruction.
+    pub reconstructed_states: usize,
+    /// Mean distance of a reconstructed state from the nearest demonstrated one, mm.
+    pub mean_distance_mm: f64,
+    /// The farthest a demonstrated state is from the reconstruction, mm (a reconstruction
+    /// that stops short or skips a part of the path shows here).
+    pub largest_miss_mm: f64,
+    /// The demonstrated TCP positions, m (for the picture).
+    #[serde(skip)]
+    pub demonstrated: Vec<[f64; 3]>,
+    /// The reconstructed TCP positions, m.
+    #[serde(skip)]
+    pub reconstructed: Vec<[f64; 3]>,
+}
+
+impl BaselineSelfTest {
+    /// A picture of each held-out sketch's demonstrated path (black) and its reconstruction
+    /// (orange), seen from above (x, y) and from the side (y, z), one row a sketch.
+    pub fn chart(&self, path: &std::path::Path) -> Result<(), crate::plot::PlotError> {
+        use plotters::prelude::*;
+        let rows = self.held_out.len().max(1);
+        let recon = crate::plot::PALETTE[0];
+        crate::plot::render_png(path, 960, 320 * rows as u32, |root| {
+            root.fill(&WHITE)?;
+            let panels = root.split_evenly((rows, 2));
+            for (k, h) in self.held_out.iter().enumerate() {
+                let all: Vec<&[f64; 3]> = h.demonstrated.iter().chain(&h.reconstructed).collect();
+                let range = |i: usize| {
+                    let lo = all.iter().map(|p| p[i]).fold(f64::INFINITY, f64::min);
+                    let hi = all.iter().map(|p| p[i]).fold(f64::NEG_INFINITY, f64::max);
+                    let pad = ((hi - lo) * 0.1).max(0.02);
+                    (lo - pad)..(hi + pad)
+                };
+                for (view, (a, b, names)) in [(0usize, 1usize, ("x (m)", "y (m)")), (1, 2, ("y (m)", "z (m)"))]
+                    .into_iter()
+                    .map(|(a, b, n)| (a, (a, b, n)))
+                {
+                    let title = format!(
+                        "scene {}: {} ({:.0} mm mean)",
+                        h.scene_seed,
+                        if view == 0 { "from above" } else { "from the side" },
+                        h.mean_distance_mm
+                    );
+                    let mut chart = ChartBuilder::on(&panels[k * 2 + view])
+                        .caption(title, ("sans-serif", 16))
+                        .margin(10)
+                        .x_label_area_size(32)
+                        .y_label_area_size(48)
+                        .build_cartesian_2d(range(a), range(b))?;
+                    chart.configure_mesh().x_desc(names.0).y_desc(names.1).draw()?;
+                    chart
+                        .draw_series(LineSeries::new(
+                            h.demonstrated.iter().map(|p| (p[a], p[b])),
+                            BLACK.stroke_width(2),
+                        ))?
+                        .label("demonstrated")
+                        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(2)));
+                    chart
+                        .draw_series(LineSeries::new(
+                            h.reconstructed.iter().map(|p| (p[a], p[b])),
+                            recon.stroke_width(2),
+                        ))?
+                        .label(format!("{} reconstructed", self.task))
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], recon.stroke_width(2)));
+                    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+                }
+            }
+            Ok(())
+        })
+    }
+}
+
+/// Fits `plugin` on `fit_demos` expert demonstrations of `task` (at most what it asks for)
+/// and reconstructs `held_out` hindsight sketches of other scenes. A reconstruction that is
+/// empty or not finite, or a plugin error, is the error.
+pub fn self_test(
+    bench: &Workbench,
+    plugin: &mut dyn l2d2_plugin::Baseline,
+    task: &str,
+    fit_demos: usize,
+    held_out: usize,
+) -> Result<BaselineSelfTest, EngineError> {
+    let info = plugin.info().clone();
+    let (_, camera) = bench.scene().drawing_camera()?;
+    let second = second_camera(bench, &info)?;
+    let mut env = bench.env(task)?;
+    let fitted_on = fit_demos.min(info.training_demos as usize);
+    let examples = (0..fitted_on)
+        .map(|i| hindsight_example(&mut env, &camera, second.as_ref(), &info, i as u64))
+        .collect::<Result<Vec<_>, _>>()?;
+    let fit_loss = plugin.fit(0, &examples)?;
+    let mut checks = Vec::with_capacity(held_out);
+    for j in 0..held_out {
+        let scene_seed = 1000 + j as u64;
+        let example = hindsight_example(&mut env, &camera, second.as_ref(), &info, scene_seed)?;
+        let trajectory = plugin.reconstruct(&example.inputs)?;
+        check_reconstruction(&trajectory).map_err(|why| {
+            EngineError::Plugin(l2d2_plugin::PluginError::invalid(
+                &info.name,
+                "reconstruct",
+                format!("held-out sketch of {task} scene {scene_seed}: {why}"),
+            ))
+        })?;
+        let position = |s: &RobotState| s.tcp.translation.vector;
+        let nearest = |p: nalgebra::Vector3<f64>, path: &[RobotState]| {
+            path.iter().map(|s| (position(s) - p).norm()).fold(f64::INFINITY, f64::min)
+        };
+        let demo = &example.trajectory;
+        let mean = trajectory.iter().map(|s| nearest(position(s), demo)).sum::<f64>() / trajectory.len() as f64;
+        let miss = demo.iter().map(|s| nearest(position(s), &trajectory)).fold(0.0, f64::max);
+        checks.push(HeldOutReconstruction {
+            scene_seed,
+            stroke_points: example.inputs.drawing.stroke.len(),
+            demonstrated_states: demo.len(),
+            reconstructed_states: trajectory.len(),
+            mean_distance_mm: mean * 1e3,
+            largest_miss_mm: miss * 1e3,
+            demonstrated: demo.iter().map(|s| position(s).into()).collect(),
+            reconstructed: trajectory.iter().map(|s| position(s).into()).collect(),
+        });
+    }
+    Ok(BaselineSelfTest { task: task.to_string(), fitted_on, fit_loss, held_out: checks })
+}

@@ -67,3 +67,21 @@ where
     l2d2_core::files::write_png_rgb(path, width, height, &buf)
         .map_err(|source| PlotError::Io { path: path.display().to_string(), source })
 }
+
+/// Writes `text` into an RGB buffer of `width` x `height` at (`x`, `y`) (its top left), in
+/// black on a white box, `size` pixels high: labels on pictures that are not charts (a film
+/// strip's time stamps).
+pub fn label_rgb(rgb: &mut [u8], width: u32, height: u32, x: i32, y: i32, size: u32, text: &str) {
+    init_fonts();
+    let root = BitMapBackend::with_buffer(rgb, (width, height)).into_drawing_area();
+    let style = ("sans-serif", size as f64).into_font().color(&BLACK);
+    let (w, h) = root.estimate_text_size(text, &style).unwrap_or((size * text.len() as u32 / 2, size));
+    let pad = (size / 4).max(2) as i32;
+    // Drawing into a buffer of the right size cannot fail; a failure would only lose the label.
+    let _ = root.draw(&Rectangle::new(
+        [(x, y), (x + w as i32 + 2 * pad, y + h as i32 + 2 * pad)],
+        RGBColor(255, 255, 255).mix(0.85).filled(),
+    ));
+    let _ = root.draw_text(text, &style, (x + pad, y + pad));
+    let _ = root.present();
+}

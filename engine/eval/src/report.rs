@@ -450,8 +450,8 @@ fn verdict(r: &ResultRow, base: &ResultRow) -> String {
     let base_mean = if r.across_seeds.n >= 2 { base.across_seeds.mean } else { base.success_mean };
     let mine = if r.across_seeds.n >= 2 { r.across_seeds.mean } else { r.success_mean };
     match p {
-        Some(p) if p < 0.05 && base_mean > mine => format!("L2D2 better (p = {p:.3}, {over})"),
-        Some(p) if p < 0.05 => format!("L2D2 worse (p = {p:.3}, {over})"),
+        Some(p) if p < 0.05 && base_mean > mine => format!("L2D2 better ({}, {over})", p_is(p)),
+        Some(p) if p < 0.05 => format!("L2D2 worse ({}, {over})", p_is(p)),
         Some(p) if p.is_finite() => format!("no significant difference (p = {p:.2}, {over})"),
         _ => "-".into(),
     }
@@ -466,6 +466,11 @@ fn interval(a: &AcrossSeeds) -> String {
 
 fn p_text(p: f64) -> String {
     if p < 0.001 { "< 0.001".into() } else { format!("{p:.3}") }
+}
+
+/// "p = 0.012", or "p < 0.001" where three decimals would print 0.000.
+fn p_is(p: f64) -> String {
+    if p < 0.001 { "p < 0.001".into() } else { format!("p = {p:.3}") }
 }
 
 /// The across-seed tests of every task, as Markdown.
@@ -561,6 +566,16 @@ fn average_baseline(v: &[crate::baseline_method::BaselineReport]) -> Option<crat
         training_demos: first.training_demos,
         fit_loss: mean(&v.iter().map(|b| b.fit_loss).collect::<Vec<_>>()),
         demo_success: mean(&v.iter().map(|b| b.demo_success).collect::<Vec<_>>()),
+        demo_segments: first
+            .demo_segments
+            .iter()
+            .enumerate()
+            .map(|(k, (name, _))| {
+                let scores: Vec<f64> = v.iter().filter_map(|b| b.demo_segments.get(k).map(|x| x.1)).collect();
+                (name.clone(), mean(&scores))
+            })
+            .collect(),
+        failed_reconstructions: v.iter().map(|b| b.failed_reconstructions).sum(),
         height_error_mm: (!heights.is_empty()).then(|| mean(&heights)),
         sketch_times_s: Vec::new(),
     })
@@ -580,18 +595,30 @@ fn baselines_markdown(r: &Report, s: &mut String) {
          each of the teacher's sketches; the reconstruction is rolled out on the robot and the recording is the \
          demonstration the policy learns from. A recording that fails the task still teaches the policy, as it would with \
          a person who does not redraw. Typed heights are the simulated teacher's guesses (personal bias + per-point \
-         error, rounded; parameters in the configuration's `heights`).\n"
+         error, rounded; parameters in the configuration's `heights`). The fit loss is what the plugin's `fit` \
+         returns (each method defines its own, so compare it only within a method). A reconstruction that fails \
+         (an error, an empty trajectory or one that is not finite) is skipped and counted (summed over training \
+         seeds).\n"
     );
-    let _ =
-        writeln!(s, "| task | method | training demos | fit loss | recorded demos that succeed | typed height error |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "| task | method | training demos | fit loss | recorded demos that succeed | their segments | failed reconstructions | typed height error |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
     for row in rows {
         if let Some(b) = &row.baseline {
             let h = b.height_error_mm.map_or("-".to_string(), |h| format!("{h:.0} mm"));
+            let segments: Vec<String> = b.demo_segments.iter().map(|(n, v)| format!("{n} {v:.2}")).collect();
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {:.4} | {:.2} | {h} |",
-                row.task, row.method, b.training_demos, b.fit_loss, b.demo_success
+                "| {} | {} | {} | {:.4} | {:.2} | {} | {} | {h} |",
+                row.task,
+                row.method,
+                b.training_demos,
+                b.fit_loss,
+                b.demo_success,
+                if segments.is_empty() { "-".into() } else { segments.join(", ") },
+                b.failed_reconstructions
             );
         }
     }
@@ -1064,7 +1091,15 @@ pub fn write(o: &ExperimentOutcome, dir: &Path) -> Result<Report, String> {
 
 #[cfg(test)]
 mod tests {
-    use super::colour_slot;
+    use super::{colour_slot, p_is, p_text};
+
+    #[test]
+    fn a_p_value_below_a_thousandth_prints_as_such() {
+        assert_eq!(p_is(0.0004), "p < 0.001");
+        assert_eq!(p_text(0.0), "< 0.001");
+        assert_eq!(p_is(0.0123), "p = 0.012");
+        assert_eq!(p_text(0.5), "0.500");
+    }
 
     #[test]
     fn a_method_keeps_its_colour_whatever_else_runs() {

@@ -65,7 +65,7 @@ impl Default for PolicyConfig {
             perturbation_m: 0.008,
             perturbed_copies: 2,
             // Across 3 master seeds they lift stack from 0.70 to 0.86 and leave the built-in
-            // tasks where they were (README, "The learner").
+            // tasks where they were (docs/learner.md, "Grasp-offset copies").
             grasp_copies: 2,
             grasp_offset_m: 0.03,
         }

@@ -255,6 +255,9 @@ impl Registry {
             if kind == PluginKind::Segmenter && name == "onnx" && !ONNX_BUILT_IN {
                 problem = " (this l2d2 was built without it: `cargo build --release --features onnx`)".into();
             }
+            if let Some(hint) = self.file_named(name).map(|e| manifest_hint(e, name)) {
+                problem = format!(" ({hint})");
+            }
             PluginError::new(
                 PluginErrorKind::NotFound,
                 name,
@@ -263,6 +266,34 @@ impl Registry {
             )
         })
     }
+}
+
+impl Registry {
+    /// A plugin whose file (or folder) is called `name` although its manifest names it
+    /// otherwise: the usual cause of "no plugin named ..." for an author.
+    pub fn file_named(&self, name: &str) -> Option<&PluginEntry> {
+        self.entries.iter().find(|e| match &e.source {
+            PluginSource::File(p) => {
+                e.manifest.name != name
+                    && (p.file_stem().is_some_and(|s| s == name)
+                        || (p.file_name().is_some_and(|f| f == "plugin.wasm" || f == "model.wasm")
+                            && p.parent().and_then(|d| d.file_name()).is_some_and(|d| d == name)))
+            }
+            PluginSource::Builtin => false,
+        })
+    }
+}
+
+/// What to say of a plugin found by its file name, not its manifest's.
+pub fn manifest_hint(e: &PluginEntry, name: &str) -> String {
+    let file = match &e.source {
+        PluginSource::File(p) => p.display().to_string(),
+        PluginSource::Builtin => name.to_string(),
+    };
+    format!(
+        "{file} is there, but its manifest names it '{}': commands find a plugin by its manifest's `name`, which must also equal the name its component reports",
+        e.manifest.name
+    )
 }
 
 pub use l2d2_builtins::{BUILD_DIR, ONNX_BUILT_IN};

@@ -134,6 +134,12 @@ fn convert_task_info(i: RawTaskInfo) -> Result<TaskInfo, Invalid> {
     }
     for (k, (n, _)) in i.segments.iter().enumerate() {
         check_text(&format!("info.segments[{k}].name"), n, MAX_NAME_CHARS)?;
+        // Scores are reported by segment name (a JSON map), so two of one name would lose one.
+        if let Some(j) = i.segments[..k].iter().position(|(p, _)| p == n) {
+            return Err(format!(
+                "info.segments[{k}] and info.segments[{j}] are both named '{n}': segment names must differ"
+            ));
+        }
     }
     let objects: Vec<ObjectSpec> = i
         .objects

@@ -246,13 +246,107 @@ fn plugins_check_warns_when_the_expert_misses_and_strict_fails() {
     let wasm = install_fixture(&dir, "expert-misses");
     let r = l2d2(&["plugins", "check", wasm.to_str().unwrap()]);
     assert_eq!(r.code, 0, "{}{}", r.stdout, r.stderr);
-    assert!(r.stdout.contains("warning: the expert reaches success 0.00 on seed 0"), "{}", r.stdout);
+    // One warning for the five seeds, naming the segment, its score and the seeds.
+    let warnings: Vec<&str> = r.stdout.lines().filter(|l| l.starts_with("warning:")).collect();
+    assert_eq!(warnings.len(), 1, "{}", r.stdout);
+    assert!(
+        warnings[0].contains(
+            "falls short of success 1.00 on 5 of 5 seeds (mean 0.00): 'reach' scores 0.00 on seed(s) 0,1,2,3,4"
+        ),
+        "{}",
+        r.stdout
+    );
+    let r = l2d2(&["plugins", "check", wasm.to_str().unwrap(), "--strict"]);
+    assert_eq!(r.code, 1);
+    assert!(r.stderr.contains("1 warning(s) above and --strict") && !r.stderr.contains("falls short"), "{}", r.stderr);
     let r = l2d2(&["plugins", "check", wasm.to_str().unwrap(), "--strict", "--json"]);
     assert_eq!(r.code, 1);
-    assert_eq!(r.json()["warnings"].as_array().unwrap().len(), 5);
+    assert_eq!(r.json()["warnings"].as_array().unwrap().len(), 1);
+    // The simulated operator records a demonstration that fails: kept, and said.
+    let data = temp_dir("misses-teleop");
+    let r = l2d2(&[
+        "--plugins",
+        dir.to_str().unwrap(),
+        "teleop",
+        "--task",
+        "fixture-expert-misses",
+        "--data",
+        data.to_str().unwrap(),
+        "-n",
+        "1",
+        "--simulated",
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!(r.json()["failed"][0]["name"], "teleop-fixture-expert-misses-0", "{}", r.stdout);
+    assert!(
+        r.stderr.contains("warning: teleop-fixture-expert-misses-0 fails the task (success 0.00 after"),
+        "{}",
+        r.stderr
+    );
     // A good task passes --strict, found by name.
     let r = l2d2(&["plugins", "check", "stack", "--strict"]);
     assert_eq!(r.code, 0, "{}{}", r.stdout, r.stderr);
+}
+
+#[test]
+fn an_expert_keyframe_out_of_reach_is_named_by_plugins_check_and_expert() {
+    let dir = temp_dir("unreachable");
+    let wasm = install_fixture(&dir, "unreachable-keyframe");
+    let r = l2d2(&["plugins", "check", wasm.to_str().unwrap()]);
+    assert_eq!(r.code, 1, "{}{}", r.stdout, r.stderr);
+    for part in ["expert-plan", "keyframe 1 of 2", "x 1.600", "out of the arm's reach"] {
+        assert!(r.stderr.contains(part), "{part}: {}", r.stderr);
+    }
+    let r = l2d2(&[
+        "--plugins",
+        dir.to_str().unwrap(),
+        "expert",
+        "--task",
+        "fixture-unreachable-keyframe",
+        "--seeds",
+        "0..2",
+        "--json",
+    ]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    let problems = r.json()["runs"][0]["problems"].as_array().unwrap().clone();
+    assert_eq!(problems.len(), 1, "{problems:?}");
+    assert!(problems[0].as_str().unwrap().starts_with("keyframe 1 of 2 (TCP at x 1.600"), "{problems:?}");
+    assert!(r.stderr.contains("cannot follow on 2 of 2 seeds"), "{}", r.stderr);
+    // A built-in task's plan is sound; one that strays 13 mm out of W on two seeds is told, and
+    // followed.
+    let r = l2d2(&["expert", "--task", "set-table", "--seeds", "0..10", "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let runs = r.json()["runs"].as_array().unwrap().clone();
+    let strays: Vec<u64> = runs
+        .iter()
+        .filter(|x| !x["problems"].as_array().unwrap().is_empty())
+        .map(|x| x["seed"].as_u64().unwrap())
+        .collect();
+    assert_eq!(strays, [8, 9]);
+    assert!(runs[8]["problems"][0].as_str().unwrap().contains("outside the working region W"), "{runs:?}");
+}
+
+#[test]
+fn plugins_check_fits_a_baseline_and_finds_a_reconstruction_that_is_not_finite() {
+    let dir = temp_dir("bad-baseline");
+    let wasm = install_fixture(&dir, "bad-baseline");
+    let r = l2d2(&["plugins", "check", wasm.to_str().unwrap()]);
+    assert_eq!(r.code, 1, "{}{}", r.stdout, r.stderr);
+    assert!(r.stderr.contains("fixture-bad-baseline") && r.stderr.contains("reconstruct"), "{}", r.stderr);
+    assert!(r.stderr.contains("is not finite"), "{}", r.stderr);
+    // RT-Traj, fitted on 20 demonstrations, stays near the demonstrated paths of new scenes.
+    let picture = dir.join("rt-traj.png");
+    let r = l2d2(&["plugins", "check", "rt-traj", "--json", "--picture", picture.to_str().unwrap()]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    // The paths drawn: a row per held-out sketch, from above and from the side.
+    let png = image::open(&picture).unwrap();
+    assert_eq!((png.width(), png.height()), (960, 3 * 320));
+    let checks: Vec<String> =
+        r.json()["checks"].as_array().unwrap().iter().map(|c| c.as_str().unwrap().to_string()).collect();
+    assert!(checks.iter().any(|c| c.starts_with("fitted on 20 expert demonstration(s) of lift")), "{checks:?}");
+    let held_out: Vec<&String> = checks.iter().filter(|c| c.starts_with("held-out scene")).collect();
+    assert_eq!(held_out.len(), 3, "{checks:?}");
 }
 
 #[test]

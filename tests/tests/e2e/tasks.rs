@@ -77,11 +77,11 @@ fn expert_strip_shows_the_episode_from_start_to_end() {
     let r = l2d2(&["expert", "--task", "pick-place", "--seeds", "2,3", "--strip", out.to_str().unwrap()]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     let img = image::open(&out).unwrap().to_rgb8();
-    // 4 x 2 tiles of 360 x 270 with 4-pixel gutters.
-    assert_eq!((img.width(), img.height()), (4 * 360 + 3 * 4, 2 * 270 + 4));
+    // 4 x 2 tiles of 480 x 360 with 4-pixel gutters.
+    assert_eq!((img.width(), img.height()), (4 * 480 + 3 * 4, 2 * 360 + 4));
     let tile = |i: u32| {
-        let (x0, y0) = ((i % 4) * 364, (i / 4) * 274);
-        (0..270).flat_map(move |y| (0..360).map(move |x| (x0 + x, y0 + y))).collect::<Vec<_>>()
+        let (x0, y0) = ((i % 4) * 484, (i / 4) * 364);
+        (0..360).flat_map(move |y| (0..480).map(move |x| (x0 + x, y0 + y))).collect::<Vec<_>>()
     };
     let differ = |a: u32, b: u32| {
         tile(a).iter().zip(tile(b)).filter(|(p, q)| img.get_pixel(p.0, p.1) != img.get_pixel(q.0, q.1)).count()
@@ -89,6 +89,14 @@ fn expert_strip_shows_the_episode_from_start_to_end() {
     // The arm moves between the first frame and the last, and between neighbours.
     assert!(differ(0, 7) > 2000, "first and last frames differ in {} pixels", differ(0, 7));
     assert!(differ(0, 1) > 500);
-    // The gutter is white.
-    assert_eq!(img.get_pixel(361, 100), &image::Rgb([255, 255, 255]));
+    // The gutter is white; each tile's time stamp sits on a light box at its top left, over the
+    // grey floor.
+    assert_eq!(img.get_pixel(481, 100), &image::Rgb([255, 255, 255]));
+    for i in [0, 7] {
+        let (x0, y0) = ((i % 4) * 484, (i / 4) * 364);
+        let p = img.get_pixel(x0 + 8, y0 + 8);
+        assert!(p.0.iter().all(|&c| c > 200), "tile {i}: {p:?} under the stamp");
+        let floor = img.get_pixel(x0 + 8, y0 + 200);
+        assert!(floor.0.iter().all(|&c| c < 180), "tile {i}: the floor is {floor:?}");
+    }
 }

@@ -74,9 +74,25 @@ fn simulated_teachers_fill_a_teaching_folder_a_person_could_have_made() {
     assert_eq!(r.json(), serde_json::json!({"method": "L2D2-A", "drawings": 3, "physical": 2, "out": model}));
     let anim = root.join("rollouts");
     let a = anim.display().to_string();
-    let r = l2d2(&["rollout", "--model", &model, "--seeds", "0..2", "--out", &a, "--json"]);
+    let (strip, trace) = (root.join("strip.png"), root.join("trace.jsonl"));
+    let (sp, tp) = (strip.display().to_string(), trace.display().to_string());
+    let r =
+        l2d2(&["rollout", "--model", &model, "--seeds", "0..2", "--out", &a, "--json", "--strip", &sp, "--trace", &tp]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     let j = r.json();
+    // The first rollout as a film strip: 4 x 2 tiles of 480 x 360 with 4-pixel gutters.
+    let png = image::open(&strip).unwrap();
+    assert_eq!((png.width(), png.height()), (4 * 480 + 3 * 4, 2 * 360 + 4));
+    // The trace: frames of both seeds, then each one's score as the table has it.
+    let lines: Vec<serde_json::Value> =
+        std::fs::read_to_string(&trace).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let scores: Vec<&serde_json::Value> = lines.iter().filter(|l| l["type"] == "score").collect();
+    assert_eq!(scores.len(), 2);
+    for (k, s) in scores.iter().enumerate() {
+        assert_eq!(s["seed"], k as u64);
+        assert_eq!(s["success"], j["rollouts"][k]["success"]);
+    }
+    assert!(lines.iter().filter(|l| l["type"] == "frame" && l["seed"] == 1).count() > 50);
     // Each rollout as an animation, 480 pixels wide, one frame per 0.1 s of the task's horizon,
     // and the success table as printed.
     for seed in [0, 1] {

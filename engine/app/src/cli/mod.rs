@@ -5,6 +5,7 @@
 mod args;
 mod camera_cmd;
 mod drawing_cmd;
+mod episode;
 mod heatmap;
 mod kinematics_cmd;
 mod mapping_cmd;
@@ -82,6 +83,20 @@ Start here:
 
 Every command prints a short table for people, or JSON with --json.
 Exit status: 0 success, 1 the request cannot be met (e.g. unreachable pose), 2 bad usage.";
+
+/// Whether `args` (without the program's name) is a command line `l2d2` accepts: its
+/// subcommand and flags exist and their values parse. Nothing runs (the documentation's
+/// tests check every command it shows this way). `--help` and `--version` are accepted.
+pub fn check_command_line(args: &[String]) -> Result<(), String> {
+    let argv = std::iter::once("l2d2".to_string()).chain(args.iter().cloned());
+    match Cli::try_parse_from(argv) {
+        Ok(_) => Ok(()),
+        Err(e) if matches!(e.kind(), clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion) => {
+            Ok(())
+        }
+        Err(e) => Err(e.to_string()),
+    }
+}
 
 /// The `l2d2` command.
 #[derive(Debug, Parser)]

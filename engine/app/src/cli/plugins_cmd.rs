@@ -17,8 +17,9 @@ pub enum PluginsCommand {
     #[command(after_help = "Example:\n  l2d2 plugins list --plugins ./my-plugins --json")]
     List(ListArgs),
     /// Load one plugin, validate its manifest and interface, call its info export and run a
-    /// short self-test for its kind (task: sample, plan and score 3 scenes; dynamics rule: 100
-    /// steps; segmenter: a generated image).
+    /// short self-test for its kind (task: sample, plan and score 5 scenes, every keyframe checked for reach; dynamics rule: 100
+    /// steps; segmenter: a generated image; baseline: fitted on 20 expert demonstrations of --task, then
+    /// 3 held-out sketches reconstructed and compared with the demonstrated paths).
     #[command(after_help = "Example:\n  l2d2 plugins check target/wasm32-wasip2/release/my_task.wasm --json")]
     Check(CheckArgs),
     /// Write a new plugin crate that builds as it is: Cargo.toml, plugin.toml, src/lib.rs (a
@@ -56,6 +57,14 @@ pub struct CheckArgs {
     /// refuses those; ask it for its own.
     #[arg(long, value_name = "PROMPT,...", value_delimiter = ',')]
     prompts: Vec<String>,
+    /// For a baseline: the task whose expert demonstrations it is fitted on (at most
+    /// 20) and whose held-out sketches (3) it reconstructs.
+    #[arg(long, default_value = "lift")]
+    task: String,
+    /// For a baseline: draw each held-out sketch's demonstrated path and its reconstruction
+    /// (from above and from the side, one row a sketch) to this PNG.
+    #[arg(long, value_name = "PNG")]
+    picture: Option<PathBuf>,
 }
 
 #[derive(Serialize)]
@@ -128,6 +137,9 @@ pub struct CheckOk {
     checks: Vec<String>,
     /// Things that work but look wrong (an expert that does not reach full success).
     warnings: Vec<String>,
+    /// A file the check was asked to write and could not.
+    #[serde(skip)]
+    output_error: Option<String>,
 }
 
 #[derive(Serialize)]
@@ -162,9 +174,11 @@ fn check(a: CheckArgs, pa: &PluginArgs) -> CliResult {
             [one] => Ok((*one).clone()),
             // A name on the command line that names nothing is bad usage (exit 2).
             [] => {
-                return Err(CliError::usage(format!(
-                    "no file {name} and no plugin named '{name}' (see `l2d2 plugins list`)"
-                )));
+                let hint = match plugins.registry.file_named(&name) {
+                    Some(e) => format!(": {}", l2d2_plugin::registry::manifest_hint(e, &name)),
+                    None => " (see `l2d2 plugins list`)".into(),
+                };
+                return Err(CliError::usage(format!("no file {name} and no plugin named '{name}'{hint}")));
             }
             _ => Err(PluginError::invalid(
                 &name,
@@ -174,7 +188,7 @@ fn check(a: CheckArgs, pa: &PluginArgs) -> CliResult {
         }
     };
     let prompts: Vec<String> = a.prompts.iter().map(|p| p.trim().to_string()).filter(|p| !p.is_empty()).collect();
-    match entry.and_then(|e| self_test(&bench, &e, &prompts)) {
+    match entry.and_then(|e| self_test(&bench, &e, &prompts, &a.task, a.picture.as_deref())) {
         Ok(ok) => {
             if !a.json {
                 println!("{} ({} plugin {}, interface {}): ok", ok.plugin, ok.kind, ok.version, ok.interface);
@@ -188,11 +202,16 @@ fn check(a: CheckArgs, pa: &PluginArgs) -> CliResult {
             if a.json {
                 print_json(&ok)?;
             }
+            if let Some(e) = &ok.output_error {
+                return Err(CliError::domain(e));
+            }
             if a.strict && !ok.warnings.is_empty() {
-                return Err(CliError {
-                    code: 1,
-                    message: format!("{} warning(s) and --strict: {}", ok.warnings.len(), ok.warnings.join("; ")),
-                });
+                let message = if a.json {
+                    format!("{} warning(s) and --strict: {}", ok.warnings.len(), ok.warnings.join("; "))
+                } else {
+                    format!("{} warning(s) above and --strict", ok.warnings.len())
+                };
+                return Err(CliError { code: 1, message });
             }
             Ok(())
         }
@@ -211,12 +230,20 @@ fn check(a: CheckArgs, pa: &PluginArgs) -> CliResult {
 }
 
 /// Loads a plugin and exercises it; the first failure is returned as it is. A segmenter is
-/// asked `prompts` about the generated image (none: the prompts of its squares).
-pub fn self_test(bench: &Workbench, entry: &PluginEntry, prompts: &[String]) -> Result<CheckOk, PluginError> {
+/// asked `prompts` about the generated image (none: the prompts of its squares); a baseline is
+/// fitted on and reconstructs sketches of `task` (drawn to `picture` when given).
+pub fn self_test(
+    bench: &Workbench,
+    entry: &PluginEntry,
+    prompts: &[String],
+    task: &str,
+    picture: Option<&std::path::Path>,
+) -> Result<CheckOk, PluginError> {
     let (plugins, scene, ctx) = (bench.plugins(), bench.scene(), bench.host().clone());
     let m = entry.manifest.clone();
     let mut checks = vec![format!("manifest {} is valid; interface {} is supported", m.name, m.interface)];
     let mut warnings = Vec::new();
+    let mut output_error = None;
     match plugins.load_entry(entry, ctx)? {
         LoadedPlugin::Task(t) => {
             let info = t.info().clone();
@@ -227,25 +254,67 @@ pub fn self_test(bench: &Workbench, entry: &PluginEntry, prompts: &[String]) -> 
                 info.horizon_s
             ));
             let mut env = bench.env_with(t)?;
+            // Per segment: the seeds where it fell short, and its scores there.
+            let mut short: Vec<(String, Vec<u64>, f64)> = Vec::new();
+            let mut successes = Vec::new();
             for seed in 0..EXPERT_SEEDS {
                 let outcome = l2d2_workcell::sim::expert::run_expert_env(&mut env, seed)?;
+                let (fatal, outside): (Vec<_>, Vec<_>) = outcome.problems.iter().partition(|p| p.fault.is_fatal());
+                if !outside.is_empty() {
+                    let lines: Vec<String> = outside.iter().map(|p| p.to_string()).collect();
+                    warnings.push(format!(
+                        "seed {seed}: {} keyframe(s) outside W, where drawings are not expected and the mapping was not trained: {}",
+                        lines.len(),
+                        lines.join("; ")
+                    ));
+                }
+                if !fatal.is_empty() {
+                    let lines: Vec<String> = fatal.iter().map(|p| p.to_string()).collect();
+                    return Err(PluginError::invalid(
+                        &m.name,
+                        "expert-plan",
+                        format!(
+                            "seed {seed}: the arm cannot follow {} of the plan's {} keyframe(s): {}",
+                            lines.len(),
+                            outcome.keyframes,
+                            lines.join("; ")
+                        ),
+                    ));
+                }
                 let success = l2d2_core::world::success(&outcome.scores);
+                successes.push(success);
                 checks.push(format!(
                     "seed {seed}: scene sampled, expert plan of {} keyframes run for {:.1} s, success {success:.2}",
                     outcome.keyframes, outcome.duration_s,
                 ));
-                if success < 1.0 - 1e-6 {
-                    let missed: Vec<String> = outcome
-                        .scores
-                        .iter()
-                        .filter(|s| s.score < 1.0 - 1e-6)
-                        .map(|s| format!("{} {:.2}", s.name, s.score))
-                        .collect();
-                    warnings.push(format!(
-                        "the expert reaches success {success:.2} on seed {seed}, not 1.00 (segments short of 1: {}): simulated teachers follow this plan",
-                        missed.join(", ")
-                    ));
+                for s in outcome.scores.iter().filter(|s| s.score < 1.0 - 1e-6) {
+                    match short.iter_mut().find(|(n, _, _)| *n == s.name) {
+                        Some((_, seeds, sum)) => {
+                            seeds.push(seed);
+                            *sum += s.score;
+                        }
+                        None => short.push((s.name.clone(), vec![seed], s.score)),
+                    }
                 }
+            }
+            if !short.is_empty() {
+                let below = successes.iter().filter(|&&s| s < 1.0 - 1e-6).count();
+                let mean = successes.iter().sum::<f64>() / successes.len() as f64;
+                let segments: Vec<String> = short
+                    .iter()
+                    .map(|(name, seeds, sum)| {
+                        let list: Vec<String> = seeds.iter().map(u64::to_string).collect();
+                        format!("'{name}' scores {:.2} on seed(s) {}", sum / seeds.len() as f64, list.join(","))
+                    })
+                    .collect();
+                warnings.push(format!(
+                    "the expert falls short of success 1.00 on {below} of {EXPERT_SEEDS} seeds (mean {mean:.2}): {}. \
+                     Simulated teachers follow this plan, so fix the plan or that segment's score; \
+                     `l2d2 expert --task {} --seeds {} --strip episode.png` shows the episode",
+                    segments.join("; "),
+                    m.name,
+                    short[0].1[0],
+                ));
             }
         }
         LoadedPlugin::Dynamics(mut d) => {
@@ -263,12 +332,41 @@ pub fn self_test(bench: &Workbench, entry: &PluginEntry, prompts: &[String]) -> 
                 dets.len()
             ));
         }
-        LoadedPlugin::Baseline(b) => {
-            let info = b.info();
+        LoadedPlugin::Baseline(mut b) => {
+            let info = b.info().clone();
             checks.push(format!(
                 "info: inputs {:?}, {} training demonstrations, rollout required: {}",
                 info.inputs, info.training_demos, info.rollout_required
             ));
+            let t =
+                l2d2_eval::baseline_method::self_test(bench, b.as_mut(), task, BASELINE_FIT_DEMOS, BASELINE_HELD_OUT)
+                    .map_err(|e| match e {
+                    l2d2_teach::error::EngineError::Plugin(p) => p,
+                    other => PluginError::invalid(&m.name, "self-test", other.to_string()),
+                })?;
+            checks.push(format!(
+                "fitted on {} expert demonstration(s) of {} (hindsight sketches): fit loss {:.4} (the plugin's own measure)",
+                t.fitted_on, t.task, t.fit_loss
+            ));
+            if let Some(path) = picture {
+                // The engine's own failure, not the plugin's: reported after the checks.
+                match t.chart(path) {
+                    Ok(()) => checks.push(format!("the held-out paths drawn to {}", path.display())),
+                    Err(e) => output_error = Some(e.to_string()),
+                }
+            }
+            for h in &t.held_out {
+                checks.push(format!(
+                    "held-out scene {}: a {}-point sketch reconstructed as {} states (the demonstration has {}); {:.0} mm from the demonstrated path on average, {:.0} mm at the farthest miss",
+                    h.scene_seed, h.stroke_points, h.reconstructed_states, h.demonstrated_states, h.mean_distance_mm, h.largest_miss_mm
+                ));
+                if h.mean_distance_mm > BASELINE_WARN_MM {
+                    warnings.push(format!(
+                        "the reconstruction of held-out scene {} is {:.0} mm from the demonstrated path on average ({:.0} mm at the farthest miss; a usable one stays within {BASELINE_WARN_MM:.0} mm): the policy would learn from a path the teacher did not draw",
+                        h.scene_seed, h.mean_distance_mm, h.largest_miss_mm
+                    ));
+                }
+            }
         }
     }
     Ok(CheckOk {
@@ -279,8 +377,15 @@ pub fn self_test(bench: &Workbench, entry: &PluginEntry, prompts: &[String]) -> 
         ok: true,
         checks,
         warnings,
+        output_error,
     })
 }
 
 /// Seeds `plugins check` runs a task's expert on.
 const EXPERT_SEEDS: u64 = 5;
+/// Expert demonstrations a baseline is fitted on in its self-test (fewer when it asks for fewer).
+const BASELINE_FIT_DEMOS: usize = 20;
+/// Held-out sketches a baseline reconstructs in its self-test.
+const BASELINE_HELD_OUT: usize = 3;
+/// Mean distance from the demonstrated path above which a reconstruction is a warning, mm.
+const BASELINE_WARN_MM: f64 = 100.0;

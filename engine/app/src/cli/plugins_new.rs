@@ -81,6 +81,61 @@ impl NewKind {
     }
 }
 
+impl NewKind {
+    /// What `plugins check` does for this kind, for the generated README.
+    fn check_text(&self) -> &'static str {
+        match self {
+            NewKind::Task => {
+                "five scenes sampled, the expert plan of each run and scored. A keyframe the arm \
+cannot follow (out of reach, no inverse-kinematics solution, outside W, not reached) is an error \
+naming its index and pose; an expert short of full success is a warning (`--strict` makes \
+warnings errors)."
+            }
+            NewKind::Dynamics => {
+                "100 steps over a scene with a cube, the gripper coming down on it, closing and \
+lifting; a rule that fails, or moves an object to a pose that is not finite, is an error."
+            }
+            NewKind::Segmenter => {
+                "a generated 320x240 image with coloured squares, asked for their prompts (or \
+`--prompts` of your own); an error or a mask of the wrong size is an error."
+            }
+            NewKind::Baseline => {
+                "fitted on 20 expert demonstrations of `--task` (default lift; fewer when its info \
+asks for fewer), then 3 held-out sketches reconstructed: an error, an empty trajectory or one \
+that is not finite is an error; a reconstruction far (over 100 mm on average) from the \
+demonstrated path is a warning. Each check line gives the points, states and distances."
+            }
+        }
+    }
+
+    /// The commands that run this kind, for the generated README.
+    fn run_text(&self, name: &str) -> String {
+        match self {
+            NewKind::Task => format!(
+                "l2d2 --plugins ~/l2d2-plugins expert --task {name} --seeds 0..20 --strip episode.png\n\
+l2d2 --plugins ~/l2d2-plugins reproduce --tasks {name} --quick --out out/{name}\n\
+# A task runs under its own name in every command that takes --task or --tasks."
+            ),
+            NewKind::Dynamics => {
+                "# A dynamics rule runs when a task lists it in TaskInfo::dynamics: add its name there,\n\
+# then run that task, e.g.\n\
+l2d2 --plugins ~/l2d2-plugins expert --task MY-TASK --seeds 0..5 --trace trace.jsonl"
+                    .to_string()
+            }
+            NewKind::Segmenter => format!(
+                "l2d2 render --task lift --seed 0 --output scene.png\n\
+l2d2 --plugins ~/l2d2-plugins segment --segmenter {name} --image scene.png --prompts \"red cube\"\n\
+l2d2 --plugins ~/l2d2-plugins segment-eval --segmenter {name} --tasks lift"
+            ),
+            NewKind::Baseline => format!(
+                "# Beside the paper's methods, in the short-horizon reproduction (the report's baseline\n\
+# table gives its fit loss, recorded demonstrations and failed reconstructions):\n\
+l2d2 --plugins ~/l2d2-plugins reproduce --quick --tasks lift --methods {name},rt-traj,l2d2 --out out/{name}"
+            ),
+        }
+    }
+}
+
 #[derive(Serialize)]
 struct NewOk {
     name: String,
@@ -157,6 +212,8 @@ pub fn run(a: NewArgs) -> CliResult {
             .replace("__SDK__", &sdk)
             .replace("__DESCRIPTION__", description)
             .replace("__INTERFACE__", l2d2_plugin::INTERFACE_VERSION)
+            .replace("__CHECK__", a.kind.check_text())
+            .replace("__RUN__", &a.kind.run_text(name))
     };
     let files = [
         ("Cargo.toml", fill(CARGO_TOML)),

@@ -8,13 +8,13 @@ use nalgebra::Point3;
 use serde::Serialize;
 
 use super::args::check_within;
+use super::episode::{StripRecorder, trace_lines, write_trace};
 use super::plugin_args::PluginArgs;
 use super::{CliError, CliResult, print_json};
 use l2d2_core::scene::Scene;
 use l2d2_core::world::{GripperAction, ObjectSpec};
 use l2d2_plugin::PluginKind;
 use l2d2_workcell::render::{Pose3d, Renderer, overlay};
-use l2d2_workcell::sim::Env;
 use l2d2_workcell::sim::expert::{FollowerGains, KeyframeFollower, run_expert_env_observed};
 
 /// Parses seeds: `N`, `A..B` (B excluded), `A..=B` or `a,b,c`.
@@ -226,7 +226,10 @@ pub struct ExpertArgs {
     /// Seeds: N, A..B (B excluded), A..=B or a,b,c.
     #[arg(long, default_value = "0..20")]
     seeds: String,
-    /// Print JSON: {"task", "runs": [{"seed", "success", "segments"}], "success_mean"}.
+    /// Print JSON: {"task", "runs": [{"seed", "success", "segments", "duration_s", "problems"}],
+    /// "success_mean"}. Keyframes the arm cannot follow (out of reach, no inverse-kinematics
+    /// solution, not reached) or that lie outside W are named in "problems"; the first kind
+    /// exits 1.
     #[arg(long)]
     json: bool,
     /// Write what happened in every episode to FILE, one JSON object a line: a "frame" every
@@ -237,97 +240,9 @@ pub struct ExpertArgs {
     trace: Option<PathBuf>,
     /// Write a film strip of the first seed's episode to PNG: 8 frames evenly spaced from
     /// the start to the end (left to right, then the second row), as the drawing camera sees
-    /// them, each 360 pixels wide.
+    /// them, each 480 pixels wide and stamped with its simulated time.
     #[arg(long, value_name = "PNG")]
     strip: Option<PathBuf>,
-}
-
-/// Frames in a film strip, and their columns.
-const STRIP_FRAMES: usize = 8;
-const STRIP_COLUMNS: usize = 4;
-const STRIP_WIDTH: u32 = 360;
-
-/// A recorded state of the episode, enough to render it.
-struct StripFrame {
-    q: Vec<f64>,
-    gripper_opening: f64,
-    objects: Vec<l2d2_core::world::ObjectState>,
-}
-
-/// Renders the recorded frames (the strip's picks of them) into one PNG, tiles separated by
-/// a 4-pixel white gutter.
-fn write_strip(scene: &Scene, env: &Env, frames: &[StripFrame], path: &std::path::Path) -> CliResult {
-    let (_, camera) = scene.drawing_camera()?;
-    let camera = camera.with_width(STRIP_WIDTH);
-    let renderer = Renderer::new(scene, camera);
-    let specs = &env.info().objects;
-    let picks: Vec<&StripFrame> = (0..STRIP_FRAMES)
-        .filter_map(|k| frames.get(k * (frames.len().saturating_sub(1)) / (STRIP_FRAMES - 1)))
-        .collect();
-    let (w, h) = (camera.intrinsics.width as usize, camera.intrinsics.height as usize);
-    let gutter = 4;
-    let rows = picks.len().div_ceil(STRIP_COLUMNS);
-    let (sw, sh) = (STRIP_COLUMNS * w + (STRIP_COLUMNS - 1) * gutter, rows * h + (rows.saturating_sub(1)) * gutter);
-    let mut rgb = vec![255u8; sw * sh * 3];
-    for (i, f) in picks.iter().enumerate() {
-        let canvas =
-            renderer.render(&Pose3d { q: &f.q, gripper_opening: f.gripper_opening, specs, objects: &f.objects });
-        let (x0, y0) = ((i % STRIP_COLUMNS) * (w + gutter), (i / STRIP_COLUMNS) * (h + gutter));
-        for y in 0..h {
-            for x in 0..w {
-                let o = ((y0 + y) * sw + x0 + x) * 3;
-                rgb[o..o + 3].copy_from_slice(&canvas.color[y * w + x]);
-            }
-        }
-    }
-    l2d2_core::files::write_png_rgb(path, sw as u32, sh as u32, &rgb)
-        .map_err(|e| CliError::domain(format!("cannot write the strip {}: {e}", path.display())))
-}
-
-/// One object in a trace frame.
-#[derive(Serialize)]
-struct TraceObject<'a> {
-    name: &'a str,
-    position: [f64; 3],
-    rpy: [f64; 3],
-    held: bool,
-    fill: f64,
-}
-
-fn pose_json(p: &l2d2_core::spatial::Pose) -> ([f64; 3], [f64; 3]) {
-    let t = p.translation.vector;
-    let (r, pi, y) = p.rotation.euler_angles();
-    ([t.x, t.y, t.z], [r, pi, y])
-}
-
-/// The JSON lines of one episode's trace.
-fn trace_lines(env: &Env, seed: u64, run: &ExpertRun, out: &mut String) {
-    let specs = &env.info().objects;
-    for f in env.rollout() {
-        let (position, rpy) = pose_json(&f.robot.tcp);
-        let objects: Vec<TraceObject> = specs
-            .iter()
-            .zip(&f.objects)
-            .map(|(spec, o)| {
-                let (position, rpy) = pose_json(&o.pose);
-                TraceObject { name: &spec.name, position, rpy, held: o.held, fill: o.fill }
-            })
-            .collect();
-        let line = serde_json::json!({
-            "type": "frame",
-            "seed": seed,
-            "time": f.time,
-            "tcp": {"position": position, "rpy": rpy},
-            "gripper_opening": f.robot.gripper_opening,
-            "gripper_closed": f.robot.gripper_closed,
-            "objects": objects,
-        });
-        out.push_str(&line.to_string());
-        out.push('\n');
-    }
-    let score = serde_json::json!({"type": "score", "seed": seed, "success": run.success, "segments": run.segments});
-    out.push_str(&score.to_string());
-    out.push('\n');
 }
 
 #[derive(Serialize)]
@@ -336,6 +251,12 @@ struct ExpertRun {
     success: f64,
     segments: serde_json::Map<String, serde_json::Value>,
     duration_s: f64,
+    /// Keyframes of the plan the arm cannot follow or that lie outside W, each with its
+    /// index, pose and why.
+    problems: Vec<String>,
+    /// Whether one of them cannot be followed at all.
+    #[serde(skip)]
+    fatal: bool,
 }
 
 #[derive(Serialize)]
@@ -356,17 +277,12 @@ pub fn expert(a: ExpertArgs, pa: &PluginArgs) -> CliResult {
     let bar = super::progress(seeds.len() as u64, &format!("expert {}", a.task), a.json);
     let mut runs = Vec::new();
     let mut trace = String::new();
-    let mut strip: Vec<StripFrame> = Vec::new();
+    let mut strip = StripRecorder::default();
     for (k, &seed) in seeds.iter().enumerate() {
         let record = a.strip.is_some() && k == 0;
         let o = run_expert_env_observed(&mut env, seed, &mut |env| {
             if record {
-                let s = env.sim.state();
-                strip.push(StripFrame {
-                    q: s.q.clone(),
-                    gripper_opening: s.gripper_opening,
-                    objects: s.objects.clone(),
-                });
+                strip.record(env);
             }
         })
         .map_err(CliError::domain)?;
@@ -374,25 +290,45 @@ pub fn expert(a: ExpertArgs, pa: &PluginArgs) -> CliResult {
         for s in &o.scores {
             segments.insert(s.name.clone(), serde_json::json!(s.score));
         }
-        let run = ExpertRun { seed, success: l2d2_core::world::success(&o.scores), segments, duration_s: o.duration_s };
+        let run = ExpertRun {
+            seed,
+            success: l2d2_core::world::success(&o.scores),
+            segments,
+            duration_s: o.duration_s,
+            problems: o.problems.iter().map(|p| p.to_string()).collect(),
+            fatal: o.problems.iter().any(|p| p.fault.is_fatal()),
+        };
         if a.trace.is_some() {
-            trace_lines(&env, seed, &run, &mut trace);
+            let segments = serde_json::Value::Object(run.segments.clone());
+            trace_lines(&env, seed, run.success, &segments, &mut trace);
         }
         runs.push(run);
         bar.inc(1);
     }
     bar.finish_and_clear();
     if let Some(path) = &a.strip {
-        write_strip(scene, &env, &strip, path)?;
+        strip.write(scene, &env, path)?;
     }
     if let Some(path) = &a.trace {
-        l2d2_core::files::write_atomic(path, trace.as_bytes())
-            .map_err(|e| CliError { code: 1, message: format!("cannot write the trace {}: {e}", path.display()) })?;
+        write_trace(path, &trace)?;
     }
     let mean = runs.iter().map(|r| r.success).sum::<f64>() / runs.len() as f64;
     let report = ExpertReport { task: a.task.clone(), runs, success_mean: mean };
+    let unfollowable: Vec<&ExpertRun> = report.runs.iter().filter(|r| r.fatal).collect();
+    let refused = (!unfollowable.is_empty()).then(|| CliError {
+        code: 1,
+        message: format!(
+            "the expert plan of task {} has keyframes the arm cannot follow on {} of {} seeds (first, seed {}: {})",
+            report.task,
+            unfollowable.len(),
+            report.runs.len(),
+            unfollowable[0].seed,
+            unfollowable[0].problems[0]
+        ),
+    });
     if a.json {
-        return print_json(&report);
+        print_json(&report)?;
+        return refused.map_or(Ok(()), Err);
     }
     println!(
         "task {}: expert success {:.3} over {} seeds ({} at 1.0)",
@@ -401,10 +337,13 @@ pub fn expert(a: ExpertArgs, pa: &PluginArgs) -> CliResult {
         report.runs.len(),
         report.runs.iter().filter(|r| r.success > 0.999).count()
     );
-    for r in report.runs.iter().filter(|r| r.success < 0.999) {
+    for r in report.runs.iter().filter(|r| r.success < 0.999 || !r.problems.is_empty()) {
         let segs: Vec<String> =
             r.segments.iter().map(|(n, v)| format!("{n} {:.2}", v.as_f64().unwrap_or(f64::NAN))).collect();
         println!("  seed {}: {:.2} ({})", r.seed, r.success, segs.join(", "));
+        for p in &r.problems {
+            println!("    {p}");
+        }
     }
-    Ok(())
+    refused.map_or(Ok(()), Err)
 }

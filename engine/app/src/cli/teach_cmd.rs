@@ -119,6 +119,17 @@ struct Written {
     written: Vec<String>,
     drawings: usize,
     physical: usize,
+    /// Recorded demonstrations that fail the task (teleop only).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    failed: Vec<FailedDemo>,
+}
+
+/// A physical demonstration recorded although its last attempt failed the task.
+#[derive(Serialize)]
+struct FailedDemo {
+    name: String,
+    success: f64,
+    attempts: usize,
 }
 
 /// The workbench and the teaching folder for `task` on `scene` (default: built in), checked
@@ -149,14 +160,31 @@ fn open(a: &TeachingArgs, pa: &PluginArgs) -> Result<(Workbench, TeachingFolder)
     open_folder(&a.task, &a.data, a.scene.as_deref(), a.force, pa)
 }
 
-fn report(a: &TeachingArgs, folder: &TeachingFolder, written: Vec<String>, what: &str) -> CliResult {
+fn report(
+    a: &TeachingArgs,
+    folder: &TeachingFolder,
+    written: Vec<String>,
+    failed: Vec<FailedDemo>,
+    what: &str,
+) -> CliResult {
     let out = Written {
         data: a.data.clone(),
         task: a.task.clone(),
         written,
         drawings: folder.drawings()?.len(),
         physical: folder.physical()?.len(),
+        failed,
     };
+    // On stderr, so a script reading --json sees the warning too.
+    for f in &out.failed {
+        eprintln!(
+            "warning: {} fails the task (success {:.2} after {} attempt(s)); it teaches the policy as it is: delete {} or record another",
+            f.name,
+            f.success,
+            f.attempts,
+            a.data.join("physical").join(format!("{}.json", f.name)).display()
+        );
+    }
     if a.json {
         return print_json(&out);
     }
@@ -215,7 +243,7 @@ pub fn draw(a: DrawArgs, pa: &PluginArgs) -> CliResult {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    report(c, &folder, written, "drawing(s)")
+    report(c, &folder, written, Vec::new(), "drawing(s)")
 }
 
 /// `l2d2 teleop`.
@@ -234,15 +262,18 @@ pub fn teleop(a: TeleopArgs, pa: &PluginArgs) -> CliResult {
     };
     let mut rng = Rng::derive(c.seed, &format!("teleop-{}", c.task));
     let bar = super::progress(c.count as u64, &format!("teleop {}", c.task), c.json);
-    let mut written = Vec::with_capacity(c.count);
+    let (mut written, mut failed) = (Vec::with_capacity(c.count), Vec::new());
     for k in 0..c.count as u64 {
         let seed = c.seed + k;
         let demo = teleoperate(&mut env, seed, &profile, &mut rng).map_err(CliError::domain)?;
         let name = format!("teleop-{}-{seed}", c.task);
         folder.save_physical(&name, &demo, Some(seed))?;
+        if demo.success < 1.0 - 1e-6 {
+            failed.push(FailedDemo { name: name.clone(), success: demo.success, attempts: demo.attempts });
+        }
         written.push(name);
         bar.inc(1);
     }
     bar.finish_and_clear();
-    report(c, &folder, written, "physical demonstration(s)")
+    report(c, &folder, written, failed, "physical demonstration(s)")
 }

@@ -47,7 +47,8 @@ pub struct TrainArgs {
 #[derive(Debug, Args)]
 #[command(after_help = "Example:\n  l2d2 rollout --model models/lift --seeds 1000..1020 --out rollouts/lift\n\n\
 Each seed's scene is new to the policy unless the folder was taught on it. With --out, each\n\
-rollout is written as an animated GIF (480 pixels wide, 10 frames per simulated second).")]
+rollout is written as an animated GIF (480 pixels wide, 10 frames per simulated second);\n\
+--strip writes the first rollout as one PNG, --trace every frame as JSON lines.")]
 pub struct RolloutArgs {
     /// Model folder written by `l2d2 train`.
     #[arg(long, value_name = "MODEL_DIR")]
@@ -67,6 +68,17 @@ pub struct RolloutArgs {
     /// Print `{"success_mean", "success_sem", "rollouts": [{"seed", "success", "segments"}]}`.
     #[arg(long)]
     json: bool,
+    /// Write what happened in every rollout to FILE, one JSON object a line (as `l2d2 expert
+    /// --trace`): a "frame" every 50 ms ({"seed", "time", "tcp": {"position", "rpy"},
+    /// "gripper_opening", "gripper_closed", "objects": [{"name", "position", "rpy", "held",
+    /// "fill"}]}), then the rollout's "score" ({"seed", "success", "segments"}).
+    #[arg(long, value_name = "FILE")]
+    trace: Option<PathBuf>,
+    /// Write a film strip of the first seed's rollout to PNG: 8 frames evenly spaced from the
+    /// start to the end, as the drawing camera sees them, each 480 pixels wide and stamped
+    /// with its simulated time (a picture any image viewer opens, unlike the GIFs).
+    #[arg(long, value_name = "PNG")]
+    strip: Option<PathBuf>,
 }
 
 impl From<ModelError> for CliError {
@@ -153,8 +165,46 @@ pub fn rollout_cmd(a: RolloutArgs, pa: &PluginArgs) -> CliResult {
     PluginArgs::require(bench.plugins(), PluginKind::Task, &info.task, "the model's task")?;
     let animate = a.out.as_deref().map(AnimationSettings::into_dir);
     let bar = super::progress(seeds.len() as u64, &format!("rollout {}", info.task), a.json);
-    let rows = model_folder::roll_out(&bench, &model, &seeds, animate.as_ref(), &mut |_| bar.inc(1))?;
+    // Both callbacks see the strip and whether this is the first rollout.
+    let strip = std::cell::RefCell::new(super::episode::StripRecorder::default());
+    let first = std::cell::Cell::new(true);
+    let (mut trace, mut strip_result): (String, CliResult) = (String::new(), Ok(()));
+    let rows = model_folder::roll_out(
+        &bench,
+        &model,
+        &seeds,
+        animate.as_ref(),
+        &mut |env| {
+            if first.get() && a.strip.is_some() {
+                strip.borrow_mut().record(env);
+            }
+        },
+        &mut |row, env| {
+            if first.get()
+                && let Some(path) = &a.strip
+            {
+                strip_result = strip.borrow().write(bench.scene(), env, path);
+            }
+            first.set(false);
+            if a.trace.is_some() {
+                let segments: serde_json::Map<String, serde_json::Value> =
+                    row.segments.iter().map(|s| (s.name.clone(), serde_json::json!(s.score))).collect();
+                super::episode::trace_lines(
+                    env,
+                    row.seed,
+                    row.success,
+                    &serde_json::Value::Object(segments),
+                    &mut trace,
+                );
+            }
+            bar.inc(1)
+        },
+    )?;
     bar.finish_and_clear();
+    strip_result?;
+    if let Some(path) = &a.trace {
+        super::episode::write_trace(path, &trace)?;
+    }
     let success: Vec<f64> = rows.iter().map(|r| r.success).collect();
     let (mean, sem) = (l2d2_eval::stats::mean(&success), l2d2_eval::stats::sem(&success));
     let table = serde_json::json!({ "success_mean": mean, "success_sem": sem, "rollouts": rows });

@@ -56,8 +56,8 @@ fn a_folder_of_the_reproductions_data_trains_the_reproductions_policy() {
     let loaded = TrainedModel::load(&dir.join("model")).unwrap();
     let job_model = TrainedModel { info: model.info.clone(), policy: job.policy, mapping: job.mapping };
     let seeds = [eval_seed(cfg.seed, 0), eval_seed(cfg.seed, 1)];
-    let a = roll_out(&bench, &loaded, &seeds, None, &mut |_| {}).unwrap();
-    let b = roll_out(&bench, &job_model, &seeds, None, &mut |_| {}).unwrap();
+    let a = roll_out(&bench, &loaded, &seeds, None, &mut |_| {}, &mut |_, _| {}).unwrap();
+    let b = roll_out(&bench, &job_model, &seeds, None, &mut |_| {}, &mut |_, _| {}).unwrap();
     assert_eq!(a, b);
 
     // An edited model folder is input like any other: refused by file and field, before the
@@ -89,7 +89,7 @@ fn a_folder_of_the_reproductions_data_trains_the_reproductions_policy() {
     // model.json naming another task: its policy reads other features.
     let mut other = loaded.clone();
     other.info.task = "stack".into();
-    let e = roll_out(&bench, &other, &seeds, None, &mut |_| {}).unwrap_err().to_string();
+    let e = roll_out(&bench, &other, &seeds, None, &mut |_| {}, &mut |_, _| {}).unwrap_err().to_string();
     assert!(e.contains("model.json says task 'stack'") && e.contains("trained for another task"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }

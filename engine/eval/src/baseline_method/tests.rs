@@ -123,3 +123,60 @@ fn a_second_view_needs_a_camera_of_the_scene() {
     let main = BaselineInfo { second_camera: Some("main".into()), ..info };
     assert_eq!(second_camera(&bench, &main).unwrap().map(|(n, _)| n), Some("main".to_string()));
 }
+
+/// A baseline written in the test: it returns whatever `reply` makes of the stroke length.
+struct Scripted {
+    info: BaselineInfo,
+    reply: fn(usize) -> Result<Vec<RobotState>, l2d2_plugin::PluginError>,
+}
+
+impl l2d2_plugin::Baseline for Scripted {
+    fn info(&self) -> &BaselineInfo {
+        &self.info
+    }
+    fn fit(&mut self, _seed: u64, _examples: &[BaselineExample]) -> Result<f64, l2d2_plugin::PluginError> {
+        Ok(0.0)
+    }
+    fn reconstruct(&mut self, inputs: &TeacherInputs) -> Result<Vec<RobotState>, l2d2_plugin::PluginError> {
+        (self.reply)(inputs.drawing.stroke.len())
+    }
+}
+
+fn state_at(z: f64) -> RobotState {
+    RobotState {
+        tcp: l2d2_core::spatial::Pose::translation(0.5, 0.0, z),
+        gripper_opening: 0.085,
+        gripper_closed: false,
+    }
+}
+
+/// What reproduce skips and counts, and plugins check refuses: an error, an empty
+/// trajectory, a NaN state; a finite trajectory passes.
+#[test]
+fn a_reconstruction_that_is_empty_not_finite_or_an_error_is_refused_with_the_reason() {
+    let info = BaselineInfo {
+        name: "scripted".into(),
+        description: String::new(),
+        inputs: vec![TeacherInput::Drawing],
+        second_camera: None,
+        training_demos: 0,
+        rollout_required: false,
+    };
+    let drawing = Drawing::new(
+        ImageRef { id: "x".into(), width: 640, height: 480 },
+        vec![Pixel::new(10.0, 10.0), Pixel::new(20.0, 20.0)],
+        vec![],
+        vec![],
+    )
+    .unwrap();
+    let inputs = TeacherInputs { drawing, second_drawing: None, heights: vec![], object_pixels: vec![] };
+    let run = |reply: fn(usize) -> Result<Vec<RobotState>, l2d2_plugin::PluginError>| {
+        reconstruct_checked(&mut Scripted { info: info.clone(), reply }, &inputs)
+    };
+    assert_eq!(run(|n| Ok((0..n).map(|i| state_at(0.9 + i as f64 * 0.01)).collect())).unwrap().len(), 2);
+    assert_eq!(run(|_| Ok(vec![])).unwrap_err(), "the reconstruction is an empty trajectory");
+    let nan = run(|_| Ok(vec![state_at(0.9), state_at(f64::NAN)])).unwrap_err();
+    assert!(nan.starts_with("state 1 of 2 of the reconstruction is not finite"), "{nan}");
+    let failed = run(|_| Err(l2d2_plugin::PluginError::invalid("scripted", "reconstruct", "no model"))).unwrap_err();
+    assert!(failed.contains("scripted") && failed.contains("no model"), "{failed}");
+}

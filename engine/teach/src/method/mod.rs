@@ -65,7 +65,7 @@ impl Method {
     ];
 
     /// What the product trains unless told otherwise (`l2d2 train`, the web app's Train
-    /// button): L2D2-A, ahead of the paper's L2D2 in every measurement so far (README, "Beyond
+    /// button): L2D2-A, ahead of the paper's L2D2 in every measurement so far (docs/reproducing.md, "Beyond
     /// the paper: anchored drawings").
     pub const DEFAULT: Method = Method::L2d2Anchored;
 

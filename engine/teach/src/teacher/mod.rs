@@ -10,7 +10,7 @@ pub mod time;
 
 pub use drawer::{DrawerProfile, draw, draw_with_keypoints};
 pub use heights::{HeightProfile, type_heights};
-pub use teleop::{OperatorProfile, PhysicalDemo, Recorded, settle_and_score, teleoperate};
+pub use teleop::{OperatorProfile, PhysicalDemo, Recorded, settle_and_score, settle_and_score_segments, teleoperate};
 pub use time::TimeModel;
 
 /// One person's hand and eye for sketch methods: how they draw and how they judge heights.

@@ -156,12 +156,20 @@ pub fn teleoperate(
 /// Ends an attempt as an operator does: the arm held still for 0.3 s (recorded into
 /// `frames`) so objects settle, then the task's score of the run.
 pub fn settle_and_score(env: &mut Env, frames: &mut Vec<Recorded>) -> Result<f64, PluginError> {
+    Ok(success(&settle_and_score_segments(env, frames)?))
+}
+
+/// [`settle_and_score`], with each segment's score.
+pub fn settle_and_score_segments(
+    env: &mut Env,
+    frames: &mut Vec<Recorded>,
+) -> Result<Vec<l2d2_core::world::SegmentScore>, PluginError> {
     let hold = Action::hold(GripperAction::holding(env.sim.state().gripper_closed));
     for _ in 0..30 {
         env.advance(&hold)?;
         frames.push(Recorded::of(env));
     }
-    Ok(success(&env.score()?))
+    env.score()
 }
 
 /// The operator's version of the plan: aim errors, slower, and some overshoots that get

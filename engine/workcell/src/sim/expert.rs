@@ -49,17 +49,24 @@ pub struct KeyframeFollower {
     elapsed: f64,
     gripper: GripperAction,
     gains: FollowerGains,
+    given_up: Vec<(usize, f64)>,
 }
 
 impl KeyframeFollower {
     /// A follower starting with the gripper as `gripper`.
     pub fn new(keyframes: Vec<Keyframe>, gripper: GripperAction, gains: FollowerGains) -> Self {
-        Self { keyframes, index: 0, dwell_left: 0.0, elapsed: 0.0, gripper, gains }
+        Self { keyframes, index: 0, dwell_left: 0.0, elapsed: 0.0, gripper, gains, given_up: Vec::new() }
     }
 
     /// Whether every keyframe has been reached and waited out.
     pub fn done(&self) -> bool {
         self.index >= self.keyframes.len()
+    }
+
+    /// The keyframes given up on after [`FollowerGains::keyframe_timeout_s`], each with how
+    /// far from it the TCP stopped, m.
+    pub fn given_up(&self) -> &[(usize, f64)] {
+        &self.given_up
     }
 
     /// The command for this control period, given the TCP pose.
@@ -77,9 +84,11 @@ impl KeyframeFollower {
         let ep = Vector3::new(e[0], e[1], e[2]);
         let er = Vector3::new(e[3], e[4], e[5]);
         let g = &self.gains;
-        if (ep.norm() < g.position_tolerance_m && er.norm() < g.orientation_tolerance_rad)
-            || self.elapsed > g.keyframe_timeout_s
-        {
+        let reached = ep.norm() < g.position_tolerance_m && er.norm() < g.orientation_tolerance_rad;
+        if reached || self.elapsed > g.keyframe_timeout_s {
+            if !reached {
+                self.given_up.push((self.index, ep.norm()));
+            }
             self.gripper = k.gripper;
             if k.dwell > 0.0 {
                 self.dwell_left = k.dwell;
@@ -117,6 +126,117 @@ pub struct ExpertOutcome {
     pub duration_s: f64,
     /// Whether the plan finished within the horizon.
     pub finished: bool,
+    /// Keyframes the arm could not follow, or that lie outside W, in plan order (empty for
+    /// a sound plan; see [`KeyframeFault::is_fatal`]).
+    pub problems: Vec<KeyframeProblem>,
+}
+
+/// A keyframe of an expert plan the arm cannot follow, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeyframeProblem {
+    /// Its index in the plan, from 0.
+    pub index: usize,
+    /// Keyframes in the plan.
+    pub of: usize,
+    /// Its TCP pose.
+    pub tcp: Pose,
+    /// Why it cannot be followed.
+    pub fault: KeyframeFault,
+}
+
+/// Why a keyframe cannot be followed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum KeyframeFault {
+    /// Its pose holds NaN or infinity.
+    NotFinite,
+    /// Its position is outside the working region W.
+    OutsideWorkspace {
+        /// W's smallest corner, m.
+        min: [f64; 3],
+        /// W's largest corner, m.
+        max: [f64; 3],
+    },
+    /// No branch of the arm reaches it (the inverse kinematics' reason).
+    OutOfReach(String),
+    /// Solutions exist, but none within the joint limits (the inverse kinematics' reason).
+    NoIkSolution(String),
+    /// The follower gave up on it after its timeout, this far from it (m): something (the
+    /// table, the arm's speed, an unreachable orientation) kept the TCP away.
+    NotReached {
+        /// Distance left, m.
+        short_m: f64,
+        /// The timeout, s.
+        after_s: f64,
+    },
+}
+
+impl KeyframeFault {
+    /// Whether the arm cannot follow the keyframe at all (an error of `plugins check` and
+    /// `expert`). A keyframe just outside W is followed; it only lies where the mapping was
+    /// not trained and drawings are not expected (a warning).
+    pub fn is_fatal(&self) -> bool {
+        !matches!(self, KeyframeFault::OutsideWorkspace { .. })
+    }
+}
+
+impl std::fmt::Display for KeyframeProblem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let t = self.tcp.translation.vector;
+        let (r, p, y) = self.tcp.rotation.euler_angles();
+        write!(
+            f,
+            "keyframe {} of {} (TCP at x {:.3}, y {:.3}, z {:.3} m, rpy {:.2}, {:.2}, {:.2} rad): ",
+            self.index, self.of, t.x, t.y, t.z, r, p, y
+        )?;
+        match &self.fault {
+            KeyframeFault::NotFinite => write!(f, "the pose is not finite"),
+            KeyframeFault::OutsideWorkspace { min, max } => write!(
+                f,
+                "outside the working region W (x {:.2}..{:.2}, y {:.2}..{:.2}, z {:.2}..{:.2} m)",
+                min[0], max[0], min[1], max[1], min[2], max[2]
+            ),
+            KeyframeFault::OutOfReach(why) => write!(f, "out of the arm's reach ({why})"),
+            KeyframeFault::NoIkSolution(why) => write!(f, "no inverse-kinematics solution ({why})"),
+            KeyframeFault::NotReached { short_m, after_s } => {
+                write!(f, "not reached: the follower gave up after {after_s:.0} s, {:.0} mm short", short_m * 1000.0)
+            }
+        }
+    }
+}
+
+/// The keyframes of `plan` the arm cannot follow on their own (before running it): poses
+/// that are not finite, out of the arm's reach, without an inverse-kinematics solution
+/// within the joint limits (from `q`), or outside W.
+pub fn check_plan(
+    robot: &l2d2_core::robot::Robot,
+    workspace: &l2d2_core::spatial::Aabb,
+    q: &[f64],
+    plan: &[Keyframe],
+) -> Vec<KeyframeProblem> {
+    use l2d2_core::robot::ik::IkError;
+    let mut problems = Vec::new();
+    for (index, k) in plan.iter().enumerate() {
+        let t = k.tcp.translation.vector;
+        let finite = t.iter().chain(k.tcp.rotation.coords.iter()).all(|v| v.is_finite());
+        // The arm's own limits first: they are why a pose outside W is usually wrong too.
+        let fault = if !finite {
+            Some(KeyframeFault::NotFinite)
+        } else {
+            match robot.ik_tcp(&k.tcp, q) {
+                Err(IkError::Unreachable(why)) => Some(KeyframeFault::OutOfReach(why)),
+                Err(e) => Some(KeyframeFault::NoIkSolution(e.to_string())),
+                Ok(_) if !workspace.contains(&nalgebra::Point3::from(t)) => {
+                    let (a, b) = (workspace.min, workspace.max);
+                    Some(KeyframeFault::OutsideWorkspace { min: [a.x, a.y, a.z], max: [b.x, b.y, b.z] })
+                }
+                Ok(_) => None,
+            }
+        };
+        if let Some(fault) = fault {
+            problems.push(KeyframeProblem { index, of: plan.len(), tcp: k.tcp, fault });
+        }
+    }
+    problems
 }
 
 /// Runs the expert plan in an [`Env`] (the gym-like path) and scores it.
@@ -150,6 +270,8 @@ fn run_expert_from(
     let cell = *env.sim.workcell();
     let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects)?;
     let keyframes = plan.len();
+    let mut problems = check_plan(env.sim.robot(), &cell.workspace, &env.sim.state().q, &plan);
+    let tcps: Vec<Pose> = plan.iter().map(|k| k.tcp).collect();
     let start = GripperAction::holding(obs.robot.gripper_closed);
     let mut follower = KeyframeFollower::new(plan, start, FollowerGains::default());
     let horizon = env.horizon_steps();
@@ -166,7 +288,21 @@ fn run_expert_from(
         env.advance(&hold)?;
         observe(env);
     }
-    Ok(ExpertOutcome { scores: env.score()?, keyframes, duration_s: steps as f64 * DT_S, finished: follower.done() })
+    let after_s = follower.gains.keyframe_timeout_s;
+    for &(index, short_m) in follower.given_up() {
+        if !problems.iter().any(|p| p.index == index) {
+            let fault = KeyframeFault::NotReached { short_m, after_s };
+            problems.push(KeyframeProblem { index, of: keyframes, tcp: tcps[index], fault });
+        }
+    }
+    problems.sort_by_key(|p| p.index);
+    Ok(ExpertOutcome {
+        scores: env.score()?,
+        keyframes,
+        duration_s: steps as f64 * DT_S,
+        finished: follower.done(),
+        problems,
+    })
 }
 
 /// Exercises a dynamics rule for `steps` steps: a cube on the table, the gripper coming down on
