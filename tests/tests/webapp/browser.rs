@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use fantoccini::actions::{InputSource, KeyAction, KeyActions, PenActions, PointerAction};
+use fantoccini::actions::{InputSource, KeyAction, KeyActions, PenActions, PointerAction, TouchActions};
 use fantoccini::key::Key;
 use fantoccini::{Client, ClientBuilder, Locator};
 use serde_json::{Value, json};
@@ -62,20 +62,29 @@ fn chromedriver() -> Driver {
 }
 
 async fn browser(driver: &Driver) -> Client {
+    browser_as(driver, "desktop", None).await
+}
+
+/// A Chromium session; `phone` emulates a touch screen of that many CSS pixels (width,
+/// height) at 3 device pixels each, as a phone's browser shows the page.
+async fn browser_as(driver: &Driver, profile: &str, phone: Option<(u32, u32)>) -> Client {
     let chromium = find("CHROMIUM", "/usr/bin/chromium");
-    let profile = temp_dir("webapp-chromium-profile");
-    let caps = json!({
-        "goog:chromeOptions": {
-            "binary": chromium,
-            // No network beyond localhost here: the background services would only fail.
-            "args": [
-                "--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                "--disable-quic", "--no-first-run", "--disable-background-networking",
-                "--disable-component-update", "--disable-sync", "--window-size=1500,1000",
-                format!("--user-data-dir={}", profile.display()),
-            ],
-        }
+    let profile = temp_dir(&format!("webapp-chromium-{profile}"));
+    let mut options = json!({
+        "binary": chromium,
+        // No network beyond localhost here: the background services would only fail.
+        "args": [
+            "--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+            "--disable-quic", "--no-first-run", "--disable-background-networking",
+            "--disable-component-update", "--disable-sync", "--window-size=1500,1000",
+            format!("--user-data-dir={}", profile.display()),
+        ],
     });
+    if let Some((width, height)) = phone {
+        options["mobileEmulation"] =
+            json!({"deviceMetrics": {"width": width, "height": height, "pixelRatio": 3.0, "touch": true}});
+    }
+    let caps = json!({ "goog:chromeOptions": options });
     let Value::Object(caps) = caps else { unreachable!() };
     ClientBuilder::new(hyper_util::client::legacy::connect::HttpConnector::new())
         .capabilities(caps)
@@ -240,6 +249,12 @@ fn a_person_draws_tele_operates_trains_and_watches_in_a_real_browser() {
         assert!(text(&c, "progress").await.starts_with("image 2 of 3 (lift-1"));
         pen_stroke(&c, &lerp(gripper, cube, 5)).await;
         c.execute("draw.stroke.push([5000, 10])", vec![]).await.unwrap();
+        // First the page's own warnings (a point off the image, no Close mark on a lift), then
+        // Save anyway gets the engine's refusal.
+        click(&c, "save").await;
+        let msg = text(&c, "message").await;
+        assert!(msg.contains("is outside the image") && msg.contains("no Close mark"), "{msg}");
+        assert_eq!(text(&c, "save").await, "Save anyway");
         click(&c, "save").await;
         wait_until(&c, "the error", "return document.getElementById('message').className === 'error'", Duration::from_secs(10)).await;
         let msg = text(&c, "message").await;
@@ -285,6 +300,130 @@ fn a_person_draws_tele_operates_trains_and_watches_in_a_real_browser() {
         assert_eq!(rows, 2);
         screenshot(&c, "webapp-train").await;
         assert!(data.join("models/l2d2-a/rollouts/rollout-1001.gif").is_file());
+        c.close().await.unwrap();
+    });
+}
+
+/// A touch stroke through image pixels `path` (a finger down at the first, lifted at the last).
+async fn touch_stroke(c: &Client, path: &[[f64; 2]]) {
+    let mut finger = TouchActions::new("finger".into());
+    for (k, p) in path.iter().enumerate() {
+        let (x, y) = viewport(c, *p).await;
+        finger = finger.then(PointerAction::MoveTo {
+            duration: Some(Duration::from_millis(15)),
+            x: x.round(),
+            y: y.round(),
+        });
+        if k == 0 {
+            finger = finger.then(PointerAction::Down { button: 0 });
+        }
+    }
+    finger = finger.then(PointerAction::Up { button: 0 });
+    c.perform_actions(finger).await.expect("touch stroke");
+}
+
+/// The page scrolls sideways only if something is wider than the screen.
+async fn fits_the_width(c: &Client, page: &str) {
+    let w =
+        c.execute("return [document.documentElement.scrollWidth, window.innerWidth]", vec![]).await.expect("widths");
+    let (scroll, inner) = (w[0].as_f64().unwrap(), w[1].as_f64().unwrap());
+    assert!(scroll <= inner, "{page}: the page is {scroll} px wide on a {inner} px screen");
+}
+
+#[test]
+fn on_a_phone_the_page_fits_and_a_finger_draws_marks_and_turns_the_gripper() {
+    let driver = chromedriver();
+    let data = temp_dir("webapp-phone").join("lift");
+    let d = data.display().to_string();
+    let server = Server::start(&["--task", "lift", "--data", &d, "--images", "2", "--rollout-seeds", "1000..1001"]);
+    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
+    rt.block_on(async {
+        let c = browser_as(&driver, "phone", Some((390, 844))).await;
+        c.goto(&server.url()).await.expect("open the page");
+        wait_until(&c, "the page to load", "return document.body.dataset.ready === 'true'", Duration::from_secs(30)).await;
+        let inner = c.execute("return window.innerWidth", vec![]).await.unwrap().as_f64().unwrap();
+        assert_eq!(inner, 390.0, "the emulated phone's width");
+        fits_the_width(&c, "draw").await;
+        // The image takes the screen's width, and the instruction is above it.
+        let (canvas_w, instr_top, canvas_top) = {
+            let v = c
+                .execute(
+                    "const r = document.getElementById('draw-canvas').getBoundingClientRect();
+                     return [r.width, document.querySelector('#page-draw .instructions').getBoundingClientRect().top, r.top]",
+                    vec![],
+                )
+                .await
+                .unwrap();
+            (v[0].as_f64().unwrap(), v[1].as_f64().unwrap(), v[2].as_f64().unwrap())
+        };
+        assert!(canvas_w >= 360.0, "the image is {canvas_w} px wide on a 390 px screen");
+        assert!(instr_top < canvas_top, "the instruction sits above the image");
+
+        // A finger draws from the gripper to the cube and up.
+        let (_, session) = server.json("GET", "/api/session", &Value::Null);
+        let gripper = [session["gripper_pixel"][0].as_f64().unwrap(), session["gripper_pixel"][1].as_f64().unwrap()];
+        let home_z = session["home_rpy_rad"][2].as_f64().unwrap();
+        let meta = read_json(&data.join("images/lift-0.json"));
+        let cube = [meta["object_pixels"][0]["pixel"][0].as_f64().unwrap(), meta["object_pixels"][0]["pixel"][1].as_f64().unwrap()];
+        let mut path = lerp(gripper, cube, 12);
+        path.extend(lerp(cube, [cube[0], cube[1] - 100.0], 6).into_iter().skip(1));
+        touch_stroke(&c, &path).await;
+        let stroke = page_stroke(&c).await;
+        assert!(stroke.len() > 10, "{} points", stroke.len());
+        assert_eq!(stroke[0], gripper);
+
+        // Save warns first: a lift without a Close mark.
+        click(&c, "save").await;
+        let msg = text(&c, "message").await;
+        assert!(msg.contains("no Close mark"), "{msg}");
+        assert!(!data.join("drawings/lift-0.json").exists());
+
+        // Close by tapping the stroke at the cube.
+        c.find(Locator::Css("input[name=tap-mode][value=close]")).await.unwrap().click().await.unwrap();
+        let at_cube = (0..stroke.len())
+            .min_by(|&a, &b| {
+                let d = |p: [f64; 2]| (p[0] - cube[0]).hypot(p[1] - cube[1]);
+                d(stroke[a]).total_cmp(&d(stroke[b]))
+            })
+            .unwrap();
+        touch_stroke(&c, &[stroke[at_cube]]).await;
+        let marks = c.execute("return draw.gripper", vec![]).await.unwrap();
+        assert_eq!(marks, json!([{"index": at_cube, "action": "close"}]), "a tap marks the nearest stroke point");
+        assert_eq!(page_stroke(&c).await, stroke, "a tap in mark mode does not draw");
+
+        // Turn the gripper at the last point with the slider alone (no Set rotation button).
+        keys(&c, "point", &Key::End.to_string()).await;
+        keys(&c, "rot-z", &Key::Right.to_string().repeat(30)).await;
+        screenshot(&c, "webapp-phone-draw").await;
+        click(&c, "save").await;
+        wait_until(&c, "the save", "return document.getElementById('message').textContent.startsWith('saved lift-0')", Duration::from_secs(10)).await;
+        let saved = read_json(&data.join("drawings/lift-0.json"));
+        let rot = saved["rotations"].as_array().unwrap();
+        assert_eq!(rot.len(), 1, "{saved}");
+        assert_eq!(rot[0]["index"].as_u64(), Some(stroke.len() as u64 - 1));
+        let turn = rot[0]["rpy_rad"][2].as_f64().unwrap() - home_z;
+        assert!((turn - 0.3).abs() < 0.011, "turned {turn} rad");
+
+        // The other tabs fit too; before Start the tele-op view is a placeholder, not a broken image.
+        click(&c, "tab-teleop").await;
+        fits_the_width(&c, "tele-operate").await;
+        let shown = c
+            .execute(
+                "return [document.getElementById('teleop-frame').hidden, document.getElementById('teleop-placeholder').hidden]",
+                vec![],
+            )
+            .await
+            .unwrap();
+        assert_eq!(shown, json!([true, false]));
+        screenshot(&c, "webapp-phone-teleop").await;
+        click(&c, "tab-train").await;
+        fits_the_width(&c, "train").await;
+
+        // The server stops: the page says so (within its 5 s check).
+        drop(server);
+        wait_until(&c, "the stopped server to be noticed", "return !document.getElementById('offline').hidden", Duration::from_secs(15)).await;
+        let banner = text(&c, "offline").await;
+        assert!(banner.contains("server stopped"), "{banner}");
         c.close().await.unwrap();
     });
 }

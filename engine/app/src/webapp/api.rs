@@ -90,7 +90,10 @@ pub(super) fn router(state: Shared) -> Router {
         .route("/api/teleop/discard", post(teleop_discard))
         .route("/api/train", get(train_status).post(train_start))
         .route("/api/train/rollouts/{seed}", get(rollout_gif))
-        .fallback(|| async { not_found("no such page or API route (the API is listed in the README)") })
+        .route("/api/models", get(models))
+        .fallback(|| async {
+            not_found("no such page or API route (the API is listed in docs/teaching.md, 'The HTTP API')")
+        })
         .layer(DefaultBodyLimit::max(limit))
         .layer(axum::middleware::from_fn(super::guard::layer))
         .with_state(state)
@@ -146,9 +149,24 @@ async fn session(State(s): State<Shared>) -> ApiResult {
             // The default first: the page offers them in this order.
             "methods": Method::product_order().map(|m| m.label()).collect::<Vec<_>>(),
             "teleop": TeleopLimits::default(),
+            // How the page maps keys to the arm and shows height: base-frame x and y as image
+            // directions (pixels per 0.1 m at the home pose), the heights the TCP works at.
+            "screen": {
+                "x_axis": s.screen.x_axis,
+                "y_axis": s.screen.y_axis,
+                "table_top_z": s.screen.table_top_z,
+                "z_range": s.screen.z_range,
+            },
+            "needs_grasp": s.screen.needs_grasp,
             "rollout_seeds": s.cfg.rollout_seeds,
         }),
     )
+}
+
+async fn models(State(s): State<Shared>) -> ApiResult {
+    let st = s.clone();
+    let list = blocking(move || Ok(super::training::list_models(&st))).await?;
+    json_ok(StatusCode::OK, json!(list))
 }
 
 async fn images(State(s): State<Shared>) -> ApiResult {

@@ -90,6 +90,8 @@ struct AppState {
     gripper_pixel: Pixel,
     /// The gripper's start orientation as slider angles.
     home_rpy: [f64; 3],
+    /// The workcell as the image shows it (key directions, heights).
+    screen: queue::ScreenFacts,
     /// The engine's resampling of strokes (the page previews it).
     points: usize,
     smoothing: Smoothing,
@@ -127,6 +129,7 @@ impl App {
             queue: prepared.items,
             gripper_pixel: prepared.gripper_pixel,
             home_rpy: prepared.home_rpy,
+            screen: prepared.screen,
             points: exp.points,
             smoothing: exp.smoothing,
             cfg,

@@ -31,6 +31,23 @@ pub(super) struct Prepared {
     pub items: Vec<QueueItem>,
     pub gripper_pixel: Pixel,
     pub home_rpy: [f64; 3],
+    pub screen: ScreenFacts,
+}
+
+/// What the page needs to know of the workcell as the image shows it.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct ScreenFacts {
+    /// Where 0.1 m along base x moves the TCP in the image at the home pose, pixels.
+    pub x_axis: [f64; 2],
+    /// The same for base y.
+    pub y_axis: [f64; 2],
+    /// The table top's height, m.
+    pub table_top_z: f64,
+    /// The TCP heights of W, m.
+    pub z_range: [f64; 2],
+    /// Whether the task's expert closes the gripper (a drawing without a close mark is then
+    /// worth a warning).
+    pub needs_grasp: bool,
 }
 
 pub(super) fn prepare(
@@ -87,9 +104,27 @@ pub(super) fn prepare(
         Some(tcp) => tcp,
         None => env.reset(cfg.first_seed).map_err(EngineError::from)?.robot.tcp,
     };
-    let gripper_pixel = camera
-        .project(&nalgebra::Point3::from(tcp.translation.vector))
-        .pixel()
-        .unwrap_or(Pixel::new(camera.intrinsics.cx, camera.intrinsics.cy));
-    Ok(Prepared { items, gripper_pixel, home_rpy: slider_angles(&tcp.rotation) })
+    let at = |p: nalgebra::Vector3<f64>| {
+        camera
+            .project(&nalgebra::Point3::from(p))
+            .pixel()
+            .unwrap_or(Pixel::new(camera.intrinsics.cx, camera.intrinsics.cy))
+    };
+    let home = tcp.translation.vector;
+    let gripper_pixel = at(home);
+    let axis = |d: nalgebra::Vector3<f64>| {
+        let q = at(home + d * 0.1);
+        [q.u - gripper_pixel.u, q.v - gripper_pixel.v]
+    };
+    let cell = bench.scene().workcell();
+    let obs = env.reset(cfg.first_seed).map_err(EngineError::from)?;
+    let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects).map_err(EngineError::from)?;
+    let screen = ScreenFacts {
+        x_axis: axis(nalgebra::Vector3::x()),
+        y_axis: axis(nalgebra::Vector3::y()),
+        table_top_z: cell.table_top_z,
+        z_range: [cell.workspace.min.z, cell.workspace.max.z],
+        needs_grasp: plan.iter().any(|k| k.gripper == l2d2_core::world::GripperAction::Close),
+    };
+    Ok(Prepared { items, gripper_pixel, home_rpy: slider_angles(&tcp.rotation), screen })
 }

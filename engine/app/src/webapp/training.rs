@@ -61,6 +61,51 @@ impl TrainStatus {
     }
 }
 
+/// The file beside a model's rollout GIFs that keeps the last results of the Train button.
+const RESULTS: &str = "rollouts/results.json";
+
+/// What the Train tab lists of a model folder under `DIR/models/`: the method, and the last
+/// results the Train button wrote there (none for a model trained elsewhere, or a results file
+/// that cannot be read, with why).
+#[derive(Debug, Clone, Serialize)]
+pub struct ModelListing {
+    /// The method's label.
+    pub method: String,
+    /// The model folder.
+    pub model: PathBuf,
+    /// The last Train button's results (a [`TrainStatus::Done`]).
+    pub results: Option<serde_json::Value>,
+    /// Why the results could not be read, when they could not.
+    pub results_error: Option<String>,
+}
+
+/// The model folders of every method in `DIR/models/`, in the page's method order.
+pub(super) fn list_models(state: &AppState) -> Vec<ModelListing> {
+    Method::product_order()
+        .filter_map(|method| {
+            let dir = model_dir(state, method);
+            if !dir.join("model.json").is_file() {
+                return None;
+            }
+            // A folder may have been edited: read within the input cap, and as JSON only.
+            let path = dir.join(RESULTS);
+            let (results, results_error) = if path.is_file() {
+                match l2d2_core::files::read_input(&path)
+                    .map_err(|e| e.to_string())
+                    .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).map_err(|e| e.to_string()))
+                {
+                    Ok(v) if v.get("state").and_then(|s| s.as_str()) == Some("done") => (Some(v), None),
+                    Ok(_) => (None, Some(format!("{}: not a Train result", path.display()))),
+                    Err(e) => (None, Some(format!("{}: {e}", path.display()))),
+                }
+            } else {
+                (None, None)
+            };
+            Some(ModelListing { method: method.label().to_string(), model: dir, results, results_error })
+        })
+        .collect()
+}
+
 /// Where the model of `method` and its rollouts go.
 fn model_dir(state: &AppState, method: Method) -> PathBuf {
     state.folder.dir().join("models").join(method.label().to_ascii_lowercase())
@@ -87,24 +132,36 @@ pub(super) fn start(state: Arc<AppState>, method: Method) {
             set(running("rollout", 0));
             let animate = AnimationSettings::into_dir(&out.join("rollouts"));
             let mut n = 0;
-            let rows = model_folder::roll_out(&state.bench, &model, &seeds, Some(&animate), &mut |_| {
-                n += 1;
-                set(running("rollout", n));
-            })?;
+            let rows =
+                model_folder::roll_out(&state.bench, &model, &seeds, Some(&animate), &mut |_| {}, &mut |_, _| {
+                    n += 1;
+                    set(running("rollout", n));
+                })?;
             Ok::<_, model_folder::ModelError>((model, rows))
         })();
         match result {
             Ok((model, rows)) => {
                 let success: Vec<f64> = rows.iter().map(|r| r.success).collect();
-                set(TrainStatus::Done {
+                let done = TrainStatus::Done {
                     method: label.clone(),
-                    model: out,
+                    model: out.clone(),
                     drawings: model.info.drawings,
                     physical: model.info.physical,
                     success_mean: l2d2_eval::stats::mean(&success),
                     success_sem: l2d2_eval::stats::sem(&success),
                     rollouts: rows,
-                });
+                };
+                // Kept beside the GIFs, so the Train tab shows them after a restart.
+                let kept = serde_json::to_vec_pretty(&done)
+                    .map_err(|e| e.to_string())
+                    .and_then(|b| l2d2_core::files::write_atomic(&out.join(RESULTS), &b).map_err(|e| e.to_string()));
+                match kept {
+                    Ok(()) => set(done),
+                    Err(e) => set(TrainStatus::Failed {
+                        method: label.clone(),
+                        error: format!("trained and rolled out, but cannot write {}: {e}", out.join(RESULTS).display()),
+                    }),
+                }
             }
             Err(e) => set(TrainStatus::Failed { method: label.clone(), error: e.to_string() }),
         }

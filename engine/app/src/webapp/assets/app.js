@@ -1,5 +1,5 @@
 // l2d2 teach: the page. No framework and no build step: it is embedded in the l2d2 binary and
-// talks to the engine through the JSON API under /api/ (listed in the README).
+// talks to the engine through the JSON API under /api/ (listed in docs/teaching.md, "The HTTP API").
 "use strict";
 
 const $ = (id) => document.getElementById(id);
@@ -9,7 +9,17 @@ async function api(method, path, body) {
   // The server refuses a change without a JSON content type (another site's form cannot send one).
   if (method !== "GET") opts.headers["Content-Type"] = "application/json";
   if (body !== undefined) opts.body = typeof body === "string" ? body : JSON.stringify(body);
-  const res = await fetch(path, opts);
+  let res;
+  try {
+    res = await fetch(path, opts);
+  } catch (_) {
+    // The server is gone (stopped, or the machine asleep): say so instead of "Failed to fetch".
+    offline(true);
+    const err = new Error("cannot reach the l2d2 server: is `l2d2 teach` still running? Nothing was sent; what is on this page stays here");
+    err.status = 0;
+    throw err;
+  }
+  offline(false);
   let data = null;
   try { data = await res.json(); } catch (_) { data = null; }
   if (!res.ok) {
@@ -20,6 +30,20 @@ async function api(method, path, body) {
   }
   return data;
 }
+
+function offline(down) {
+  const b = $("offline");
+  if (down && b.hidden) {
+    b.textContent = "The l2d2 server stopped answering. Start it again (l2d2 teach ...) and this page carries on; nothing on it is lost.";
+  }
+  b.hidden = !down;
+}
+
+// Every 5 s: does the server still answer? (A stopped server otherwise shows only when a button fails.)
+setInterval(() => {
+  if (document.hidden) return;
+  fetch("/api/session").then((r) => offline(!r.ok), () => offline(true));
+}, 5000);
 
 function say(el, text, kind) {
   el.textContent = text;
@@ -53,15 +77,25 @@ const draw = {
   shownAt: performance.now(),
   drawing: false,
   previewTimer: null,
+  mode: "draw",      // what a tap does: draw, point, close, open
+  zoom: 1,
+  fitWidth: 0,       // the canvas's CSS width at zoom 1
+  pointers: new Map(), // active touch pointers, for pinch and pan
+  gesture: null,
+  clamped: false,    // the pen left the image while drawing
+  joins: [],         // [gap in pixels] where a new stroke was joined to the path
+  sliderEdit: false, // a rotation slider drag in progress (one undo step)
+  warnedFor: null,   // the drawing the last warnings were about
 };
 
 function snapshot() {
-  return JSON.stringify({ stroke: draw.stroke, rotations: draw.rotations, gripper: draw.gripper });
+  return JSON.stringify({ stroke: draw.stroke, rotations: draw.rotations, gripper: draw.gripper, joins: draw.joins, clamped: draw.clamped });
 }
 
 function restore(s) {
   const o = JSON.parse(s);
   draw.stroke = o.stroke; draw.rotations = o.rotations; draw.gripper = o.gripper;
+  draw.joins = o.joins || []; draw.clamped = !!o.clamped;
 }
 
 function change(fn) {
@@ -72,6 +106,10 @@ function change(fn) {
 }
 
 function afterChange() {
+  draw.warnedFor = null;
+  $("save").textContent = "Save drawing";
+  // Warnings were about the drawing before this change.
+  if ($("message").className === "warning") say($("message"), "", "");
   const n = draw.stroke.length;
   const point = $("point");
   point.max = Math.max(0, n - 1);
@@ -90,22 +128,92 @@ function toImagePixel(e) {
   const r = draw.canvas.getBoundingClientRect();
   const u = (e.clientX - r.left) * draw.canvas.width / r.width;
   const v = (e.clientY - r.top) * draw.canvas.height / r.height;
+  const inside = u >= 0 && v >= 0 && u <= draw.canvas.width && v <= draw.canvas.height;
+  if (!inside && draw.drawing) draw.clamped = true;
   return [Math.min(Math.max(u, 0), draw.canvas.width), Math.min(Math.max(v, 0), draw.canvas.height)];
+}
+
+// Image pixels per CSS pixel of the canvas as shown.
+function imageScale() { return draw.canvas.width / draw.canvas.getBoundingClientRect().width; }
+
+// The stroke point nearest image pixel p, within a finger's width (28 CSS pixels).
+function nearestPoint(p) {
+  let best = -1, bestD = 28 * imageScale();
+  draw.stroke.forEach((q, i) => { const d = Math.hypot(q[0] - p[0], q[1] - p[1]); if (d <= bestD) { best = i; bestD = d; } });
+  return best;
+}
+
+for (const r of document.querySelectorAll("input[name=tap-mode]")) {
+  r.addEventListener("change", () => { if (r.checked) draw.mode = r.value; });
+}
+
+function tapStroke(p) {
+  if (!draw.stroke.length) return say($("message"), "draw a stroke first, then tap it to pick a point or mark the gripper", "error");
+  const i = nearestPoint(p);
+  if (i < 0) return say($("message"), "tap on the stroke (the line you drew) to pick its point", "error");
+  $("point").value = i;
+  updatePointLabel();
+  setSliders(rotationAt(i));
+  if (draw.mode === "close" || draw.mode === "open") mark(draw.mode);
+  else render();
+}
+
+function setZoom(z) {
+  const c = draw.canvas, wrap = $("draw-wrap");
+  if (draw.zoom === 1) draw.fitWidth = c.getBoundingClientRect().width;
+  draw.zoom = Math.min(4, Math.max(1, z));
+  $("zoom").value = draw.zoom;
+  if (draw.zoom === 1) {
+    c.style.width = ""; c.style.maxWidth = ""; c.style.maxHeight = "";
+  } else {
+    c.style.maxWidth = "none"; c.style.maxHeight = "none";
+    c.style.width = `${draw.fitWidth * draw.zoom}px`;
+  }
+  wrap.classList.toggle("zoomed", draw.zoom > 1);
+}
+$("zoom").addEventListener("input", () => setZoom(Number($("zoom").value)));
+
+function gestureState() {
+  const [a, b] = [...draw.pointers.values()];
+  return { dist: Math.hypot(a.x - b.x, a.y - b.y), x: (a.x + b.x) / 2, y: (a.y + b.y) / 2 };
 }
 
 draw.canvas.addEventListener("pointerdown", (e) => {
   if (e.button !== 0 || !currentImage()) return;
   e.preventDefault();
+  if (e.pointerType === "touch") draw.pointers.set(e.pointerId, { x: e.clientX, y: e.clientY });
+  if (draw.pointers.size === 2) {
+    // A second finger: pinch and pan, and the stroke the first finger began is dropped.
+    if (draw.drawing) { draw.drawing = false; restore(draw.undoStack.pop()); afterChange(); }
+    const wrap = $("draw-wrap");
+    draw.gesture = { ...gestureState(), zoom: draw.zoom, left: wrap.scrollLeft, top: wrap.scrollTop };
+    return;
+  }
+  if (draw.pointers.size > 2) return;
   draw.canvas.setPointerCapture(e.pointerId);
+  if (draw.mode !== "draw") return tapStroke(toImagePixel(e));
   draw.undoStack.push(snapshot());
   draw.redoStack = [];
   draw.drawing = true;
-  // The path starts where the gripper is; a later stroke continues the path.
+  const p = toImagePixel(e);
+  // The path starts where the gripper is; a later stroke continues the path (joined by a line).
   if (draw.stroke.length === 0) draw.stroke.push([...session.gripper_pixel]);
-  addPoint(toImagePixel(e));
+  const last = draw.stroke[draw.stroke.length - 1];
+  const gap = Math.hypot(p[0] - last[0], p[1] - last[1]);
+  if (gap > 40) draw.joins.push({ gap: Math.round(gap), first: draw.stroke.length === 1 });
+  addPoint(p);
 });
 
 draw.canvas.addEventListener("pointermove", (e) => {
+  if (draw.pointers.has(e.pointerId)) draw.pointers.set(e.pointerId, { x: e.clientX, y: e.clientY });
+  if (draw.gesture && draw.pointers.size === 2) {
+    e.preventDefault();
+    const g = gestureState(), wrap = $("draw-wrap");
+    setZoom(draw.gesture.zoom * g.dist / Math.max(1, draw.gesture.dist));
+    wrap.scrollLeft = draw.gesture.left - (g.x - draw.gesture.x);
+    wrap.scrollTop = draw.gesture.top - (g.y - draw.gesture.y);
+    return;
+  }
   if (!draw.drawing) return;
   e.preventDefault();
   const events = e.getCoalescedEvents ? e.getCoalescedEvents() : [e];
@@ -113,6 +221,8 @@ draw.canvas.addEventListener("pointermove", (e) => {
 });
 
 function endStroke(e) {
+  draw.pointers.delete(e.pointerId);
+  if (draw.pointers.size < 2) draw.gesture = null;
   if (!draw.drawing) return;
   draw.drawing = false;
   if (e && draw.canvas.hasPointerCapture(e.pointerId)) draw.canvas.releasePointerCapture(e.pointerId);
@@ -130,7 +240,7 @@ function addPoint(p) {
 
 $("undo").addEventListener("click", undo);
 $("redo").addEventListener("click", redo);
-$("clear").addEventListener("click", () => change(() => { draw.stroke = []; draw.rotations = []; draw.gripper = []; }));
+$("clear").addEventListener("click", () => change(() => { draw.stroke = []; draw.rotations = []; draw.gripper = []; draw.joins = []; draw.clamped = false; }));
 
 function undo() {
   if (!draw.undoStack.length) return;
@@ -164,7 +274,30 @@ function showSliderValues() {
   sliders.forEach((s) => { const v = Number(s.value); $(`${s.id}-val`).value = (Math.abs(v) < 0.005 ? 0 : v).toFixed(2); });
   preview3d(sliderValues());
 }
-for (const s of sliders) s.addEventListener("input", showSliderValues);
+// A slider turns the gripper at the selected point as it moves (one undo step a drag): a
+// rotation is never left in the sliders only, to be lost on Save.
+function setRotationHere() {
+  const index = Number($("point").value);
+  draw.rotations = draw.rotations.filter((r) => r.index !== index);
+  draw.rotations.push({ index, rpy_rad: sliderValues() });
+  draw.rotations.sort((a, b) => a.index - b.index);
+}
+for (const sl of sliders) {
+  sl.addEventListener("input", () => {
+    showSliderValues();
+    if (!draw.stroke.length) {
+      return say($("message"), "draw a stroke first: the sliders then turn the gripper at the selected point", "warning");
+    }
+    if (!draw.sliderEdit) { draw.undoStack.push(snapshot()); draw.redoStack = []; draw.sliderEdit = true; }
+    setRotationHere();
+    draw.warnedFor = null;
+    $("undo").disabled = false;
+    listMarks();
+    render();
+    schedulePreview();
+  });
+  sl.addEventListener("change", () => { draw.sliderEdit = false; });
+}
 
 $("point").addEventListener("input", () => {
   updatePointLabel();
@@ -195,12 +328,7 @@ function rotationAt(i) {
 
 $("set-rotation").addEventListener("click", () => {
   if (!draw.stroke.length) return say($("message"), "draw a stroke first, then set rotations on its points", "error");
-  const index = Number($("point").value);
-  change(() => {
-    draw.rotations = draw.rotations.filter((r) => r.index !== index);
-    draw.rotations.push({ index, rpy_rad: sliderValues() });
-    draw.rotations.sort((a, b) => a.index - b.index);
-  });
+  change(setRotationHere);
 });
 
 function mark(action) {
@@ -328,12 +456,36 @@ function render() {
   }
 }
 
+// A small translucent marker, so what lies under it (the cube) still shows.
 function dot(g, p, color, label) {
   if (!p) return;
+  g.save();
+  g.globalAlpha = 0.6;
   g.fillStyle = color;
-  g.beginPath(); g.arc(p[0], p[1], 11, 0, 2 * Math.PI); g.fill();
-  g.fillStyle = "#fff"; g.font = "bold 13px system-ui"; g.textAlign = "center"; g.textBaseline = "middle";
-  g.fillText(label, p[0], p[1] + 1);
+  g.beginPath(); g.arc(p[0], p[1], 7, 0, 2 * Math.PI); g.fill();
+  g.globalAlpha = 0.9;
+  g.fillStyle = "#fff"; g.font = "bold 9px system-ui"; g.textAlign = "center"; g.textBaseline = "middle";
+  g.fillText(label, p[0], p[1] + 0.5);
+  g.restore();
+}
+
+// What may be wrong with the drawing, said before it is saved (the engine would take it).
+function drawingWarnings() {
+  const s = draw.stroke, w = [];
+  if (s.length < 3) w.push("the stroke has a single point: draw the gripper's path from the ring");
+  for (const j of draw.joins) {
+    w.push(j.first
+      ? `the stroke starts ${j.gap} px from the gripper (the ring): the path is joined to the gripper by a straight line`
+      : `a stroke starts ${j.gap} px from where the path ended: the two are joined by a straight line`);
+  }
+  const im = currentImage();
+  const out = s.findIndex((p) => p[0] < 0 || p[1] < 0 || p[0] > im.width || p[1] > im.height);
+  if (draw.clamped) w.push("the stroke left the image: its points there were kept at the image's edge");
+  else if (out >= 0) w.push(`point ${out} of the stroke is outside the image`);
+  if (session.needs_grasp && !draw.gripper.some((g) => g.action === "close")) {
+    w.push("no Close mark: this task's objects are grasped, so mark where the gripper closes (Tap to: mark Close)");
+  }
+  return w;
 }
 
 function drawingJson() {
@@ -351,6 +503,12 @@ function drawingJson() {
 
 $("save").addEventListener("click", async () => {
   if (!currentImage()) return;
+  const warnings = drawingWarnings();
+  if (warnings.length && draw.warnedFor !== snapshot()) {
+    draw.warnedFor = snapshot();
+    $("save").textContent = "Save anyway";
+    return say($("message"), `Before saving: ${warnings.join("; ")}. Fix it, or press Save anyway.`, "warning");
+  }
   try {
     const out = await api("POST", "/api/drawings", drawingJson());
     currentImage().drawn = true;
@@ -371,6 +529,7 @@ async function showImage(i) {
   draw.index = i;
   const im = currentImage();
   draw.stroke = []; draw.rotations = []; draw.gripper = []; draw.undoStack = []; draw.redoStack = [];
+  draw.joins = []; draw.clamped = false;
   draw.preview = null;
   const img = new Image();
   await new Promise((ok, fail) => { img.onload = ok; img.onerror = fail; img.src = `/api/images/${encodeURIComponent(im.id)}`; });
@@ -408,6 +567,24 @@ const teleop = {
   },
 };
 
+// Before the first frame, a placeholder instead of a broken image.
+$("teleop-frame").addEventListener("load", () => {
+  $("teleop-frame").hidden = false;
+  $("teleop-placeholder").hidden = true;
+});
+
+// The base-frame (x, y) velocity direction that moves the gripper along image direction d
+// (pixels: right, down), from the camera's view of the axes at the home pose.
+function screenToBase(d) {
+  const [X, Y] = [session.screen.x_axis, session.screen.y_axis];
+  const det = X[0] * Y[1] - Y[0] * X[1];
+  if (Math.abs(det) < 1e-9 || (d[0] === 0 && d[1] === 0)) return [0, 0];
+  const a = (d[0] * Y[1] - Y[0] * d[1]) / det, b = (X[0] * d[1] - d[0] * X[1]) / det;
+  const n = Math.hypot(a, b) || 1;
+  const m = Math.min(1, Math.hypot(d[0], d[1]));
+  return [a / n * m, b / n * m];
+}
+
 document.addEventListener("keydown", (e) => {
   if ($("page-teleop").hidden || e.target.tagName === "INPUT" || e.target.tagName === "SELECT") return;
   if (e.code === "Space") { e.preventDefault(); if (!e.repeat) teleop.closed = !teleop.closed; return; }
@@ -419,17 +596,22 @@ window.addEventListener("blur", () => teleop.keys.clear());
 function teleopCommand() {
   const lim = session.teleop;
   const k = (a, b) => (teleop.keys.has(a) ? 1 : 0) - (teleop.keys.has(b) ? 1 : 0);
-  let lin = [k("KeyW", "KeyS"), k("KeyA", "KeyD"), k("KeyR", "KeyF")];
+  // W/A/S/D move the gripper up, left, down and right in the image, as the person sees it.
+  let screen = [k("KeyD", "KeyA"), k("KeyS", "KeyW")];
+  let up = k("KeyR", "KeyF");
   let ang = [k("KeyJ", "KeyL"), k("KeyI", "KeyK"), k("KeyQ", "KeyE")];
   const pad = navigator.getGamepads ? [...navigator.getGamepads()].find((p) => p) : null;
   if (pad) {
     const dz = (v) => (Math.abs(v) < 0.15 ? 0 : v);
-    lin = [lin[0] - dz(pad.axes[1] || 0), lin[1] - dz(pad.axes[0] || 0), lin[2] - dz(pad.axes[3] || 0)];
+    screen = [screen[0] + dz(pad.axes[0] || 0), screen[1] + dz(pad.axes[1] || 0)];
+    up -= dz(pad.axes[3] || 0);
     ang = [ang[0], ang[1], ang[2] - dz(pad.axes[2] || 0)];
     const a = pad.buttons[0] && pad.buttons[0].pressed;
     if (a && !teleop.padButton) teleop.closed = !teleop.closed;
     teleop.padButton = a;
   }
+  const [bx, by] = screenToBase(screen);
+  const lin = [bx, by, Math.max(-1, Math.min(1, up))];
   const scale = teleop.keys.has("ShiftLeft") || teleop.keys.has("ShiftRight") ? 0.25 : 1;
   return {
     linear: lin.map((v) => v * lim.max_linear_m_s * 0.4 * scale),
@@ -460,6 +642,10 @@ async function teleopLoop() {
 function showTeleopState(st) {
   $("teleop-status").textContent = `recording scene ${st.seed}: ${st.time_s.toFixed(1)} s, gripper ${st.closed ? "closed" : "open"}${st.table_contact ? ", touching the table" : ""}`;
   $("teleop-pose").textContent = `TCP ${st.tcp.map((v) => v.toFixed(3)).join(", ")} m; rpy ${st.rpy_rad.map((v) => v.toFixed(2)).join(", ")}`;
+  // Height is what the overhead view hides: a bar from the table to the top of W.
+  const sc = session.screen, h = st.tcp[2] - sc.table_top_z, top = sc.z_range[1] - sc.table_top_z;
+  $("height-fill").style.height = `${Math.max(0, Math.min(1, h / top)) * 100}%`;
+  $("height-label").textContent = `${Math.round(h * 100)} cm`;
 }
 
 function setRecording(on) {
@@ -524,10 +710,43 @@ $("train").addEventListener("click", async () => {
 
 async function pollTraining() {
   for (;;) {
-    const st = await api("GET", "/api/train");
+    let st;
+    try {
+      st = await api("GET", "/api/train");
+    } catch (e) {
+      // The server stopped mid-training: say so, and pick up again once it answers.
+      $("train-status").textContent = "lost the server";
+      say($("train-message"), e.message, "error");
+      await new Promise((ok) => setTimeout(ok, 2000));
+      continue;
+    }
     showTraining(st);
-    if (st.state !== "running") return;
+    if (st.state !== "running") return refreshModels();
     await new Promise((ok) => setTimeout(ok, 1000));
+  }
+}
+
+// The folder's models and their last results (kept across restarts).
+async function refreshModels() {
+  let list;
+  try { list = await api("GET", "/api/models"); } catch (_) { return; }
+  const body = $("models-table").tBodies[0];
+  if (!list.length) {
+    const tr = document.createElement("tr"), td = document.createElement("td");
+    td.colSpan = 4; td.textContent = "none yet"; tr.appendChild(td);
+    return body.replaceChildren(tr);
+  }
+  body.replaceChildren(...list.map((m) => {
+    const r = m.results;
+    const cells = r
+      ? [m.method, r.drawings, r.physical, `${r.success_mean.toFixed(2)} +- ${r.success_sem.toFixed(2)} over ${r.rollouts.length}`]
+      : [m.method, "-", "-", m.results_error || "trained elsewhere (no results from this page)"];
+    const tr = document.createElement("tr");
+    for (const text of cells) { const td = document.createElement("td"); td.textContent = text; tr.appendChild(td); }
+    return tr;
+  }));
+  if ($("train-status").textContent === "idle") {
+    $("train-status").textContent = `idle: ${list.length} model(s) in this folder, below`;
   }
 }
 
@@ -587,7 +806,10 @@ async function start() {
   await refreshCounts();
   const next = draw.images.findIndex((im) => !im.drawn);
   if (draw.images.length) await showImage(next >= 0 ? next : 0);
-  showTraining(await api("GET", "/api/train"));
+  const st = await api("GET", "/api/train");
+  showTraining(st);
+  // A job still running (the page was reloaded) is followed again.
+  if (st.state === "running") pollTraining(); else await refreshModels();
   document.body.dataset.ready = "true";
 }
 
