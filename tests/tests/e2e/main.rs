@@ -3,6 +3,7 @@
 mod bad_inputs;
 mod baselines;
 mod camera;
+mod docs;
 mod kinematics;
 mod learned_segmenter;
 mod learning;
