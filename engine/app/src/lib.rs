@@ -16,6 +16,7 @@
 //! They are re-exported here under their module names, so `l2d2::scene::Scene`,
 //! `l2d2::plugin::Plugins` and `l2d2::eval::experiment` name the same items as the crates do.
 
+pub mod advice;
 pub mod cli;
 pub mod model_folder;
 pub mod webapp;

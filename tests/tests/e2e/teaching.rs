@@ -71,7 +71,13 @@ fn simulated_teachers_fill_a_teaching_folder_a_person_could_have_made() {
     let model = root.join("model").display().to_string();
     let r = l2d2(&["train", "--data", &d, "--out", &model, "--json"]);
     assert_eq!(r.code, 0, "{}", r.stderr);
-    assert_eq!(r.json(), serde_json::json!({"method": "L2D2-A", "drawings": 3, "physical": 2, "out": model}));
+    let mut j = r.json();
+    // What this much data did in the measured sweep: 3 drawings + 2 physical is nearest its
+    // 0-drawings, 1-physical cell on lift.
+    let advice = j.as_object_mut().unwrap().remove("advice").unwrap();
+    let advice = advice.as_str().unwrap();
+    assert!(advice.contains("The nearest measured setting is 0 drawing(s) + 1 physical"), "{advice}");
+    assert_eq!(j, serde_json::json!({"method": "L2D2-A", "drawings": 3, "physical": 2, "out": model}));
     let anim = root.join("rollouts");
     let a = anim.display().to_string();
     let (strip, trace) = (root.join("strip.png"), root.join("trace.jsonl"));

@@ -298,6 +298,8 @@ fn a_person_draws_tele_operates_trains_and_watches_in_a_real_browser() {
         wait_until(&c, "the animations", "const im = [...document.querySelectorAll('#rollouts img')]; return im.length === 2 && im.every(i => i.complete && i.naturalWidth > 0)", Duration::from_secs(20)).await;
         let rows = c.execute("return document.querySelectorAll('#train-table tbody tr').length", vec![]).await.unwrap();
         assert_eq!(rows, 2);
+        let advice = text(&c, "train-advice").await;
+        assert!(advice.contains("nearest measured setting") && advice.contains("In the sweep,"), "{advice}");
         screenshot(&c, "webapp-train").await;
         assert!(data.join("models/l2d2-a/rollouts/rollout-1001.gif").is_file());
         c.close().await.unwrap();

@@ -38,7 +38,8 @@ pub struct TrainArgs {
     /// Training seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Print `{"method", "drawings", "physical", "out"}`.
+    /// Print `{"method", "drawings", "physical", "out", "advice"}` (advice: how this much data
+    /// did in the measured data-efficiency sweep, and what more helped more there).
     #[arg(long)]
     json: bool,
 }
@@ -137,9 +138,11 @@ pub fn train(a: TrainArgs, pa: &PluginArgs) -> CliResult {
     bar.finish_and_clear();
     model.save_into(out)?;
     let info = &model.info;
+    let advice = crate::advice::advise(&session.task, &info.method, info.drawings, info.physical);
     if a.json {
         return print_json(&serde_json::json!({
             "method": info.method, "drawings": info.drawings, "physical": info.physical, "out": a.out,
+            "advice": advice.map(|x| x.text),
         }));
     }
     println!(
@@ -150,6 +153,9 @@ pub fn train(a: TrainArgs, pa: &PluginArgs) -> CliResult {
         session.task,
         a.out.display()
     );
+    if let Some(x) = advice {
+        println!("advice: {}", x.text);
+    }
     Ok(())
 }
 

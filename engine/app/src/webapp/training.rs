@@ -44,6 +44,10 @@ pub enum TrainStatus {
         success_sem: f64,
         /// Each rollout (the GIF of seed S is `/api/train/rollouts/S`).
         rollouts: Vec<RolloutRow>,
+        /// How this much data did in the measured data-efficiency sweep, and what more
+        /// helped more there.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        advice: Option<String>,
     },
     /// Training or rolling out failed.
     Failed {
@@ -142,7 +146,10 @@ pub(super) fn start(state: Arc<AppState>, method: Method) {
         match result {
             Ok((model, rows)) => {
                 let success: Vec<f64> = rows.iter().map(|r| r.success).collect();
+                let task = &state.folder.session().task;
+                let advice = crate::advice::advise(task, &label, model.info.drawings, model.info.physical);
                 let done = TrainStatus::Done {
+                    advice: advice.map(|x| x.text),
                     method: label.clone(),
                     model: out.clone(),
                     drawings: model.info.drawings,
