@@ -47,7 +47,7 @@ pub struct BaselineReport {
     /// Mean task success of the demonstrations recorded from the teacher's inputs.
     pub demo_success: f64,
     /// Mean score of each task segment over those recorded demonstrations, in the task's
-    /// order (where a recording falls short).
+    /// order (which segment the recordings miss).
     #[serde(default)]
     pub demo_segments: Vec<(String, f64)>,
     /// The teacher's sketches whose reconstruction failed (the plugin reported an error, or
@@ -143,7 +143,10 @@ pub fn train_baseline(
         // so one bad sketch does not end the run (every one failing does, below).
         let trajectory = match reconstruct_checked(plugin.as_mut(), &inputs) {
             Ok(t) => t,
-            Err(why) => {
+            Err(ReconstructionFailure::InstanceLost(e)) => {
+                return Err(EngineError::Plugin(e).within(format!("sketch {i} of {} ({task})", data.sketches.len())));
+            }
+            Err(ReconstructionFailure::Unusable(why)) => {
                 l2d2_core::log::write(
                     l2d2_core::log::Level::Warn,
                     name,
@@ -404,14 +407,29 @@ fn draw_second_view(
     })
 }
 
+/// Why a reconstruction cannot be used.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ReconstructionFailure {
+    /// The plugin answered with an error of its own or a trajectory that cannot be played:
+    /// that sketch is lost, and the plugin can go on with the next.
+    Unusable(String),
+    /// The plugin's instance died (a trap, a panic, a timeout, out of memory): its fitted
+    /// state went with it, so no later sketch could be reconstructed either.
+    InstanceLost(l2d2_plugin::PluginError),
+}
+
 /// The plugin's reconstruction of `inputs`, or why it cannot be played on the robot: the
 /// plugin's error, or [`check_reconstruction`]'s finding.
 pub fn reconstruct_checked(
     plugin: &mut dyn l2d2_plugin::Baseline,
     inputs: &TeacherInputs,
-) -> Result<Vec<RobotState>, String> {
-    let trajectory = plugin.reconstruct(inputs).map_err(|e| e.to_string())?;
-    check_reconstruction(&trajectory)?;
+) -> Result<Vec<RobotState>, ReconstructionFailure> {
+    use l2d2_plugin::PluginErrorKind as K;
+    let trajectory = plugin.reconstruct(inputs).map_err(|e| match e.kind {
+        K::Trap | K::Panic | K::Timeout | K::OutOfMemory => ReconstructionFailure::InstanceLost(e),
+        _ => ReconstructionFailure::Unusable(e.to_string()),
+    })?;
+    check_reconstruction(&trajectory).map_err(ReconstructionFailure::Unusable)?;
     Ok(trajectory)
 }
 
@@ -566,6 +584,8 @@ mod tests;
 /// a task, it reconstructs hindsight sketches of scenes it has not seen.
 #[derive(Debug, Clone, Serialize)]
 pub struct BaselineSelfTest {
+    /// The baseline's name.
+    pub method: String,
     /// The task.
     pub task: String,
     /// Demonstrations it was fitted on.
@@ -647,7 +667,7 @@ impl BaselineSelfTest {
                             h.reconstructed.iter().map(|p| (p[a], p[b])),
                             recon.stroke_width(2),
                         ))?
-                        .label(format!("{} reconstructed", self.task))
+                        .label(format!("{} reconstructed", self.method))
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], recon.stroke_width(2)));
                     chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
                 }
@@ -706,5 +726,5 @@ pub fn self_test(
             reconstructed: trajectory.iter().map(|s| position(s).into()).collect(),
         });
     }
-    Ok(BaselineSelfTest { task: task.to_string(), fitted_on, fit_loss, held_out: checks })
+    Ok(BaselineSelfTest { method: info.name.clone(), task: task.to_string(), fitted_on, fit_loss, held_out: checks })
 }

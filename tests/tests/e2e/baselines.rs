@@ -1,6 +1,6 @@
 //! The sketch baselines as plugins in the experiment (RT-Traj, S2S) and the user study.
 
-use crate::{l2d2, temp_dir};
+use crate::{LEAN_POLICY, install_fixture, l2d2, temp_dir};
 
 #[test]
 fn rt_traj_runs_in_the_reproduction_with_typed_heights_and_rolled_out_sketches() {
@@ -39,6 +39,40 @@ fn rt_traj_runs_in_the_reproduction_with_typed_heights_and_rolled_out_sketches()
     assert!(l2d2["baseline"].is_null());
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("## Sketch baselines") && md.contains("| lift | RT-Traj | 160 |"), "{md}");
+}
+
+#[test]
+fn a_baselines_failed_reconstructions_are_skipped_and_counted() {
+    let dir = temp_dir("bad-baseline-reproduce");
+    install_fixture(&dir, "bad-baseline");
+    let out = temp_dir("bad-baseline-report");
+    let mut args = vec![
+        "--plugins",
+        dir.to_str().unwrap(),
+        "reproduce",
+        "--quick",
+        "--methods",
+        "fixture-bad-baseline",
+        "--tasks",
+        "lift",
+        "--train-seeds",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ];
+    args.extend_from_slice(&LEAN_POLICY);
+    let r = l2d2(&args);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let j = r.json();
+    let b = &j["results"][0]["baseline"];
+    // Every other reconstruction is NaN: half of the sketches skipped, the run carried on.
+    let failed = b["failed_reconstructions"].as_u64().unwrap();
+    assert!(failed > 0, "{b}");
+    assert!(r.stderr.contains("skipped, its reconstruction failed"), "{}", r.stderr);
+    assert_eq!(b["demo_segments"][0][0], "reach", "{b}");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("failed reconstructions"), "{md}");
 }
 
 #[test]

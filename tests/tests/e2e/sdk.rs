@@ -295,7 +295,7 @@ fn an_expert_keyframe_out_of_reach_is_named_by_plugins_check_and_expert() {
     let wasm = install_fixture(&dir, "unreachable-keyframe");
     let r = l2d2(&["plugins", "check", wasm.to_str().unwrap()]);
     assert_eq!(r.code, 1, "{}{}", r.stdout, r.stderr);
-    for part in ["expert-plan", "keyframe 1 of 2", "x 1.600", "out of the arm's reach"] {
+    for part in ["expert-plan", "keyframe 2 of 2", "x 1.600", "out of the arm's reach"] {
         assert!(r.stderr.contains(part), "{part}: {}", r.stderr);
     }
     let r = l2d2(&[
@@ -311,7 +311,7 @@ fn an_expert_keyframe_out_of_reach_is_named_by_plugins_check_and_expert() {
     assert_eq!(r.code, 1, "{}", r.stderr);
     let problems = r.json()["runs"][0]["problems"].as_array().unwrap().clone();
     assert_eq!(problems.len(), 1, "{problems:?}");
-    assert!(problems[0].as_str().unwrap().starts_with("keyframe 1 of 2 (TCP at x 1.600"), "{problems:?}");
+    assert!(problems[0].as_str().unwrap().starts_with("keyframe 2 of 2 (TCP at x 1.600"), "{problems:?}");
     assert!(r.stderr.contains("cannot follow on 2 of 2 seeds"), "{}", r.stderr);
     // A built-in task's plan is sound; one that strays 13 mm out of W on two seeds is told, and
     // followed.

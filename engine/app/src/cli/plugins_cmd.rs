@@ -137,8 +137,8 @@ pub struct CheckOk {
     checks: Vec<String>,
     /// Things that work but look wrong (an expert that does not reach full success).
     warnings: Vec<String>,
-    /// A file the check was asked to write and could not.
-    #[serde(skip)]
+    /// A file the check was asked to write and could not (the check then exits 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
     output_error: Option<String>,
 }
 
@@ -187,6 +187,10 @@ fn check(a: CheckArgs, pa: &PluginArgs) -> CliResult {
             )),
         }
     };
+    // A baseline is tested on --task: a typo there is bad usage, found before any work.
+    if entry.as_ref().is_ok_and(|e| e.manifest.kind == PluginKind::Baseline) {
+        super::plugin_args::PluginArgs::require(plugins, PluginKind::Task, &a.task, "--task")?;
+    }
     let prompts: Vec<String> = a.prompts.iter().map(|p| p.trim().to_string()).filter(|p| !p.is_empty()).collect();
     match entry.and_then(|e| self_test(&bench, &e, &prompts, &a.task, a.picture.as_deref())) {
         Ok(ok) => {
@@ -259,14 +263,12 @@ pub fn self_test(
             let mut successes = Vec::new();
             for seed in 0..EXPERT_SEEDS {
                 let outcome = l2d2_workcell::sim::expert::run_expert_env(&mut env, seed)?;
-                let (fatal, outside): (Vec<_>, Vec<_>) = outcome.problems.iter().partition(|p| p.fault.is_fatal());
-                if !outside.is_empty() {
-                    let lines: Vec<String> = outside.iter().map(|p| p.to_string()).collect();
-                    warnings.push(format!(
-                        "seed {seed}: {} keyframe(s) outside W, where drawings are not expected and the mapping was not trained: {}",
-                        lines.len(),
-                        lines.join("; ")
-                    ));
+                let (fatal, minor): (Vec<_>, Vec<_>) = outcome.problems.iter().partition(|p| p.fault.is_fatal());
+                if !minor.is_empty() {
+                    // Outside W (followed, but where drawings are not expected and the mapping
+                    // was not trained) or cut off by the horizon.
+                    let lines: Vec<String> = minor.iter().map(|p| p.to_string()).collect();
+                    warnings.push(format!("seed {seed}: {}", lines.join("; ")));
                 }
                 if !fatal.is_empty() {
                     let lines: Vec<String> = fatal.iter().map(|p| p.to_string()).collect();
@@ -374,7 +376,7 @@ pub fn self_test(
         kind: m.kind.as_str().into(),
         version: m.version,
         interface: m.interface,
-        ok: true,
+        ok: output_error.is_none(),
         checks,
         warnings,
         output_error,

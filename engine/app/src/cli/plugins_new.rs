@@ -87,9 +87,9 @@ impl NewKind {
         match self {
             NewKind::Task => {
                 "five scenes sampled, the expert plan of each run and scored. A keyframe the arm \
-cannot follow (out of reach, no inverse-kinematics solution, outside W, not reached) is an error \
-naming its index and pose; an expert short of full success is a warning (`--strict` makes \
-warnings errors)."
+cannot follow (out of reach, no inverse-kinematics solution within the joint limits, not \
+reached) is an error naming its number and pose; a keyframe outside W, a plan the horizon cuts \
+off and an expert short of full success are warnings (`--strict` makes warnings errors)."
             }
             NewKind::Dynamics => {
                 "100 steps over a scene with a cube, the gripper coming down on it, closing and \

@@ -254,9 +254,9 @@ struct ExpertRun {
     /// Keyframes of the plan the arm cannot follow or that lie outside W, each with its
     /// index, pose and why.
     problems: Vec<String>,
-    /// Whether one of them cannot be followed at all.
+    /// The first of them the arm cannot follow at all (the reason `expert` exits 1).
     #[serde(skip)]
-    fatal: bool,
+    first_fatal: Option<String>,
 }
 
 #[derive(Serialize)]
@@ -296,7 +296,7 @@ pub fn expert(a: ExpertArgs, pa: &PluginArgs) -> CliResult {
             segments,
             duration_s: o.duration_s,
             problems: o.problems.iter().map(|p| p.to_string()).collect(),
-            fatal: o.problems.iter().any(|p| p.fault.is_fatal()),
+            first_fatal: o.problems.iter().find(|p| p.fault.is_fatal()).map(|p| p.to_string()),
         };
         if a.trace.is_some() {
             let segments = serde_json::Value::Object(run.segments.clone());
@@ -314,7 +314,7 @@ pub fn expert(a: ExpertArgs, pa: &PluginArgs) -> CliResult {
     }
     let mean = runs.iter().map(|r| r.success).sum::<f64>() / runs.len() as f64;
     let report = ExpertReport { task: a.task.clone(), runs, success_mean: mean };
-    let unfollowable: Vec<&ExpertRun> = report.runs.iter().filter(|r| r.fatal).collect();
+    let unfollowable: Vec<&ExpertRun> = report.runs.iter().filter(|r| r.first_fatal.is_some()).collect();
     let refused = (!unfollowable.is_empty()).then(|| CliError {
         code: 1,
         message: format!(
@@ -323,7 +323,7 @@ pub fn expert(a: ExpertArgs, pa: &PluginArgs) -> CliResult {
             unfollowable.len(),
             report.runs.len(),
             unfollowable[0].seed,
-            unfollowable[0].problems[0]
+            unfollowable[0].first_fatal.as_deref().unwrap_or_default()
         ),
     });
     if a.json {

@@ -118,7 +118,12 @@ pub(super) fn prepare(
     };
     let cell = bench.scene().workcell();
     let obs = env.reset(cfg.first_seed).map_err(EngineError::from)?;
-    let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects).map_err(EngineError::from)?;
+    // Only for a warning on the page: a plan that fails here leaves it out, it does not stop
+    // the app.
+    let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects).unwrap_or_else(|e| {
+        l2d2_core::log::write(l2d2_core::log::Level::Warn, "teach", &format!("no Close-mark warning: {e}"));
+        Vec::new()
+    });
     let screen = ScreenFacts {
         x_axis: axis(nalgebra::Vector3::x()),
         y_axis: axis(nalgebra::Vector3::y()),

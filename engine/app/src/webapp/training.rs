@@ -93,7 +93,12 @@ pub(super) fn list_models(state: &AppState) -> Vec<ModelListing> {
             }
             // A folder may have been edited: read within the input cap, and as JSON only.
             let path = dir.join(RESULTS);
-            let (results, results_error) = if path.is_file() {
+            // Results older than the model are another model's (`l2d2 train --out` replaced it).
+            let modified = |p: &std::path::Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+            let stale = matches!((modified(&path), modified(&dir.join("model.json"))), (Some(r), Some(m)) if r < m);
+            let (results, results_error) = if stale {
+                (None, Some("trained again since its last results here (e.g. by l2d2 train)".to_string()))
+            } else if path.is_file() {
                 match l2d2_core::files::read_input(&path)
                     .map_err(|e| e.to_string())
                     .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).map_err(|e| e.to_string()))

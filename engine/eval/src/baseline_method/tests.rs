@@ -151,7 +151,7 @@ fn state_at(z: f64) -> RobotState {
 }
 
 /// What reproduce skips and counts, and plugins check refuses: an error, an empty
-/// trajectory, a NaN state; a finite trajectory passes.
+/// trajectory, a NaN state; a finite trajectory passes; a trap ends the method.
 #[test]
 fn a_reconstruction_that_is_empty_not_finite_or_an_error_is_refused_with_the_reason() {
     let info = BaselineInfo {
@@ -173,10 +173,21 @@ fn a_reconstruction_that_is_empty_not_finite_or_an_error_is_refused_with_the_rea
     let run = |reply: fn(usize) -> Result<Vec<RobotState>, l2d2_plugin::PluginError>| {
         reconstruct_checked(&mut Scripted { info: info.clone(), reply }, &inputs)
     };
+    let unusable = |r: Result<Vec<RobotState>, ReconstructionFailure>| match r {
+        Err(ReconstructionFailure::Unusable(why)) => why,
+        other => panic!("expected an unusable reconstruction, got {other:?}"),
+    };
     assert_eq!(run(|n| Ok((0..n).map(|i| state_at(0.9 + i as f64 * 0.01)).collect())).unwrap().len(), 2);
-    assert_eq!(run(|_| Ok(vec![])).unwrap_err(), "the reconstruction is an empty trajectory");
-    let nan = run(|_| Ok(vec![state_at(0.9), state_at(f64::NAN)])).unwrap_err();
+    assert_eq!(unusable(run(|_| Ok(vec![]))), "the reconstruction is an empty trajectory");
+    let nan = unusable(run(|_| Ok(vec![state_at(0.9), state_at(f64::NAN)])));
     assert!(nan.starts_with("state 1 of 2 of the reconstruction is not finite"), "{nan}");
-    let failed = run(|_| Err(l2d2_plugin::PluginError::invalid("scripted", "reconstruct", "no model"))).unwrap_err();
+    let failed = unusable(run(|_| Err(l2d2_plugin::PluginError::reported("scripted", "reconstruct", "no model"))));
     assert!(failed.contains("scripted") && failed.contains("no model"), "{failed}");
+    // A trap took the fitted instance with it: not one lost sketch, the end of the method.
+    let trapped = run(|_| {
+        Err(l2d2_plugin::PluginError::new(l2d2_plugin::PluginErrorKind::Trap, "scripted", "reconstruct", "unreachable"))
+    });
+    assert!(
+        matches!(trapped, Err(ReconstructionFailure::InstanceLost(e)) if e.kind == l2d2_plugin::PluginErrorKind::Trap)
+    );
 }

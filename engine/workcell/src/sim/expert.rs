@@ -63,6 +63,11 @@ impl KeyframeFollower {
         self.index >= self.keyframes.len()
     }
 
+    /// The keyframe being followed (the plan's length once done).
+    pub fn current(&self) -> usize {
+        self.index
+    }
+
     /// The keyframes given up on after [`FollowerGains::keyframe_timeout_s`], each with how
     /// far from it the TCP stopped, m.
     pub fn given_up(&self) -> &[(usize, f64)] {
@@ -168,6 +173,14 @@ pub enum KeyframeFault {
         /// The timeout, s.
         after_s: f64,
     },
+    /// The task's horizon ended while the follower was on it: it and the keyframes after it
+    /// were never run.
+    CutOff {
+        /// The horizon, s.
+        horizon_s: f64,
+        /// Keyframes not run, this one included.
+        left: usize,
+    },
 }
 
 impl KeyframeFault {
@@ -175,7 +188,9 @@ impl KeyframeFault {
     /// `expert`). A keyframe just outside W is followed; it only lies where the mapping was
     /// not trained and drawings are not expected (a warning).
     pub fn is_fatal(&self) -> bool {
-        !matches!(self, KeyframeFault::OutsideWorkspace { .. })
+        // A plan cut off by the horizon may still have done the task (a last retreat left
+        // out): the score says whether it matters.
+        !matches!(self, KeyframeFault::OutsideWorkspace { .. } | KeyframeFault::CutOff { .. })
     }
 }
 
@@ -186,7 +201,14 @@ impl std::fmt::Display for KeyframeProblem {
         write!(
             f,
             "keyframe {} of {} (TCP at x {:.3}, y {:.3}, z {:.3} m, rpy {:.2}, {:.2}, {:.2} rad): ",
-            self.index, self.of, t.x, t.y, t.z, r, p, y
+            self.index + 1,
+            self.of,
+            t.x,
+            t.y,
+            t.z,
+            r,
+            p,
+            y
         )?;
         match &self.fault {
             KeyframeFault::NotFinite => write!(f, "the pose is not finite"),
@@ -200,6 +222,10 @@ impl std::fmt::Display for KeyframeProblem {
             KeyframeFault::NotReached { short_m, after_s } => {
                 write!(f, "not reached: the follower gave up after {after_s:.0} s, {:.0} mm short", short_m * 1000.0)
             }
+            KeyframeFault::CutOff { horizon_s, left } => write!(
+                f,
+                "not reached: the task's horizon of {horizon_s:.1} s ended first ({left} keyframe(s) never run)"
+            ),
         }
     }
 }
@@ -224,7 +250,10 @@ pub fn check_plan(
         } else {
             match robot.ik_tcp(&k.tcp, q) {
                 Err(IkError::Unreachable(why)) => Some(KeyframeFault::OutOfReach(why)),
-                Err(e) => Some(KeyframeFault::NoIkSolution(e.to_string())),
+                Err(e @ IkError::OutsideLimits { .. }) => Some(KeyframeFault::NoIkSolution(e.to_string())),
+                // The solver's own trouble (no convergence, a bad seed) is not the plan's
+                // fault: following it shows whether the pose is reached.
+                Err(_) => None,
                 Ok(_) if !workspace.contains(&nalgebra::Point3::from(t)) => {
                     let (a, b) = (workspace.min, workspace.max);
                     Some(KeyframeFault::OutsideWorkspace { min: [a.x, a.y, a.z], max: [b.x, b.y, b.z] })
@@ -289,11 +318,21 @@ fn run_expert_from(
         observe(env);
     }
     let after_s = follower.gains.keyframe_timeout_s;
-    for &(index, short_m) in follower.given_up() {
-        if !problems.iter().any(|p| p.index == index) {
-            let fault = KeyframeFault::NotReached { short_m, after_s };
-            problems.push(KeyframeProblem { index, of: keyframes, tcp: tcps[index], fault });
+    let mut watched = |index: usize, fault: KeyframeFault| {
+        // What the run showed outranks a warning found before it (a keyframe below W's floor
+        // that is also never reached is an error).
+        match problems.iter().position(|p| p.index == index) {
+            Some(k) if problems[k].fault.is_fatal() => {}
+            Some(k) => problems[k].fault = fault,
+            None => problems.push(KeyframeProblem { index, of: keyframes, tcp: tcps[index], fault }),
         }
+    };
+    for &(index, short_m) in follower.given_up() {
+        watched(index, KeyframeFault::NotReached { short_m, after_s });
+    }
+    if !follower.done() {
+        let index = follower.current();
+        watched(index, KeyframeFault::CutOff { horizon_s: horizon as f64 * DT_S, left: keyframes - index });
     }
     problems.sort_by_key(|p| p.index);
     Ok(ExpertOutcome {

@@ -82,6 +82,8 @@ const draw = {
   fitWidth: 0,       // the canvas's CSS width at zoom 1
   pointers: new Map(), // active touch pointers, for pinch and pan
   gesture: null,
+  tap: null,         // a tap in a marking mode, acted on when the finger lifts
+  savedRedo: null,   // the redo history a stroke cleared, restored if a pinch drops it
   clamped: false,    // the pen left the image while drawing
   joins: [],         // [gap in pixels] where a new stroke was joined to the path
   sliderEdit: false, // a rotation slider drag in progress (one undo step)
@@ -117,6 +119,9 @@ function afterChange() {
   $("undo").disabled = draw.undoStack.length === 0;
   $("redo").disabled = draw.redoStack.length === 0;
   updatePointLabel();
+  // The sliders show the selected point's rotation as the drawing now has it (after an undo
+  // too), so the next nudge starts from there.
+  if (session && !draw.sliderEdit) setSliders(rotationAt(Number(point.value)));
   listMarks();
   render();
   schedulePreview();
@@ -183,16 +188,27 @@ draw.canvas.addEventListener("pointerdown", (e) => {
   e.preventDefault();
   if (e.pointerType === "touch") draw.pointers.set(e.pointerId, { x: e.clientX, y: e.clientY });
   if (draw.pointers.size === 2) {
-    // A second finger: pinch and pan, and the stroke the first finger began is dropped.
-    if (draw.drawing) { draw.drawing = false; restore(draw.undoStack.pop()); afterChange(); }
+    // A second finger: pinch and pan; the stroke (or tap) the first finger began is dropped.
+    draw.tap = null;
+    if (draw.drawing) {
+      draw.drawing = false;
+      restore(draw.undoStack.pop());
+      draw.redoStack = draw.savedRedo || [];
+      afterChange();
+    }
     const wrap = $("draw-wrap");
     draw.gesture = { ...gestureState(), zoom: draw.zoom, left: wrap.scrollLeft, top: wrap.scrollTop };
     return;
   }
   if (draw.pointers.size > 2) return;
   draw.canvas.setPointerCapture(e.pointerId);
-  if (draw.mode !== "draw") return tapStroke(toImagePixel(e));
+  if (draw.mode !== "draw") {
+    // Acted on when the finger lifts, so the start of a pinch places no mark.
+    draw.tap = { id: e.pointerId, x: e.clientX, y: e.clientY, p: toImagePixel(e) };
+    return;
+  }
   draw.undoStack.push(snapshot());
+  draw.savedRedo = draw.redoStack;
   draw.redoStack = [];
   draw.drawing = true;
   const p = toImagePixel(e);
@@ -223,6 +239,11 @@ draw.canvas.addEventListener("pointermove", (e) => {
 function endStroke(e) {
   draw.pointers.delete(e.pointerId);
   if (draw.pointers.size < 2) draw.gesture = null;
+  const tap = draw.tap;
+  draw.tap = null;
+  if (tap && tap.id === e.pointerId && e.type === "pointerup" && Math.hypot(e.clientX - tap.x, e.clientY - tap.y) < 12) {
+    tapStroke(tap.p);
+  }
   if (!draw.drawing) return;
   draw.drawing = false;
   if (e && draw.canvas.hasPointerCapture(e.pointerId)) draw.canvas.releasePointerCapture(e.pointerId);
@@ -291,7 +312,10 @@ for (const sl of sliders) {
     if (!draw.sliderEdit) { draw.undoStack.push(snapshot()); draw.redoStack = []; draw.sliderEdit = true; }
     setRotationHere();
     draw.warnedFor = null;
+    $("save").textContent = "Save drawing";
+    if ($("message").className === "warning") say($("message"), "", "");
     $("undo").disabled = false;
+    $("redo").disabled = true;
     listMarks();
     render();
     schedulePreview();
@@ -714,9 +738,10 @@ async function pollTraining() {
     try {
       st = await api("GET", "/api/train");
     } catch (e) {
+      say($("train-message"), e.message, "error");
+      if (e.status !== 0) { $("train-status").textContent = "status unavailable"; return; }
       // The server stopped mid-training: say so, and pick up again once it answers.
       $("train-status").textContent = "lost the server";
-      say($("train-message"), e.message, "error");
       await new Promise((ok) => setTimeout(ok, 2000));
       continue;
     }
