@@ -140,12 +140,12 @@ fn the_readme_is_read_in_five_minutes_and_links_its_guides() {
 }
 
 /// The guides whose `sh run` blocks a test below runs; a guide that gains some must be listed.
-const RUN: [&str; 7] = [
+/// (The statistics guide's sharded run is parsed only: `learning.rs` runs and merges shards.)
+const RUN: [&str; 6] = [
     "docs/commands.md",
     "docs/performance.md",
     "docs/reproducing.md",
     "docs/segmentation.md",
-    "docs/statistics.md",
     "docs/teaching.md",
     "docs/writing-a-task.md",
 ];
@@ -219,18 +219,13 @@ fn the_segmentation_guide_runs() {
 }
 
 #[test]
-fn the_statistics_guide_runs() {
+fn the_teaching_guide_runs() {
     run_guide(RUN[4]);
 }
 
 #[test]
-fn the_teaching_guide_runs() {
-    run_guide(RUN[5]);
-}
-
-#[test]
 fn the_task_authors_guide_runs() {
-    run_guide(RUN[6]);
+    run_guide(RUN[5]);
 }
 
 #[test]
