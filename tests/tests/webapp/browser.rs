@@ -409,14 +409,16 @@ fn on_a_phone_the_page_fits_and_a_finger_draws_marks_and_turns_the_gripper() {
         // The other tabs fit too; before Start the tele-op view is a placeholder, not a broken image.
         click(&c, "tab-teleop").await;
         fits_the_width(&c, "tele-operate").await;
+        // As drawn, not only as marked: a rule's display must not undo `hidden`.
         let shown = c
             .execute(
-                "return [document.getElementById('teleop-frame').hidden, document.getElementById('teleop-placeholder').hidden]",
+                "const on = (id) => getComputedStyle(document.getElementById(id)).display !== 'none';
+                 return [on('teleop-frame'), on('teleop-placeholder')]",
                 vec![],
             )
             .await
             .unwrap();
-        assert_eq!(shown, json!([true, false]));
+        assert_eq!(shown, json!([false, true]), "before Start: the placeholder, not a broken image");
         screenshot(&c, "webapp-phone-teleop").await;
         click(&c, "tab-train").await;
         fits_the_width(&c, "train").await;
