@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use fantoccini::actions::{InputSource, KeyAction, KeyActions, PenActions, PointerAction, TouchActions};
+use fantoccini::actions::{Actions, InputSource, KeyAction, KeyActions, PenActions, PointerAction, TouchActions};
 use fantoccini::key::Key;
 use fantoccini::{Client, ClientBuilder, Locator};
 use serde_json::{Value, json};
@@ -392,6 +392,34 @@ fn on_a_phone_the_page_fits_and_a_finger_draws_marks_and_turns_the_gripper() {
         let marks = c.execute("return draw.gripper", vec![]).await.unwrap();
         assert_eq!(marks, json!([{"index": at_cube, "action": "close"}]), "a tap marks the nearest stroke point");
         assert_eq!(page_stroke(&c).await, stroke, "a tap in mark mode does not draw");
+
+        // Two fingers spreading apart zoom the image, and neither draws nor marks.
+        let centre = [stroke[at_cube][0] + 60.0, stroke[at_cube][1] + 60.0];
+        let mut fingers = Vec::new();
+        for (id, dir) in [("f1", -1.0), ("f2", 1.0)] {
+            let a = viewport(&c, [centre[0] + dir * 15.0, centre[1]]).await;
+            let b = viewport(&c, [centre[0] + dir * 60.0, centre[1]]).await;
+            fingers.push(
+                TouchActions::new(id.into())
+                    .then(PointerAction::MoveTo { duration: None, x: a.0.round(), y: a.1.round() })
+                    .then(PointerAction::Down { button: 0 })
+                    .then(PointerAction::MoveTo {
+                        duration: Some(Duration::from_millis(300)),
+                        x: b.0.round(),
+                        y: b.1.round(),
+                    })
+                    .then(PointerAction::Up { button: 0 }),
+            );
+        }
+        let f2 = fingers.pop().unwrap();
+        let f1 = fingers.pop().unwrap();
+        c.perform_actions(Actions::from(f1).and(f2)).await.expect("a pinch");
+        let zoom = c.execute("return draw.zoom", vec![]).await.unwrap().as_f64().unwrap();
+        assert!(zoom > 1.5, "the pinch zoomed to {zoom}");
+        assert_eq!(page_stroke(&c).await, stroke, "a pinch draws nothing");
+        assert_eq!(c.execute("return draw.gripper.length", vec![]).await.unwrap(), 1, "nor marks");
+        c.execute("setZoom(1)", vec![]).await.unwrap();
+        fits_the_width(&c, "draw, zoomed back").await;
 
         // Turn the gripper at the last point with the slider alone (no Set rotation button).
         keys(&c, "point", &Key::End.to_string()).await;
