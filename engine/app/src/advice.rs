@@ -64,15 +64,11 @@ pub struct Advice {
     pub source: String,
 }
 
-/// The line of measured cells a method's data falls on: its own cells with drawings and
-/// Teleop's as its 0-drawings cells (a physical-only method: Teleop's line, and the default
-/// drawing method's to show what drawings add).
-fn line_of(method: &str) -> (&str, &str) {
-    match method {
-        "Teleop" | "Teleop-min" => ("Teleop", "L2D2-A"),
-        "L2D2" => ("Teleop", "L2D2"),
-        _ => ("Teleop", "L2D2-A"),
-    }
+/// The drawing method whose measured cells a method's data is compared with (every line's
+/// 0-drawings cells are Teleop's): a physical-only method sees the default drawing method's,
+/// to show what drawings would add.
+fn drawing_line(method: &str) -> &str {
+    if method == "L2D2" { "L2D2" } else { "L2D2-A" }
 }
 
 /// Advice for `drawings` and `physical` of `task` trained with `method` (a label).
@@ -80,12 +76,12 @@ pub fn advise(task: &str, method: &str, drawings: usize, physical: usize) -> Opt
     let t = table();
     let measured_task =
         if t.cells.iter().any(|c| c.task == task) { task.to_string() } else { t.cells.first()?.task.clone() };
-    let (zero, drawn) = line_of(method);
+    let drawn = drawing_line(method);
     let cells: Vec<&MeasuredCell> = t
         .cells
         .iter()
         .filter(|c| {
-            c.task == measured_task && (c.method == zero && c.drawings == 0 || c.method == drawn && c.drawings > 0)
+            c.task == measured_task && (c.method == "Teleop" && c.drawings == 0 || c.method == drawn && c.drawings > 0)
         })
         .collect();
     // Nearest by counts on a log scale (1 and 2 physical are far apart, 40 and 50 drawings not).

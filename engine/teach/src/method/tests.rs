@@ -101,6 +101,23 @@ struct HandBench {
     rules: l2d2_workcell::sim::RuleChain,
 }
 
+impl HandBench {
+    /// An aggregator over this bench for the one tracked cube, without smoothing.
+    fn aggregator<'a>(&'a mut self, points: usize, lifting: crate::aggregate::Lifting<'a>) -> Aggregator<'a> {
+        Aggregator {
+            mapping: &self.net,
+            camera: &self.cam,
+            cell: &self.cell,
+            specs: &self.specs,
+            tracked: &[0],
+            rules: &mut self.rules,
+            points,
+            smoothing: Smoothing { window: 1, order: 0 },
+            lifting,
+        }
+    }
+}
+
 fn hand_bench() -> HandBench {
     let s = scene();
     let bench = Workbench::new(s.clone(), Plugins::new(&PluginsOptions::default()).unwrap());
@@ -125,24 +142,15 @@ fn hand_drawing(stroke: Vec<Pixel>, close_at: usize) -> Drawing {
 
 #[test]
 fn aggregation_of_a_hand_made_drawing() {
-    let HandBench { cam, net, cell, specs, mut rules } = hand_bench();
+    let mut bench = hand_bench();
+    let cam = bench.cam;
     // A straight stroke on the slab from A to the cube at B, closing there, then on to C.
     let (a, b, c) = (Point3::new(-0.2, 0.6, 0.025), Point3::new(0.0, 0.7, 0.025), Point3::new(0.2, 0.8, 0.025));
     let (pa, pb, pc) =
         (cam.project(&a).pixel().unwrap(), cam.project(&b).pixel().unwrap(), cam.project(&c).pixel().unwrap());
     let stroke = vec![pa, pb, pc];
     let d = hand_drawing(stroke, 1);
-    let mut agg = Aggregator {
-        mapping: &net,
-        camera: &cam,
-        cell: &cell,
-        specs: &specs,
-        tracked: &[0],
-        rules: &mut rules,
-        points: 21,
-        smoothing: Smoothing { window: 1, order: 0 },
-        lifting: crate::aggregate::Lifting::Mapping,
-    };
+    let mut agg = bench.aggregator(21, crate::aggregate::Lifting::Mapping);
     let demo = agg.aggregate(&d, &[pb], &[]).unwrap();
     assert_eq!(demo.states.len(), 21);
     // Evenly spaced in the image, so not exactly in 3D: check the ends, the middle and the order.
@@ -183,7 +191,8 @@ fn aggregation_of_a_hand_made_drawing() {
 fn anchored_aggregation_puts_the_stroke_at_the_recorded_heights_and_speed() {
     use crate::anchor::{StageProfile, TcpSample};
     // The mapping knows nothing of heights: it was trained on the slab only.
-    let HandBench { cam, net, cell, specs, mut rules } = hand_bench();
+    let mut bench = hand_bench();
+    let (cam, cell, half) = (bench.cam, bench.cell, bench.specs[0].shape.half_extents().z);
     // A recording: at 0.25 m height over to the cube at 0.2 m/s, close, lift at 0.1 m/s.
     let recording = |x0: f64| -> Vec<TcpSample> {
         let mut r = Vec::new();
@@ -210,17 +219,7 @@ fn anchored_aggregation_puts_the_stroke_at_the_recorded_heights_and_speed() {
     let stroke: Vec<Pixel> = truth.iter().map(|p| cam.project(p).pixel().unwrap()).collect();
     let d = hand_drawing(stroke, 20);
     let cube = cam.project(&Point3::new(0.0, 0.7, 0.025)).pixel().unwrap();
-    let mut agg = Aggregator {
-        mapping: &net,
-        camera: &cam,
-        cell: &cell,
-        specs: &specs,
-        tracked: &[0],
-        rules: &mut rules,
-        points: 60,
-        smoothing: Smoothing { window: 1, order: 0 },
-        lifting: crate::aggregate::Lifting::Anchored { profile: &profile, step_s: 0.06 },
-    };
+    let mut agg = bench.aggregator(60, crate::aggregate::Lifting::Anchored { profile: &profile, step_s: 0.06 });
     let demo = agg.aggregate(&d, &[cube], &[]).unwrap();
     // 1.5 s of approach and 1.5 s of lift at 60 ms a state: about 50 states, not 60.
     assert!((45..=56).contains(&demo.states.len()), "{} states", demo.states.len());
@@ -230,7 +229,6 @@ fn anchored_aggregation_puts_the_stroke_at_the_recorded_heights_and_speed() {
     let top = demo.states.last().unwrap().tcp;
     assert!((top - Point3::new(0.0, 0.7, 0.2)).norm() < 0.02, "lifted to {top}");
     // The cube starts on the table (its ray at its resting height) and is lifted with the gripper.
-    let half = specs[0].shape.half_extents().z;
     let start = demo.states[0].rule_objects[0];
     assert!((start.z - (cell.table_top_z + half)).abs() < 1e-9 && (start.x.abs() < 0.01), "cube at {start}");
     let end = demo.states.last().unwrap().rule_objects[0];
