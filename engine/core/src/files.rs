@@ -278,7 +278,7 @@ fn sweep_once(dir: &Path) {
 /// The entries a report folder's run writes; every other entry of the folder is the user's
 /// and survives a new run.
 pub const REPORT_ENTRIES: &[&str] =
-    &["report.json", "report.md", "success.png", "teaching_time.png", "partial.json", "checkpoints"];
+    &["report.json", "report.md", "success.png", "teaching_time.png", "partial.json", "checkpoints", "baselines"];
 
 fn is_report_entry(name: &str) -> bool {
     REPORT_ENTRIES.contains(&name) || owner_pid(name, TMP_MARKER).is_some()

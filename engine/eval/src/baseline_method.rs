@@ -61,6 +61,69 @@ pub struct BaselineReport {
     /// per-participant times; not reported).
     #[serde(skip)]
     pub sketch_times_s: Vec<f64>,
+    /// The first [`TRACED_SKETCHES`] reconstructed sketches followed through, when the
+    /// experiment asks for them ([`ExperimentConfig::trace_baselines`]; not reported).
+    #[serde(skip)]
+    pub traces: Vec<SketchTrace>,
+}
+
+/// How many of a run's sketches `reproduce --trace-baselines` draws.
+pub const TRACED_SKETCHES: usize = 3;
+
+/// One teacher sketch of a baseline run followed through, for a picture: the path the
+/// drawer traced (the task's expert on the sketch's scene), the plugin's reconstruction of the
+/// sketch, and the TCP path the robot recorded playing it (the demonstration the policy
+/// learns from).
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct SketchTrace {
+    /// The sketch's place in the run's sketches.
+    pub sketch: usize,
+    /// The recorded demonstration's task success.
+    pub success: f64,
+    /// The expert's TCP positions on the sketch's scene, m.
+    pub demonstrated: Vec<[f64; 3]>,
+    /// The reconstruction's TCP positions, m.
+    pub reconstructed: Vec<[f64; 3]>,
+    /// The recording's TCP positions, m.
+    pub recorded: Vec<[f64; 3]>,
+}
+
+/// A picture of a baseline run's traced sketches (one row each, from above and from the
+/// side): demonstrated (black), reconstructed (the method's colour) and recorded (blue).
+pub fn trace_chart(
+    path: &std::path::Path,
+    method: &str,
+    task: &str,
+    traces: &[SketchTrace],
+) -> Result<(), crate::plot::PlotError> {
+    use crate::plot::{PathLine, PathRow};
+    let rows: Vec<PathRow> = traces
+        .iter()
+        .map(|t| PathRow {
+            title: format!("{task} sketch {} (recorded success {:.2})", t.sketch, t.success),
+            lines: vec![
+                PathLine {
+                    label: "demonstrated (drawn from)".into(),
+                    colour: plotters::style::BLACK,
+                    width: 2,
+                    points: &t.demonstrated,
+                },
+                PathLine {
+                    label: format!("{method} reconstructed"),
+                    colour: crate::plot::PALETTE[0],
+                    width: 3,
+                    points: &t.reconstructed,
+                },
+                PathLine {
+                    label: "recorded on the robot".into(),
+                    colour: crate::plot::PALETTE[8],
+                    width: 1,
+                    points: &t.recorded,
+                },
+            ],
+        })
+        .collect();
+    crate::plot::path_views(path, &rows)
 }
 
 /// Fits baseline plugin `name` on `task`, reconstructs the teacher's sketches in `data`
@@ -103,6 +166,7 @@ pub fn train_baseline(
     let (mut recorded, mut height_error, mut heights_typed) = (Vec::new(), 0.0, 0usize);
     let mut sketch_times_s = Vec::with_capacity(data.sketches.len());
     let (mut failed, mut segment_sums): (Vec<String>, Vec<(String, f64)>) = (Vec::new(), Vec::new());
+    let mut traces = Vec::new();
     for (i, sd) in data.sketches.iter().enumerate() {
         let scene = scene_seed(train_seed, 1, i);
         // A user study's participant, or the experiment's one teacher.
@@ -160,6 +224,9 @@ pub fn train_baseline(
             }
         };
         let (demo, segments) = execute_scored(&mut env, sd.scene.clone(), &trajectory)?;
+        if cfg.trace_baselines.is_some() && traces.len() < TRACED_SKETCHES {
+            traces.push(trace_sketch(&mut env, i, &sd.scene, &trajectory, &demo)?);
+        }
         for (k, seg) in segments.iter().enumerate() {
             match segment_sums.get_mut(k) {
                 Some((_, sum)) => *sum += seg.score,
@@ -218,8 +285,29 @@ pub fn train_baseline(
         failed_reconstructions: failed.len(),
         height_error_mm: (heights_typed > 0).then(|| height_error / heights_typed as f64 * 1e3),
         sketch_times_s,
+        traces,
     };
     Ok((trained, report))
+}
+
+/// [`SketchTrace`] of sketch `i`, drawn on the scene `objects`: the expert is run on that
+/// scene for the path the drawer traced (after the recording, which it does not touch).
+fn trace_sketch(
+    env: &mut Env,
+    i: usize,
+    objects: &[ObjectState],
+    trajectory: &[RobotState],
+    demo: &PhysicalDemo,
+) -> Result<SketchTrace, EngineError> {
+    let position = |p: &l2d2_core::spatial::Pose| -> [f64; 3] { p.translation.vector.into() };
+    l2d2_workcell::sim::expert::run_expert_with(env, objects.to_vec())?;
+    Ok(SketchTrace {
+        sketch: i,
+        success: demo.success,
+        demonstrated: env.rollout().iter().map(|f| position(&f.robot.tcp)).collect(),
+        reconstructed: trajectory.iter().map(|s| position(&s.tcp)).collect(),
+        recorded: demo.frames.iter().map(|f| position(&f.tcp)).collect(),
+    })
 }
 
 /// A seed part from a plugin name, so two baselines never share a stream.
@@ -624,56 +712,29 @@ impl BaselineSelfTest {
     /// A picture of each held-out sketch's demonstrated path (black) and its reconstruction
     /// (orange), seen from above (x, y) and from the side (y, z), one row a sketch.
     pub fn chart(&self, path: &std::path::Path) -> Result<(), crate::plot::PlotError> {
-        use plotters::prelude::*;
-        let rows = self.held_out.len().max(1);
-        let recon = crate::plot::PALETTE[0];
-        crate::plot::render_png(path, 960, 320 * rows as u32, |root| {
-            root.fill(&WHITE)?;
-            let panels = root.split_evenly((rows, 2));
-            for (k, h) in self.held_out.iter().enumerate() {
-                let all: Vec<&[f64; 3]> = h.demonstrated.iter().chain(&h.reconstructed).collect();
-                let range = |i: usize| {
-                    let lo = all.iter().map(|p| p[i]).fold(f64::INFINITY, f64::min);
-                    let hi = all.iter().map(|p| p[i]).fold(f64::NEG_INFINITY, f64::max);
-                    let pad = ((hi - lo) * 0.1).max(0.02);
-                    (lo - pad)..(hi + pad)
-                };
-                for (view, (a, b, names)) in [(0usize, 1usize, ("x (m)", "y (m)")), (1, 2, ("y (m)", "z (m)"))]
-                    .into_iter()
-                    .map(|(a, b, n)| (a, (a, b, n)))
-                {
-                    let title = format!(
-                        "scene {}: {} ({:.0} mm mean)",
-                        h.scene_seed,
-                        if view == 0 { "from above" } else { "from the side" },
-                        h.mean_distance_mm
-                    );
-                    let mut chart = ChartBuilder::on(&panels[k * 2 + view])
-                        .caption(title, ("sans-serif", 16))
-                        .margin(10)
-                        .x_label_area_size(32)
-                        .y_label_area_size(48)
-                        .build_cartesian_2d(range(a), range(b))?;
-                    chart.configure_mesh().x_desc(names.0).y_desc(names.1).draw()?;
-                    chart
-                        .draw_series(LineSeries::new(
-                            h.demonstrated.iter().map(|p| (p[a], p[b])),
-                            BLACK.stroke_width(2),
-                        ))?
-                        .label("demonstrated")
-                        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(2)));
-                    chart
-                        .draw_series(LineSeries::new(
-                            h.reconstructed.iter().map(|p| (p[a], p[b])),
-                            recon.stroke_width(2),
-                        ))?
-                        .label(format!("{} reconstructed", self.method))
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], recon.stroke_width(2)));
-                    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
-                }
-            }
-            Ok(())
-        })
+        use crate::plot::{PathLine, PathRow};
+        let rows: Vec<PathRow> = self
+            .held_out
+            .iter()
+            .map(|h| PathRow {
+                title: format!("scene {} ({:.0} mm mean)", h.scene_seed, h.mean_distance_mm),
+                lines: vec![
+                    PathLine {
+                        label: "demonstrated".into(),
+                        colour: plotters::style::BLACK,
+                        width: 2,
+                        points: &h.demonstrated,
+                    },
+                    PathLine {
+                        label: format!("{} reconstructed", self.method),
+                        colour: crate::plot::PALETTE[0],
+                        width: 2,
+                        points: &h.reconstructed,
+                    },
+                ],
+            })
+            .collect();
+        crate::plot::path_views(path, &rows)
     }
 }
 

@@ -99,6 +99,10 @@ pub struct ExperimentConfig {
     /// Save every trained policy and mapping here (burn records with their configs).
     #[serde(skip)]
     pub checkpoints: Option<std::path::PathBuf>,
+    /// Draw the first sketches of every baseline run here (`reproduce --trace-baselines`):
+    /// demonstrated, reconstructed and recorded paths, one PNG a run.
+    #[serde(skip)]
+    pub trace_baselines: Option<std::path::PathBuf>,
 }
 
 impl ExperimentConfig {
@@ -142,6 +146,7 @@ impl ExperimentConfig {
             image_check: true,
             study: None,
             checkpoints: None,
+            trace_baselines: None,
         }
         .labelled()
     }
@@ -705,6 +710,20 @@ fn run_job(
             MethodId::Builtin(m) => (ctx.train(*m, data)?, None),
             MethodId::Baseline(name) => {
                 let (t, r) = super::baseline_method::train_baseline(bench, &ctx, cfg, data, task, name, train_seed)?;
+                if let Some(dir) = &cfg.trace_baselines {
+                    let label = method.label().to_lowercase();
+                    let path = dir.join(format!("{task}-{label}-master{}-seed{train_seed}.png", cfg.seed));
+                    std::fs::create_dir_all(dir)
+                        .map_err(|e| EngineError::Write { path: dir.clone(), message: e.to_string() })?;
+                    super::baseline_method::trace_chart(&path, method.label(), task, &r.traces)
+                        .map_err(|e| EngineError::Write { path: path.clone(), message: e.to_string() })?;
+                    // The same paths for programs.
+                    let json = path.with_extension("json");
+                    let text = serde_json::to_string(&r.traces)
+                        .map_err(|e| EngineError::Write { path: json.clone(), message: e.to_string() })?;
+                    l2d2_core::files::write_atomic(&json, text.as_bytes())
+                        .map_err(|e| EngineError::Write { path: json.clone(), message: e.to_string() })?;
+                }
                 (t, Some(r))
             }
         };

@@ -85,3 +85,70 @@ pub fn label_rgb(rgb: &mut [u8], width: u32, height: u32, x: i32, y: i32, size: 
     let _ = root.draw_text(text, &style, (x + pad, y + pad));
     let _ = root.present();
 }
+
+/// One path of a [`path_views`] chart: TCP positions (m) drawn as a line.
+pub struct PathLine<'a> {
+    /// Legend text.
+    pub label: String,
+    /// Line colour.
+    pub colour: RGBColor,
+    /// Line width, px.
+    pub width: u32,
+    /// The positions, in order.
+    pub points: &'a [[f64; 3]],
+}
+
+/// One row of a [`path_views`] chart: a title (the scene) and its paths.
+pub struct PathRow<'a> {
+    /// Title, before ": from above" / ": from the side".
+    pub title: String,
+    /// Paths, drawn in order (the last on top).
+    pub lines: Vec<PathLine<'a>>,
+}
+
+/// Paths in 3D seen from above (x, y) and from the side (y, z), one row of two panels a
+/// [`PathRow`], both axes of a panel fitted to that row's paths.
+pub fn path_views(path: &Path, rows: &[PathRow<'_>]) -> Result<(), PlotError> {
+    let count = rows.len().max(1);
+    render_png(path, 960, 320 * count as u32, |root| {
+        root.fill(&WHITE)?;
+        let panels = root.split_evenly((count, 2));
+        for (k, row) in rows.iter().enumerate() {
+            let range = |i: usize| {
+                let values = row.lines.iter().flat_map(|l| l.points.iter().map(move |p| p[i]));
+                let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+                // An empty row still gets an axis.
+                let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
+                let pad = ((hi - lo) * 0.1).max(0.02);
+                (lo - pad)..(hi + pad)
+            };
+            for (view, (a, b, names)) in
+                [(0, 1, ("x (m)", "y (m)")), (1, 2, ("y (m)", "z (m)"))].into_iter().enumerate()
+            {
+                let title = format!("{}: {}", row.title, if view == 0 { "from above" } else { "from the side" });
+                let mut chart = ChartBuilder::on(&panels[k * 2 + view])
+                    .caption(title, ("sans-serif", 16))
+                    .margin(10)
+                    .x_label_area_size(32)
+                    .y_label_area_size(48)
+                    .build_cartesian_2d(range(a), range(b))?;
+                chart.configure_mesh().x_desc(names.0).y_desc(names.1).draw()?;
+                for line in &row.lines {
+                    let style = line.colour.stroke_width(line.width);
+                    // Segment by segment: a wide polyline's mitre joins draw long spikes where
+                    // a path turns back on itself (a grasp's down and up).
+                    let segments = line
+                        .points
+                        .windows(2)
+                        .map(|w| PathElement::new(vec![(w[0][a], w[0][b]), (w[1][a], w[1][b])], style));
+                    chart
+                        .draw_series(segments)?
+                        .label(line.label.clone())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+                }
+                chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+            }
+        }
+        Ok(())
+    })
+}

@@ -578,6 +578,7 @@ fn average_baseline(v: &[crate::baseline_method::BaselineReport]) -> Option<crat
         failed_reconstructions: v.iter().map(|b| b.failed_reconstructions).sum(),
         height_error_mm: (!heights.is_empty()).then(|| mean(&heights)),
         sketch_times_s: Vec::new(),
+        traces: Vec::new(),
     })
 }
 

@@ -17,6 +17,7 @@ fn rt_traj_runs_in_the_reproduction_with_typed_heights_and_rolled_out_sketches()
         "--out",
         out.to_str().unwrap(),
         "--json",
+        "--trace-baselines",
     ]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     let j = r.json();
@@ -39,6 +40,26 @@ fn rt_traj_runs_in_the_reproduction_with_typed_heights_and_rolled_out_sketches()
     assert!(l2d2["baseline"].is_null());
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("## Sketch baselines") && md.contains("| lift | RT-Traj | 160 |"), "{md}");
+    // The picture of RT-Traj's first 3 sketches (L2D2 is no baseline plugin: none of its own).
+    let mut traces: Vec<String> = std::fs::read_dir(out.join("baselines"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    traces.sort();
+    assert_eq!(traces, ["lift-rt-traj-master0-seed0.json", "lift-rt-traj-master0-seed0.png"], "{traces:?}");
+    let bytes = std::fs::read(out.join("baselines").join(&traces[1])).unwrap();
+    let be = |i: usize| u32::from_be_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
+    assert_eq!((&bytes[1..4], be(16), be(20)), (&b"PNG"[..], 960, 960), "3 sketches, a row each");
+    let paths: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("baselines").join(&traces[0])).unwrap()).unwrap();
+    let sketches = paths.as_array().unwrap();
+    assert_eq!(sketches.len(), 3);
+    for (k, t) in sketches.iter().enumerate() {
+        assert_eq!(t["sketch"], k, "{t}");
+        let states = t["reconstructed"].as_array().unwrap().len();
+        assert_eq!(states, 64, "RT-Traj's 64 states");
+        assert!(t["recorded"].as_array().unwrap().len() > states && !t["demonstrated"].as_array().unwrap().is_empty());
+    }
 }
 
 #[test]

@@ -392,6 +392,8 @@ fn on_a_phone_the_page_fits_and_a_finger_draws_marks_and_turns_the_gripper() {
         let marks = c.execute("return draw.gripper", vec![]).await.unwrap();
         assert_eq!(marks, json!([{"index": at_cube, "action": "close"}]), "a tap marks the nearest stroke point");
         assert_eq!(page_stroke(&c).await, stroke, "a tap in mark mode does not draw");
+        c.execute("window.scrollTo(0, 0)", vec![]).await.unwrap();
+        screenshot(&c, "webapp-phone-marked").await;
 
         // Two fingers spreading apart zoom the image, and neither draws nor marks.
         let centre = [stroke[at_cube][0] + 60.0, stroke[at_cube][1] + 60.0];

@@ -149,6 +149,11 @@ pub struct ReproduceArgs {
     /// Also save every trained policy and mapping under DIR/checkpoints.
     #[arg(long)]
     checkpoints: bool,
+    /// Also draw each baseline run's first 3 sketches under DIR/baselines/
+    /// (TASK-METHOD-masterM-seedS.png): the path the teacher drew from, the plugin's
+    /// reconstruction and what the robot recorded playing it, from above and the side.
+    #[arg(long)]
+    trace_baselines: bool,
     /// Run only shard I of N of the jobs (master seed x task x training seed; 0 <= I < N) and
     /// write DIR/partial.json for `l2d2 report merge`: one array task of a Slurm, Kubernetes
     /// or Ray job each.
@@ -326,6 +331,9 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
     let set = l2d2_core::files::OutputFolder::begin(&a.out).map_err(|e| CliError::domain(format!("--out: {e}")))?;
     if a.checkpoints {
         cfg.checkpoints = Some(set.path().join("checkpoints"));
+    }
+    if a.trace_baselines {
+        cfg.trace_baselines = Some(set.path().join("baselines"));
     }
     let cfg = cfg.labelled();
     if sweep {

@@ -191,3 +191,38 @@ fn a_reconstruction_that_is_empty_not_finite_or_an_error_is_refused_with_the_rea
         matches!(trapped, Err(ReconstructionFailure::InstanceLost(e)) if e.kind == l2d2_plugin::PluginErrorKind::Trap)
     );
 }
+
+/// `reproduce --trace-baselines`' trace of a sketch: the demonstrated path is the expert's on
+/// the sketch's scene, the recorded one is what playing the reconstruction did. Played back
+/// from the expert's own states, the recording follows the demonstrated path, and the
+/// picture has a row a sketch.
+#[test]
+fn a_traced_sketch_holds_the_demonstrated_reconstructed_and_recorded_paths() {
+    let bench = Workbench::new(Scene::builtin_default(), Plugins::new(&PluginsOptions::default()).unwrap());
+    let (_, camera) = bench.drawing_camera().unwrap();
+    let mut env = bench.env("lift").unwrap();
+    let info = bench.baseline("rt-traj").unwrap().info().clone();
+    let seed = 4242;
+    let example = hindsight_example(&mut env, &camera, None, &info, seed).unwrap();
+    let objects = env.reset(seed).unwrap().objects;
+    let demo = execute(&mut env, objects.clone(), &example.trajectory).unwrap();
+    let trace = trace_sketch(&mut env, 0, &objects, &example.trajectory, &demo).unwrap();
+    assert_eq!(trace.success, 1.0);
+    assert_eq!(trace.reconstructed.len(), example.trajectory.len());
+    assert_eq!(trace.recorded.len(), demo.frames.len());
+    let gap = |a: &[f64; 3], path: &[[f64; 3]]| {
+        path.iter().map(|b| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()).fold(f64::INFINITY, f64::min)
+    };
+    let mean = trace.recorded.iter().map(|p| gap(p, &trace.demonstrated)).sum::<f64>() / trace.recorded.len() as f64;
+    assert!(mean < 0.01, "the recording lies {:.1} mm from the demonstrated path", mean * 1e3);
+    // The expert lifts the cube: the demonstrated path rises well above where it grasps.
+    let low = trace.demonstrated.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+    let end = trace.demonstrated.last().unwrap()[2];
+    assert!(end - low > 0.05, "lifted {:.3} m", end - low);
+    let png = std::env::temp_dir().join(format!("l2d2-trace-{}.png", std::process::id()));
+    trace_chart(&png, "RT-Traj", "lift", &[trace.clone(), trace.clone(), trace]).unwrap();
+    let bytes = std::fs::read(&png).unwrap();
+    let be = |i: usize| u32::from_be_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
+    assert_eq!((&bytes[1..4], be(16), be(20)), (&b"PNG"[..], 960, 960), "a PNG of 3 rows");
+    std::fs::remove_file(&png).unwrap();
+}
