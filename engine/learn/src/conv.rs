@@ -19,14 +19,13 @@
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig};
 use burn::nn::{Linear, LinearConfig, PaddingConfig2d};
-use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
 use burn::tensor::activation::{log_softmax, relu, softmax};
 
 use super::error::LearnError;
 use super::init::SeededInit;
 use super::normalize::Standardizer;
-use super::train::{TrainOptions, TrainReport};
+use super::train::{Minibatches, TrainOptions, TrainReport, fit_steps};
 use super::transformer::MAX_CHUNK_ACTIVATIONS;
 use l2d2_core::rng::Rng;
 
@@ -467,31 +466,21 @@ impl ConvModel {
         }
 
         let device = super::training_device();
-        let mut model = self.model.clone();
-        let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
         let b = opts.batch_size.clamp(1, rows);
         let mut rng = Rng::derive(opts.seed ^ self.seed, "conv-minibatches");
-        let mut order = rng.permutation(rows);
-        let mut cursor = 0usize;
+        let mut order = Minibatches::new(rows, &mut rng);
         let (mut xs, mut ys) = (vec![0f32; b * ni], vec![0f32; b * no]);
-        let tail = (opts.steps / 20).max(1);
-        let (mut tail_loss, mut tail_n) = (0.0f64, 0usize);
-        for step in 0..opts.steps {
-            opts.check_deadline(step)?;
+        let config = &self.config;
+        let step_loss = |model: &ConvNet, _step: usize| {
             for r in 0..b {
-                if cursor == rows {
-                    order = rng.permutation(rows);
-                    cursor = 0;
-                }
-                let row = order[cursor];
-                cursor += 1;
+                let row = order.next_row(&mut rng);
                 xs[r * ni..(r + 1) * ni].copy_from_slice(&x[row * ni..(row + 1) * ni]);
                 ys[r * no..(r + 1) * no].copy_from_slice(&y[row * no..(row + 1) * no]);
             }
             let tx = Tensor::<2>::from_data(TensorData::new(xs.clone(), [b, ni]), &device);
             let ty = Tensor::<2>::from_data(TensorData::new(ys.clone(), [b, no]), &device);
-            let out = model.forward(&self.config, tx);
-            let loss = match self.config.head {
+            let out = model.forward(config, tx);
+            match config.head {
                 ConvHead::Dense { classes } => {
                     let shape = [b, classes, plane];
                     let logp = log_softmax(out.reshape(shape), 1);
@@ -501,16 +490,11 @@ impl ConvModel {
                     let d = out - ty;
                     (d.clone() * d).mean()
                 }
-            };
-            if step + tail >= opts.steps {
-                tail_loss += f64::from(loss.clone().into_scalar::<f32>());
-                tail_n += 1;
             }
-            let grads = GradientsParams::from_grads(loss.backward(), &model);
-            model = optim.step(opts.learning_rate, model, grads);
-        }
+        };
+        let (model, report) = fit_steps(self.model.clone(), opts, 1.0, step_loss, |_| {})?;
         self.model = model;
-        Ok(TrainReport { steps: opts.steps, final_loss: if tail_n > 0 { tail_loss / tail_n as f64 } else { f64::NAN } })
+        Ok(report)
     }
 
     /// Predicts `rows` rows: vector outputs in target units, or per-pixel class probabilities.

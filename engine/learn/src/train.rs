@@ -1,4 +1,5 @@
-//! The training loop shared by every model: minibatch Adam on a batched ensemble, each member
+//! The training loop every model shares (`fit_steps`: minibatch Adam, the deadline, the
+//! reported loss) and the MLP ensemble's training on it: minibatch Adam on a batched ensemble, each member
 //! drawing its own shuffled minibatches, on standardised data.
 
 use super::error::LearnError;
@@ -75,6 +76,61 @@ pub struct Dataset<'a> {
     pub bce_weights: Option<&'a [f32]>,
 }
 
+/// A minibatch order over `rows` rows: a shuffled pass, shuffled again when it runs out.
+pub(crate) struct Minibatches {
+    order: Vec<usize>,
+    cursor: usize,
+}
+
+impl Minibatches {
+    /// The first pass over `rows` rows, shuffled by `rng`.
+    pub(crate) fn new(rows: usize, rng: &mut Rng) -> Self {
+        Self { order: rng.permutation(rows), cursor: 0 }
+    }
+
+    /// The next row (a new pass from `rng` when this one is done).
+    pub(crate) fn next_row(&mut self, rng: &mut Rng) -> usize {
+        if self.cursor == self.order.len() {
+            self.order = rng.permutation(self.order.len());
+            self.cursor = 0;
+        }
+        let row = self.order[self.cursor];
+        self.cursor += 1;
+        row
+    }
+}
+
+/// The loop every model trains with: `opts.steps` Adam steps (epsilon 1e-8, PyTorch's) on
+/// `model`, `loss(model, step)` giving a step's loss on the minibatch it draws. The deadline is
+/// checked before every step and `progress` called every 50 steps. The reported loss is the
+/// mean over the last 5 % of the steps, divided by `report_divisor`.
+pub(crate) fn fit_steps<M: burn::module::Module>(
+    mut model: M,
+    opts: &TrainOptions,
+    report_divisor: f64,
+    mut loss: impl FnMut(&M, usize) -> Tensor<1>,
+    mut progress: impl FnMut(usize),
+) -> Result<(M, TrainReport), LearnError> {
+    let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
+    let tail = (opts.steps / 20).max(1);
+    let (mut tail_loss, mut tail_n) = (0.0f64, 0usize);
+    for step in 0..opts.steps {
+        opts.check_deadline(step)?;
+        let l = loss(&model, step);
+        if step + tail >= opts.steps {
+            tail_loss += f64::from(l.clone().into_scalar::<f32>()) / report_divisor;
+            tail_n += 1;
+        }
+        let grads = GradientsParams::from_grads(l.backward(), &model);
+        model = optim.step(opts.learning_rate, model, grads);
+        if step % 50 == 49 {
+            progress(step + 1);
+        }
+    }
+    let final_loss = if tail_n > 0 { tail_loss / tail_n as f64 } else { f64::NAN };
+    Ok((model, TrainReport { steps: opts.steps, final_loss }))
+}
+
 /// Trains `weights` on `data` and returns the new weights. `progress` is called with the
 /// step count every 50 steps.
 pub fn train(
@@ -112,12 +168,10 @@ pub fn train(
         )));
     }
     let device = super::training_device();
-    let mut model = EnsembleMlp::from_weights(weights, &device);
-    let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
+    let model = EnsembleMlp::from_weights(weights, &device);
     let b = opts.batch_size.clamp(1, data.rows.max(1));
     let mut rng = Rng::derive(opts.seed, "minibatches");
-    let mut orders: Vec<Vec<usize>> = (0..k).map(|_| rng.permutation(data.rows)).collect();
-    let mut cursor = vec![0usize; k];
+    let mut orders: Vec<Minibatches> = (0..k).map(|_| Minibatches::new(data.rows, &mut rng)).collect();
     let mut xs = vec![0f32; k * b * ni];
     let mut ys = vec![0f32; k * b * no];
     let mut ws = vec![1f32; k * b];
@@ -126,20 +180,11 @@ pub fn train(
         let m = w.iter().map(|&v| f64::from(v)).sum::<f64>() / w.len().max(1) as f64;
         if m > 0.0 { (1.0 / m) as f32 } else { 0.0 }
     });
-    let tail = (opts.steps / 20).max(1);
-    let mut tail_loss = 0.0;
-    let mut tail_n = 0usize;
     let m = loss.mse_columns;
-    for step in 0..opts.steps {
-        opts.check_deadline(step)?;
-        for member in 0..k {
+    let step_loss = |model: &EnsembleMlp, _step: usize| {
+        for (member, order) in orders.iter_mut().enumerate() {
             for r in 0..b {
-                if cursor[member] == data.rows {
-                    orders[member] = rng.permutation(data.rows);
-                    cursor[member] = 0;
-                }
-                let row = orders[member][cursor[member]];
-                cursor[member] += 1;
+                let row = order.next_row(&mut rng);
                 let dst = member * b + r;
                 xs[dst * ni..(dst + 1) * ni].copy_from_slice(&data.inputs[row * ni..(row + 1) * ni]);
                 ys[dst * no..(dst + 1) * no].copy_from_slice(&data.targets[row * no..(row + 1) * no]);
@@ -176,20 +221,11 @@ pub fn train(
             };
             total = total + bce * (scale * loss.bce_weight * (no - m) as f32 / no as f32);
         }
-        if step + tail >= opts.steps {
-            tail_loss += f64::from(total.clone().into_scalar::<f32>()) / k as f64;
-            tail_n += 1;
-        }
-        let grads = GradientsParams::from_grads(total.backward(), &model);
-        model = optim.step(opts.learning_rate, model, grads);
-        if step % 50 == 49 {
-            progress(step + 1);
-        }
-    }
+        total
+    };
+    // The reported loss is a member's: the sum over members divided by their count.
+    let (model, report) = fit_steps(model, opts, k as f64, step_loss, &mut progress)?;
     // A plugin's data can make training diverge: an error, not a panic or a NaN policy.
     let out = model.valid().to_weights(cfg).map_err(|e| LearnError::Data(format!("training diverged: {e}")))?;
-    Ok((
-        out,
-        TrainReport { steps: opts.steps, final_loss: if tail_n > 0 { tail_loss / tail_n as f64 } else { f64::NAN } },
-    ))
+    Ok((out, report))
 }

@@ -12,11 +12,10 @@ use burn::module::{Module, Param};
 use super::init::SeededInit;
 use burn::nn::transformer::{TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput};
 use burn::nn::{Linear, LinearConfig};
-use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
 
 use super::normalize::Standardizer;
-use super::train::{TrainOptions, TrainReport};
+use super::train::{Minibatches, TrainOptions, TrainReport, fit_steps};
 use l2d2_core::rng::Rng;
 
 /// Shape of a sequence transformer.
@@ -185,24 +184,13 @@ impl TransformerModel {
         self.y_norm.apply(&mut y);
 
         let device = super::training_device();
-        let mut model = self.model.clone();
-        let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
         let b = opts.batch_size.clamp(1, rows);
         let mut rng = Rng::derive(opts.seed ^ self.seed, "transformer-minibatches");
-        let mut order = rng.permutation(rows);
-        let mut cursor = 0usize;
+        let mut order = Minibatches::new(rows, &mut rng);
         let (mut xs, mut ps, mut ys) = (vec![0f32; b * l * ni], vec![false; b * l], vec![0f32; b * no]);
-        let tail = (opts.steps / 20).max(1);
-        let (mut tail_loss, mut tail_n) = (0.0f64, 0usize);
-        for step in 0..opts.steps {
-            opts.check_deadline(step)?;
+        let step_loss = |model: &SequenceTransformer, _step: usize| {
             for r in 0..b {
-                if cursor == rows {
-                    order = rng.permutation(rows);
-                    cursor = 0;
-                }
-                let row = order[cursor];
-                cursor += 1;
+                let row = order.next_row(&mut rng);
                 xs[r * l * ni..(r + 1) * l * ni].copy_from_slice(&x[row * l * ni..(row + 1) * l * ni]);
                 ps[r * l..(r + 1) * l].copy_from_slice(&pad[row * l..(row + 1) * l]);
                 ys[r * no..(r + 1) * no].copy_from_slice(&y[row * no..(row + 1) * no]);
@@ -211,16 +199,11 @@ impl TransformerModel {
             let tp = Tensor::<2, Bool>::from_data(TensorData::new(ps.clone(), [b, l]), &device);
             let ty = Tensor::<2>::from_data(TensorData::new(ys.clone(), [b, no]), &device);
             let d = model.forward(tx, tp) - ty;
-            let loss = (d.clone() * d).mean();
-            if step + tail >= opts.steps {
-                tail_loss += f64::from(loss.clone().into_scalar::<f32>());
-                tail_n += 1;
-            }
-            let grads = GradientsParams::from_grads(loss.backward(), &model);
-            model = optim.step(opts.learning_rate, model, grads);
-        }
+            (d.clone() * d).mean()
+        };
+        let (model, report) = fit_steps(self.model.clone(), opts, 1.0, step_loss, |_| {})?;
         self.model = model;
-        Ok(TrainReport { steps: opts.steps, final_loss: if tail_n > 0 { tail_loss / tail_n as f64 } else { f64::NAN } })
+        Ok(report)
     }
 
     /// Predicts `rows` rows (in target units).
