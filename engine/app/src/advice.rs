@@ -47,6 +47,63 @@ fn table() -> &'static Table {
     })
 }
 
+/// What a task's expert does with the gripper, which picks the measured task an unmeasured
+/// one is compared with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TaskKind {
+    /// The gripper never closes (Push).
+    NoGrasp,
+    /// It closes and holds to the end (Lift).
+    GraspAndHold,
+    /// It closes and opens again (Pick-and-place, and the tasks built of such moves).
+    GraspAndRelease,
+}
+
+impl TaskKind {
+    /// The kind of a plan whose gripper commands are `closes` in order (true: close).
+    pub fn of_gripper(closes: impl IntoIterator<Item = bool>) -> Self {
+        let mut kind = Self::NoGrasp;
+        for close in closes {
+            kind = match (kind, close) {
+                (_, true) => Self::GraspAndHold,
+                (Self::GraspAndHold | Self::GraspAndRelease, false) => Self::GraspAndRelease,
+                (Self::NoGrasp, false) => Self::NoGrasp,
+            };
+            if kind == Self::GraspAndRelease {
+                break;
+            }
+        }
+        kind
+    }
+
+    /// The kind of `task` from its expert plan on scene 0 (none when the plan fails).
+    pub fn of_task(bench: &l2d2_workcell::workbench::Workbench, task: &str) -> Option<Self> {
+        let mut env = bench.env(task).ok()?;
+        let obs = env.reset(0).ok()?;
+        let cell = *env.sim.workcell();
+        let plan = env.task.expert_plan(&cell, &obs.robot, &obs.objects).ok()?;
+        Some(Self::of_gripper(plan.iter().map(|k| k.gripper == l2d2_core::world::GripperAction::Close)))
+    }
+
+    /// The measured task of this kind.
+    fn measured(self) -> &'static str {
+        match self {
+            Self::NoGrasp => "push",
+            Self::GraspAndHold => "lift",
+            Self::GraspAndRelease => "pick-place",
+        }
+    }
+
+    fn says(self) -> &'static str {
+        match self {
+            Self::NoGrasp => "its expert never grasps",
+            Self::GraspAndHold => "its expert grasps and holds",
+            Self::GraspAndRelease => "its expert grasps and releases",
+        }
+    }
+}
+
 /// How this much data did in the sweep, and what helped more from there.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Advice {
@@ -71,11 +128,17 @@ fn drawing_line(method: &str) -> &str {
     if method == "L2D2" { "L2D2" } else { "L2D2-A" }
 }
 
-/// Advice for `drawings` and `physical` of `task` trained with `method` (a label).
-pub fn advise(task: &str, method: &str, drawings: usize, physical: usize) -> Option<Advice> {
+/// Advice for `drawings` and `physical` of `task` trained with `method` (a label). A task the
+/// sweep did not measure is compared with the measured task of its `kind` (Lift when unknown).
+pub fn advise(task: &str, kind: Option<TaskKind>, method: &str, drawings: usize, physical: usize) -> Option<Advice> {
     let t = table();
-    let measured_task =
-        if t.cells.iter().any(|c| c.task == task) { task.to_string() } else { t.cells.first()?.task.clone() };
+    let measured = |name: &str| t.cells.iter().any(|c| c.task == name);
+    let borrowed = kind.filter(|k| measured(k.measured()));
+    let measured_task = if measured(task) {
+        task.to_string()
+    } else {
+        borrowed.map_or_else(|| "lift".to_string(), |k| k.measured().to_string())
+    };
     let drawn = drawing_line(method);
     let cells: Vec<&MeasuredCell> = t
         .cells
@@ -111,7 +174,11 @@ pub fn advise(task: &str, method: &str, drawings: usize, physical: usize) -> Opt
     };
     let mut text = format!(
         "You trained {method} on {drawings} drawing(s) and {physical} physical demonstration(s) of {task}. The nearest measured setting{} is {}.",
-        if measured_task == task { String::new() } else { format!(" (on {measured_task}, the only task measured)") },
+        match borrowed {
+            _ if measured_task == task => String::new(),
+            Some(k) => format!(" (on {measured_task}, the measured task most like {task}: {})", k.says()),
+            None => format!(" (on {measured_task}: {task} was not measured)"),
+        },
         setting(&nearest)
     );
     let gain = |c: &Option<MeasuredCell>| c.as_ref().map(|c| c.success_mean - nearest.success_mean);
@@ -153,7 +220,7 @@ mod tests {
     #[test]
     fn a_handful_of_drawings_is_told_what_helps_more() {
         // 6 drawings + 2 physical of lift: nearest the 0-drawing, 1-physical cell.
-        let a = advise("lift", "L2D2-A", 6, 2).unwrap();
+        let a = advise("lift", None, "L2D2-A", 6, 2).unwrap();
         assert_eq!((a.nearest.drawings, a.nearest.physical, a.nearest.method.as_str()), (0, 1, "Teleop"));
         let (d, p) = (a.more_drawings.clone().unwrap(), a.more_physical.clone().unwrap());
         assert_eq!((d.drawings, d.physical, d.method.as_str()), (50, 1, "L2D2-A"));
@@ -165,21 +232,45 @@ mod tests {
 
     #[test]
     fn the_most_data_measured_says_nothing_more_was_measured() {
-        let a = advise("lift", "L2D2-A", 50, 10).unwrap();
+        let a = advise("lift", None, "L2D2-A", 50, 10).unwrap();
         assert_eq!((a.nearest.drawings, a.nearest.physical), (50, 10));
         assert!(a.more_drawings.is_none() && a.more_physical.is_none());
         assert!(a.text.ends_with("Nothing more was measured beyond it."), "{}", a.text);
     }
 
     #[test]
-    fn an_unmeasured_task_borrows_the_measured_one_and_says_so() {
-        let a = advise("stack", "L2D2", 50, 5).unwrap();
-        assert_eq!(a.measured_task, "lift");
+    fn an_unmeasured_task_borrows_the_measured_task_of_its_kind_and_says_so() {
+        let a = advise("stack", Some(TaskKind::GraspAndRelease), "L2D2", 50, 5).unwrap();
+        assert_eq!(a.measured_task, "pick-place");
         assert_eq!(a.nearest.method, "L2D2");
-        assert!(a.text.contains("(on lift, the only task measured)"), "{}", a.text);
+        assert!(
+            a.text.contains("(on pick-place, the measured task most like stack: its expert grasps and releases)"),
+            "{}",
+            a.text
+        );
+        let n = advise("wipe", Some(TaskKind::NoGrasp), "L2D2-A", 10, 2).unwrap();
+        assert_eq!(n.measured_task, "push");
+        let u = advise("mystery", None, "L2D2-A", 10, 2).unwrap();
+        assert!(u.measured_task == "lift" && u.text.contains("(on lift: mystery was not measured)"), "{}", u.text);
         // A physical-only method is compared on its own line, with drawings as the option.
-        let t = advise("lift", "Teleop-min", 0, 10).unwrap();
+        let t = advise("lift", None, "Teleop-min", 0, 10).unwrap();
         assert_eq!((t.nearest.method.as_str(), t.nearest.drawings), ("Teleop", 0));
         assert_eq!(t.more_drawings.map(|c| c.method), Some("L2D2-A".to_string()));
+    }
+
+    #[test]
+    fn a_plans_gripper_commands_give_its_kind() {
+        assert_eq!(TaskKind::of_gripper([false, false]), TaskKind::NoGrasp);
+        assert_eq!(TaskKind::of_gripper([false, true, true]), TaskKind::GraspAndHold);
+        assert_eq!(TaskKind::of_gripper([false, true, false, true]), TaskKind::GraspAndRelease);
+    }
+
+    #[test]
+    fn every_measured_task_holds_the_teleop_line_and_a_drawing_line() {
+        for task in ["lift", "push", "pick-place"] {
+            let cells: Vec<&MeasuredCell> = table().cells.iter().filter(|c| c.task == task).collect();
+            assert!(cells.iter().any(|c| c.method == "Teleop" && c.drawings == 0), "{task}");
+            assert!(cells.iter().any(|c| c.method == "L2D2-A" && c.drawings > 0), "{task}");
+        }
     }
 }

@@ -138,7 +138,8 @@ pub fn train(a: TrainArgs, pa: &PluginArgs) -> CliResult {
     bar.finish_and_clear();
     model.save_into(out)?;
     let info = &model.info;
-    let advice = crate::advice::advise(&session.task, &info.method, info.drawings, info.physical);
+    let kind = crate::advice::TaskKind::of_task(&bench, &session.task);
+    let advice = crate::advice::advise(&session.task, kind, &info.method, info.drawings, info.physical);
     if a.json {
         return print_json(&serde_json::json!({
             "method": info.method, "drawings": info.drawings, "physical": info.physical, "out": a.out,

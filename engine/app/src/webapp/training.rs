@@ -152,7 +152,8 @@ pub(super) fn start(state: Arc<AppState>, method: Method) {
             Ok((model, rows)) => {
                 let success: Vec<f64> = rows.iter().map(|r| r.success).collect();
                 let task = &state.folder.session().task;
-                let advice = crate::advice::advise(task, &label, model.info.drawings, model.info.physical);
+                let kind = crate::advice::TaskKind::of_task(&state.bench, task);
+                let advice = crate::advice::advise(task, kind, &label, model.info.drawings, model.info.physical);
                 let done = TrainStatus::Done {
                     advice: advice.map(|x| x.text),
                     method: label.clone(),
