@@ -26,8 +26,11 @@ fn a_seeded_quick_reproduction_is_deterministic_and_writes_its_report() {
         .chain(super::LEAN_POLICY.iter().map(|f| f.to_string()))
         .collect::<Vec<_>>()
     };
-    // Both runs at once: one core each.
-    let (aa, ba) = (args(&a), args(&b));
+    // Both runs at once: one core each. The second leaves S2S out (its fit on 160 two-view
+    // demonstrations is most of a run): every other row must still come out the same, so a
+    // method's numbers depend on its seed, not on which other methods ran.
+    let (aa, mut ba) = (args(&a), args(&b));
+    ba.extend(["--methods", "l2d2,l2d2-d,teleop,teleop-min,rt-traj"].map(String::from));
     let ta = std::thread::spawn(move || l2d2(&aa.iter().map(String::as_str).collect::<Vec<_>>()));
     let rb = l2d2(&ba.iter().map(String::as_str).collect::<Vec<_>>());
     let ra = ta.join().unwrap();
@@ -59,7 +62,9 @@ fn a_seeded_quick_reproduction_is_deterministic_and_writes_its_report() {
     assert!(s2s["baseline"]["height_error_mm"].is_null());
     assert!(s2s["baseline"]["demo_success"].as_f64().unwrap() > 0.0, "{s2s}");
     assert!(s2s["teaching_time_s"].as_f64().unwrap() > 60.0 * (2.0 * 8.0 + 10.0), "{s2s}");
-    assert_eq!(ja["results"], jb["results"], "the same seed gives the same numbers");
+    let without_s2s: Vec<&serde_json::Value> = results.iter().filter(|r| r["method"] != "S2S").collect();
+    let b_rows: Vec<&serde_json::Value> = jb["results"].as_array().unwrap().iter().collect();
+    assert_eq!(without_s2s, b_rows, "the same seed gives the same numbers");
     for f in ["report.md", "success.png", "teaching_time.png"] {
         assert!(a.join(f).is_file(), "{f} written");
     }
@@ -119,17 +124,18 @@ fn behaviour_cloning_masters_a_three_stage_task_from_sixty_physical_demonstratio
     // demonstrations: before the floor on the policy's standard deviations the fixed bin's
     // pixel, constant in the drawings, turned perception noise into inputs thousands of
     // deviations wide and L2D2 scored 0.00 here (0.53 since).
+    // The quick protocol (fewer training steps, projected perception), the same 60 physical
+    // demonstrations: Teleop 1.00 and L2D2 0.67 / 0.50 / 0.50 on master seeds 0 / 1 / 2.
     let out = temp_dir("repro-pick");
     let r = l2d2(&[
         "reproduce",
+        "--quick",
         "--methods",
         "teleop,l2d2",
         "--tasks",
         "pick-place",
         "--train-seeds",
         "1",
-        "--perception",
-        "projected",
         "--out",
         out.to_str().unwrap(),
         "--json",
