@@ -8,7 +8,6 @@ pub mod plot;
 pub mod report;
 pub mod rollout;
 pub mod stats;
-pub mod synthetic_scenes;
 pub mod user_study;
 
 pub use experiment::{ExperimentConfig, ExperimentOutcome, run};

@@ -13,10 +13,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::experiment::{ExperimentConfig, draw_scene, scene_seed};
+use super::experiment::{ExperimentConfig, scene_seed};
 use l2d2_core::rng::Rng;
 use l2d2_teach::error::EngineError;
 use l2d2_teach::method::{Method, MethodId, TeachingData};
+use l2d2_teach::scenes::draw_scene;
 use l2d2_teach::teacher::{DrawerProfile, HeightProfile, OperatorProfile, Person, TimeModel, teleoperate};
 use l2d2_workcell::render::Renderer;
 use l2d2_workcell::workbench::Workbench;

@@ -162,6 +162,7 @@ impl MaskScore {
     }
 }
 
+pub mod evaluation;
 pub mod fcn;
 
 #[cfg(test)]

@@ -39,7 +39,7 @@ pub enum ImagesArg {
 }
 
 /// Who teaches: the simulated drawer, tele-operator and height typist together.
-#[derive(Debug, Clone, Copy, ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum TeachersArg {
     /// Experienced users of each interface (the paper's short-horizon experts).
     Expert,
@@ -217,28 +217,11 @@ pub fn reproduce(a: ReproduceArgs, pa: &PluginArgs) -> CliResult {
             "--images synthetic: the user study's participants draw on rendered images of their own scenes (synthetic images are not built into the study yet)",
         ));
     }
-    match a.teachers {
-        Some(TeachersArg::Novice) => {
-            cfg.drawer = l2d2_teach::teacher::DrawerProfile::novice();
-            cfg.operator = l2d2_teach::teacher::OperatorProfile::novice();
-            cfg.heights = l2d2_teach::teacher::HeightProfile::novice();
-        }
-        Some(TeachersArg::Expert) => {
-            cfg.drawer = l2d2_teach::teacher::DrawerProfile::expert();
-            cfg.operator = l2d2_teach::teacher::OperatorProfile::expert();
-            cfg.heights = l2d2_teach::teacher::HeightProfile::expert();
-        }
-        None => {}
+    if let Some(t) = a.teachers {
+        cfg.set_teachers(t == TeachersArg::Novice);
     }
     if let Some(n) = a.users {
-        let Some(study) = cfg.study.as_mut() else {
-            return Err(CliError::usage("--users: only --experiment user-study has participants"));
-        };
-        study.users = n;
-        study.validate().map_err(|e| CliError::usage(format!("--users: {e}")))?;
-        cfg.drawings = n * study.l2d2_drawings;
-        cfg.physical_few = n * (study.demos_per_method - study.l2d2_drawings);
-        cfg.physical_all = n * study.demos_per_method;
+        cfg.set_users(n).map_err(|e| CliError::usage(format!("--users: {e}")))?;
     }
     if !a.tasks.is_empty() {
         cfg.tasks = a.tasks.clone();

@@ -13,12 +13,11 @@ use super::args::{check_seed_span, check_within};
 use super::plugin_args::PluginArgs;
 use super::{CliError, CliResult, print_json, progress};
 use l2d2_core::scene::Scene;
-use l2d2_plugin::{Detection, PluginKind, Segmenter};
-use l2d2_workcell::render::photo::PhotoStyle;
-use l2d2_workcell::render::raster::object_instance;
-use l2d2_workcell::render::{Pose3d, Renderer};
-use l2d2_workcell::segmentation::fcn::{FcnTrainConfig, LabelledImage, TrainingSet};
-use l2d2_workcell::segmentation::{Choice, DetectionRow, Mask, MaskScore, choose, overlay};
+use l2d2_plugin::PluginKind;
+use l2d2_workcell::render::Renderer;
+use l2d2_workcell::segmentation::evaluation::{EvalRow, ImageStyle, evaluate, labelled_scene};
+use l2d2_workcell::segmentation::fcn::{FcnTrainConfig, TrainingSet};
+use l2d2_workcell::segmentation::{Choice, DetectionRow, choose, overlay};
 
 /// Arguments of `l2d2 segment`.
 #[derive(Debug, Args)]
@@ -157,13 +156,21 @@ pub fn segment(a: SegmentArgs, pa: &PluginArgs) -> CliResult {
 }
 
 /// How the evaluation's images look.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ImageStyle {
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum StyleArg {
     /// The renderer's flat-shaded image.
     Flat,
     /// The render turned photo-like: lighting, colour cast, blur, noise, JPEG (seeded).
     Photo,
+}
+
+impl From<StyleArg> for ImageStyle {
+    fn from(s: StyleArg) -> Self {
+        match s {
+            StyleArg::Flat => ImageStyle::Flat,
+            StyleArg::Photo => ImageStyle::Photo,
+        }
+    }
 }
 
 /// Arguments of `l2d2 segment-eval`.
@@ -185,7 +192,7 @@ pub struct SegmentEvalArgs {
     seed: u64,
     /// Image styles, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "flat,photo")]
-    styles: Vec<ImageStyle>,
+    styles: Vec<StyleArg>,
     /// Segmenter plugin.
     #[arg(long, default_value = "color")]
     segmenter: String,
@@ -195,28 +202,6 @@ pub struct SegmentEvalArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
-}
-
-/// One row of the evaluation: a task in one style.
-#[derive(Debug, Serialize)]
-pub struct EvalRow {
-    task: String,
-    style: ImageStyle,
-    /// Tracked objects the camera sees, over all scenes.
-    objects: usize,
-    found: usize,
-    not_found: usize,
-    ambiguous: usize,
-    /// Mean IoU over the visible objects (a missed object counts 0).
-    mean_iou: f64,
-    /// Share of visible objects with IoU >= 0.8.
-    iou_at_least_0_8: f64,
-    /// Centroid error over the objects found, pixels.
-    mean_centroid_error_px: f64,
-    /// Its 95th percentile.
-    p95_centroid_error_px: f64,
-    /// Mean segmenter time per image, ms.
-    ms_per_image: f64,
 }
 
 #[derive(Serialize)]
@@ -246,16 +231,11 @@ pub fn segment_eval(a: SegmentEvalArgs, pa: &PluginArgs) -> CliResult {
     let mut rows = Vec::new();
     for task in &a.tasks {
         let mut env = bench.env(task).map_err(CliError::domain)?;
-        let specs = env.info().objects.clone();
         for &style in &a.styles {
-            let mut acc = Accumulator::default();
-            for seed in a.seed..a.seed + a.scenes {
-                let li = labelled_scene(&mut env, &renderer, &specs, seed, style)?;
-                acc.image(seg.as_mut(), &li.image, &li.prompts, &li.truths)
-                    .map_err(|e| CliError::domain(format!("{task} seed {seed}: {e}")))?;
-                bar.inc(1);
-            }
-            rows.push(acc.row(task, style));
+            let seeds = a.seed..a.seed + a.scenes;
+            let row = evaluate(&mut env, &renderer, seg.as_mut(), seeds, style.into(), &mut || bar.inc(1))
+                .map_err(CliError::domain)?;
+            rows.push(row);
         }
     }
     bar.finish_and_clear();
@@ -285,7 +265,7 @@ pub fn segment_eval(a: SegmentEvalArgs, pa: &PluginArgs) -> CliResult {
         println!(
             "  {:<11} {:<6} {:>7} {:>6} {:>8} {:>8} {:>9.3} {:>7.2} px {:>6.2} px {:>8.1}",
             r.task,
-            if r.style == ImageStyle::Flat { "flat" } else { "photo" },
+            r.style.label(),
             r.objects,
             r.found,
             r.not_found,
@@ -297,97 +277,6 @@ pub fn segment_eval(a: SegmentEvalArgs, pa: &PluginArgs) -> CliResult {
         );
     }
     Ok(())
-}
-
-/// Scene `seed` of a task rendered from the drawing camera in `style`, with the prompts and
-/// ground-truth masks (the visible pixels) of its tracked objects.
-fn labelled_scene(
-    env: &mut l2d2_workcell::sim::Env,
-    renderer: &Renderer,
-    specs: &[l2d2_core::world::ObjectSpec],
-    seed: u64,
-    style: ImageStyle,
-) -> Result<LabelledImage, CliError> {
-    let obs = env.reset(seed).map_err(CliError::domain)?;
-    let tracked = l2d2_workcell::perception::tracked_objects(&obs.objects);
-    let canvas = renderer.render(&Pose3d {
-        q: &obs.q,
-        gripper_opening: obs.robot.gripper_opening,
-        specs,
-        objects: &obs.objects,
-    });
-    let image = match style {
-        ImageStyle::Flat => canvas.to_rgba(),
-        ImageStyle::Photo => PhotoStyle::sample(seed).apply(&canvas.to_rgba(), seed),
-    };
-    let prompts = tracked.iter().map(|&j| specs[j].prompt.clone()).collect();
-    let truths = tracked
-        .iter()
-        .map(|&j| Mask { width: canvas.width, height: canvas.height, data: canvas.instance_pixels(object_instance(j)) })
-        .collect();
-    Ok(LabelledImage { image, prompts, truths })
-}
-
-/// Sums over the images of one row.
-#[derive(Default)]
-struct Accumulator {
-    scores: Vec<MaskScore>,
-    not_found: usize,
-    ambiguous: usize,
-    seconds: f64,
-    images: usize,
-}
-
-impl Accumulator {
-    fn image(
-        &mut self,
-        seg: &mut dyn Segmenter,
-        img: &image::RgbaImage,
-        prompts: &[String],
-        truths: &[Mask],
-    ) -> Result<(), l2d2_plugin::PluginError> {
-        let t = Instant::now();
-        let dets: Vec<Detection> = seg.segment(img, prompts)?;
-        self.seconds += t.elapsed().as_secs_f64();
-        self.images += 1;
-        for (k, truth) in truths.iter().enumerate() {
-            if truth.area() == 0 {
-                continue;
-            }
-            let choice = choose(&dets, k);
-            match choice {
-                Choice::NotFound => self.not_found += 1,
-                Choice::Ambiguous { .. } => self.ambiguous += 1,
-                Choice::Found(_) => {}
-            }
-            self.scores.push(MaskScore::of(&choice, truth));
-        }
-        Ok(())
-    }
-
-    fn row(&self, task: &str, style: ImageStyle) -> EvalRow {
-        let n = self.scores.len();
-        let mut errors: Vec<f64> = self.scores.iter().filter_map(|s| s.centroid_error_px).collect();
-        errors.sort_by(f64::total_cmp);
-        let mean = |v: &[f64]| if v.is_empty() { 0.0 } else { v.iter().sum::<f64>() / v.len() as f64 };
-        let ious: Vec<f64> = self.scores.iter().map(|s| s.iou).collect();
-        EvalRow {
-            task: task.to_string(),
-            style,
-            objects: n,
-            found: n - self.not_found,
-            not_found: self.not_found,
-            ambiguous: self.ambiguous,
-            mean_iou: mean(&ious),
-            iou_at_least_0_8: if n == 0 { 0.0 } else { ious.iter().filter(|v| **v >= 0.8).count() as f64 / n as f64 },
-            mean_centroid_error_px: mean(&errors),
-            p95_centroid_error_px: errors
-                .get(((errors.len() as f64 * 0.95).ceil() as usize).saturating_sub(1))
-                .copied()
-                .unwrap_or(0.0),
-            ms_per_image: if self.images == 0 { 0.0 } else { self.seconds * 1000.0 / self.images as f64 },
-        }
-    }
 }
 
 /// Arguments of `l2d2 segment-train`.
@@ -424,7 +313,7 @@ pub struct SegmentTrainArgs {
     scene_seed: u64,
     /// Image styles, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "flat,photo")]
-    styles: Vec<ImageStyle>,
+    styles: Vec<StyleArg>,
     /// Shrink the images by this factor before the network (1 to 8; 2 runs 4 times faster
     /// than 1 and blurs the masks' edges by about a pixel).
     #[arg(long, default_value_t = FcnTrainConfig::default().scale)]
@@ -540,14 +429,15 @@ pub fn segment_train(a: SegmentTrainArgs, pa: &PluginArgs) -> CliResult {
     for (env, specs) in &mut envs {
         for &style in &a.styles {
             for seed in a.scene_seed..a.scene_seed + a.scenes {
-                set.add(&labelled_scene(env, &renderer, specs, seed, style)?).map_err(CliError::domain)?;
+                let li = labelled_scene(env, &renderer, specs, seed, style.into()).map_err(CliError::domain)?;
+                set.add(&li).map_err(CliError::domain)?;
                 bar.inc(1);
             }
         }
     }
     bar.finish_and_clear();
     let classes = set.classes().to_vec();
-    let styles: Vec<&str> = a.styles.iter().map(|s| if *s == ImageStyle::Flat { "flat" } else { "photo" }).collect();
+    let styles: Vec<&str> = a.styles.iter().map(|&s| ImageStyle::from(s).label()).collect();
     let images = a.tasks.len() * a.styles.len() * a.scenes as usize;
     let source = format!(
         "{} scenes each of {} ({} renders, seeds {}..{})",

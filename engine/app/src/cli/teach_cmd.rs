@@ -11,11 +11,10 @@ use super::plugin_args::PluginArgs;
 use super::{CliError, CliResult, print_json};
 use l2d2_core::rng::Rng;
 use l2d2_core::scene::Scene;
-use l2d2_eval::experiment::{draw_on, draw_scene, record_drawing};
 use l2d2_plugin::PluginKind;
+use l2d2_teach::scenes::{SceneSource, record_drawing};
 use l2d2_teach::teacher::{DrawerProfile, OperatorProfile, TimeModel, teleoperate};
 use l2d2_teach::teaching::{Session, TeachingError, TeachingFolder};
-use l2d2_workcell::render::Renderer;
 use l2d2_workcell::workbench::Workbench;
 
 impl From<TeachingError> for CliError {
@@ -91,10 +90,10 @@ pub enum ImagesArg {
 
 impl ImagesArg {
     /// The engine's name for it.
-    pub fn source(self) -> l2d2_eval::experiment::ImageSource {
+    pub fn source(self) -> l2d2_teach::scenes::ImageSource {
         match self {
-            Self::Rendered => l2d2_eval::experiment::ImageSource::Rendered,
-            Self::Synthetic => l2d2_eval::experiment::ImageSource::Synthetic,
+            Self::Rendered => l2d2_teach::scenes::ImageSource::Rendered,
+            Self::Synthetic => l2d2_teach::scenes::ImageSource::Synthetic,
         }
     }
 }
@@ -205,7 +204,7 @@ pub fn draw(a: DrawArgs, pa: &PluginArgs) -> CliResult {
     let (_, camera) = bench.drawing_camera()?;
     let mut env = bench.env(&c.task).map_err(CliError::domain)?;
     let specs = env.info().objects.clone();
-    let renderer = Renderer::new(bench.scene(), camera);
+    let mut source = SceneSource::new(&bench, camera, a.images.source(), c.seed);
     let mut segmenter = bench.segmenter(&a.segmenter).map_err(CliError::domain)?;
     let profile = match c.profile {
         Profile::Expert => DrawerProfile::expert(),
@@ -213,31 +212,12 @@ pub fn draw(a: DrawArgs, pa: &PluginArgs) -> CliResult {
     };
     let time = TimeModel::default();
     let mut rng = Rng::derive(c.seed, &format!("draw-{}", c.task));
-    let synthetic = match a.images {
-        ImagesArg::Rendered => None,
-        ImagesArg::Synthetic => Some(
-            l2d2_eval::synthetic_scenes::SyntheticScenes::new(
-                &mut env,
-                bench.scene(),
-                &renderer,
-                segmenter.as_mut(),
-                &camera,
-                c.seed,
-            )
-            .map_err(CliError::domain)?,
-        ),
-    };
     let bar = super::progress(c.count as u64, &format!("draw {}", c.task), c.json);
     let mut written = Vec::with_capacity(c.count);
     for k in 0..c.count as u64 {
         let seed = c.seed + k;
-        let sd = match &synthetic {
-            None => draw_scene(&mut env, &renderer, segmenter.as_mut(), &camera, &profile, &c.task, seed, &mut rng),
-            Some(s) => s
-                .scene(&mut env, seed)
-                .and_then(|shown| draw_on(&mut env, shown, &camera, &profile, &c.task, seed, &mut rng)),
-        }
-        .map_err(CliError::domain)?;
+        let sd =
+            source.draw(&mut env, segmenter.as_mut(), &profile, &c.task, seed, &mut rng).map_err(CliError::domain)?;
         let name = record_drawing(&folder, &specs, seed, &sd, &time)?;
         written.push(name);
         bar.inc(1);

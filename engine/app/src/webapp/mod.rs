@@ -44,7 +44,7 @@ pub struct AppConfig {
     /// Scene seeds of tele-operated demonstrations start here (apart from the drawings').
     pub teleop_first_seed: u64,
     /// The images in the queue: the scenes rendered, or synthetic variations of the first.
-    pub images_from: l2d2_eval::experiment::ImageSource,
+    pub images_from: l2d2_teach::scenes::ImageSource,
 }
 
 impl Default for AppConfig {
@@ -56,7 +56,7 @@ impl Default for AppConfig {
             body_limit: 2 * 1024 * 1024,
             rollout_seeds: (1000..1005).collect(),
             teleop_first_seed: 500,
-            images_from: l2d2_eval::experiment::ImageSource::Rendered,
+            images_from: l2d2_teach::scenes::ImageSource::Rendered,
         }
     }
 }

@@ -7,11 +7,9 @@ use serde::Serialize;
 use super::{AppConfig, AppError};
 use l2d2_core::camera::Pixel;
 use l2d2_core::spatial::slider_angles;
-use l2d2_eval::experiment::{ImageSource, RenderedScene, render_scene};
-use l2d2_eval::synthetic_scenes::SyntheticScenes;
 use l2d2_teach::error::EngineError;
+use l2d2_teach::scenes::{RenderedScene, SceneSource};
 use l2d2_teach::teaching::{ImageMeta, TeachingFolder};
-use l2d2_workcell::render::Renderer;
 use l2d2_workcell::workbench::Workbench;
 
 /// One image to draw on.
@@ -60,34 +58,19 @@ pub(super) fn prepare(
     let (_, camera) = bench.drawing_camera().map_err(EngineError::from)?;
     let mut env = bench.env(&task).map_err(EngineError::from)?;
     let specs = env.info().objects.clone();
-    let renderer = Renderer::new(bench.scene(), camera);
+    // Synthetic images move the objects of the first seed's scene.
+    let mut source = SceneSource::new(bench, camera, cfg.images_from, cfg.first_seed);
     let mut segmenter = bench.segmenter(&cfg.segmenter).map_err(EngineError::from)?;
     let mut items = Vec::with_capacity(cfg.images);
     let mut start = None;
-    // Made when the first missing image needs it (a restart reuses the images on disk).
-    let mut synthetic: Option<l2d2_eval::synthetic_scenes::SyntheticScenes> = None;
+    // A restart reuses the images on disk: the synthetic source is made only when one is missing.
     for k in 0..cfg.images {
         let seed = cfg.first_seed.saturating_add(k as u64);
         let id = format!("{task}-{seed}");
         let (width, height) = (camera.intrinsics.width, camera.intrinsics.height);
         let there = folder.image_meta(&id).ok().filter(|m| (m.width, m.height) == (width, height));
         if there.is_none() || !folder.dir().join("images").join(format!("{id}.png")).is_file() {
-            let shown = match cfg.images_from {
-                ImageSource::Rendered => render_scene(&mut env, &renderer, segmenter.as_mut(), &camera, seed)?,
-                ImageSource::Synthetic => {
-                    if synthetic.is_none() {
-                        synthetic = Some(SyntheticScenes::new(
-                            &mut env,
-                            bench.scene(),
-                            &renderer,
-                            segmenter.as_mut(),
-                            &camera,
-                            cfg.first_seed,
-                        )?);
-                    }
-                    synthetic.as_ref().expect("made above").scene(&mut env, seed)?
-                }
-            };
+            let shown = source.show(&mut env, segmenter.as_mut(), seed)?;
             let RenderedScene { canvas, obs, tracked, object_pixels } = shown;
             let meta = ImageMeta::rendered((width, height), seed, &specs, &tracked, &object_pixels, &obs.objects);
             folder.save_image_replacing(&id, &canvas.rgb_bytes(), &meta)?;

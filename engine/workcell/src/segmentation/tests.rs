@@ -144,3 +144,23 @@ fn photo_styles_are_seeded_and_keep_the_scene_recognisable() {
         / (160.0 * 120.0 * 3.0);
     assert!((2.0..40.0).contains(&diff), "mean change {diff}");
 }
+
+/// `segment-eval`'s service on the built-in colour segmenter: flat Lift renders label one
+/// visible cube each, and it finds every one with a mask close to the renderer's.
+#[test]
+fn the_evaluation_scores_the_colour_segmenter_against_the_renderers_masks() {
+    use super::evaluation::{ImageStyle, evaluate};
+    let plugins = l2d2_plugin::Plugins::new(&l2d2_plugin::PluginsOptions::default()).unwrap();
+    let bench = crate::workbench::Workbench::new(l2d2_core::Scene::builtin_default(), plugins);
+    let (_, camera) = bench.drawing_camera().unwrap();
+    let renderer = Renderer::new(bench.scene(), camera);
+    let mut env = bench.env("lift").unwrap();
+    let mut seg = bench.segmenter("color").unwrap();
+    let mut images = 0;
+    let row = evaluate(&mut env, &renderer, seg.as_mut(), 0..4, ImageStyle::Flat, &mut || images += 1).unwrap();
+    assert_eq!(images, 4);
+    assert_eq!((row.task.as_str(), row.style, row.objects), ("lift", ImageStyle::Flat, 4), "{row:?}");
+    assert_eq!((row.found, row.not_found, row.ambiguous), (4, 0, 0), "{row:?}");
+    assert!(row.mean_iou > 0.8 && row.mean_centroid_error_px < 2.0, "{row:?}");
+    assert!(row.p95_centroid_error_px >= row.mean_centroid_error_px && row.ms_per_image > 0.0, "{row:?}");
+}

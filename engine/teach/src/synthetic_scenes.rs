@@ -6,11 +6,11 @@
 
 use nalgebra::Point3;
 
-use super::experiment::{RenderedScene, SegmentedScene, render_and_segment};
+use crate::error::EngineError;
+use crate::scenes::{RenderedScene, SegmentedScene, render_and_segment};
 use l2d2_core::camera::{Camera, Pixel};
 use l2d2_core::world::ObjectState;
 use l2d2_plugin::Segmenter;
-use l2d2_teach::error::EngineError;
 use l2d2_workcell::render::raster::{INSTANCE_ROBOT, object_instance};
 use l2d2_workcell::render::{Canvas, Renderer};
 use l2d2_workcell::segmentation::{Choice, Mask, choose};
