@@ -47,19 +47,28 @@ cargo fmt --all --manifest-path plugins/Cargo.toml -- --check
 cargo fmt --manifest-path examples/plugin-template/Cargo.toml -- --check
 cargo fmt --manifest-path tests/native-segmenter/Cargo.toml -- --check
 
-# The test build comes first: the built-in plugins' WebAssembly build (l2d2-builtins' build
-# script, which has no dependencies) then runs beside the engine's dependencies on the other
-# core. Linting first made it the whole of a 12-minute step that nothing else overlapped.
-step "build the tests"
-cargo test --release --workspace --locked --no-run
-
-step "lints (engine workspace)"
-cargo clippy --release --workspace --all-targets --locked -- -D warnings
+# The engine's lints run inside the test build: the workspace's own crates are compiled by
+# clippy-driver (what `cargo clippy` runs, here with codegen), so `-D warnings` fails the build
+# on any clippy or compiler warning in any target (libraries, tests, binaries, benches,
+# examples), and nothing is compiled twice. The test run below sets the same variables, so
+# cargo reuses this build. The built-in plugins' WebAssembly build (l2d2-builtins' build
+# script, which has no dependencies) runs beside the engine's dependencies on the other core.
+# (A plain `cargo test` afterwards, without these variables, recompiles the workspace's crates
+# once; the dependencies are shared.)
+clippy_driver="$(command -v clippy-driver || true)"
+if [ -z "$clippy_driver" ]; then
+  echo "clippy-driver not found: install it with 'rustup component add clippy'" >&2
+  exit 1
+fi
+export RUSTC_WORKSPACE_WRAPPER="$clippy_driver"
+export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
+step "build the tests, with the engine's lints (clippy -D warnings)"
+cargo test --release --workspace --all-targets --locked --no-run --timings
 
 step "lints (plugins workspace, wasm32-wasip2)"
 # The engine's build script built the plugins into target/wasm-plugins: sharing that folder
 # reuses its host-built proc macros (wit-bindgen, serde) instead of compiling them again.
-cargo clippy --release --manifest-path plugins/Cargo.toml --target wasm32-wasip2 --target-dir target/wasm-plugins --all-targets --locked -- -D warnings
+env -u RUSTC_WORKSPACE_WRAPPER -u CLIPPY_ARGS cargo clippy --release --manifest-path plugins/Cargo.toml --target wasm32-wasip2 --target-dir target/wasm-plugins --all-targets --locked -- -D warnings
 
 step "tests"
 cargo test --release --workspace --locked
