@@ -63,7 +63,17 @@ fi
 export RUSTC_WORKSPACE_WRAPPER="$clippy_driver"
 export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
 step "build the tests, with the engine's lints (clippy -D warnings)"
+# The built-in plugins' WebAssembly build (tract included, for the ONNX segmenter the tests
+# use) is started now, beside the engine's dependencies: cargo would start l2d2-builtins'
+# build script, which runs the same command, only ten minutes in (measured), and the engine's
+# crates then wait for it. The build script finds it done (same flags, same target folder).
+mkdir -p target
+env -u RUSTC_WORKSPACE_WRAPPER -u CLIPPY_ARGS cargo build --release --target wasm32-wasip2 \
+  --manifest-path plugins/Cargo.toml --target-dir target/wasm-plugins --locked >target/plugins-build.log 2>&1 &
+plugins_build=$!
 cargo test --release --workspace --all-targets --locked --no-run --timings
+# Built by now (the build script waited for it); its log, if it failed, says why.
+wait "$plugins_build" || { cat target/plugins-build.log >&2; exit 1; }
 
 step "lints (plugins workspace, wasm32-wasip2)"
 # The engine's build script built the plugins into target/wasm-plugins: sharing that folder

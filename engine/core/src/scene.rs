@@ -64,7 +64,7 @@ pub enum SceneError {
         /// The file.
         path: String,
         /// Why.
-        source: crate::robot::ModelError,
+        source: crate::robot::RobotModelError,
     },
 }
 

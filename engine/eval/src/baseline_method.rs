@@ -17,7 +17,7 @@
 use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 
-use super::experiment::{ExperimentConfig, scene_seed};
+use crate::experiment::config::{ExperimentConfig, scene_seed};
 use l2d2_core::camera::{Camera, Pixel};
 use l2d2_core::demo::Rows;
 use l2d2_core::rng::Rng;
@@ -102,24 +102,9 @@ pub fn trace_chart(
         .map(|t| PathRow {
             title: format!("{task} sketch {} (recorded success {:.2})", t.sketch, t.success),
             lines: vec![
-                PathLine {
-                    label: "demonstrated (drawn from)".into(),
-                    colour: plotters::style::BLACK,
-                    width: 2,
-                    points: &t.demonstrated,
-                },
-                PathLine {
-                    label: format!("{method} reconstructed"),
-                    colour: crate::plot::PALETTE[0],
-                    width: 3,
-                    points: &t.reconstructed,
-                },
-                PathLine {
-                    label: "recorded on the robot".into(),
-                    colour: crate::plot::PALETTE[8],
-                    width: 1,
-                    points: &t.recorded,
-                },
+                PathLine::new("demonstrated (drawn from)", plotters::style::BLACK, 2, &t.demonstrated),
+                PathLine::new(format!("{method} reconstructed"), crate::plot::PALETTE[0], 3, &t.reconstructed),
+                PathLine::new("recorded on the robot", crate::plot::PALETTE[8], 1, &t.recorded),
             ],
         })
         .collect();
@@ -719,18 +704,13 @@ impl BaselineSelfTest {
             .map(|h| PathRow {
                 title: format!("scene {} ({:.0} mm mean)", h.scene_seed, h.mean_distance_mm),
                 lines: vec![
-                    PathLine {
-                        label: "demonstrated".into(),
-                        colour: plotters::style::BLACK,
-                        width: 2,
-                        points: &h.demonstrated,
-                    },
-                    PathLine {
-                        label: format!("{} reconstructed", self.method),
-                        colour: crate::plot::PALETTE[0],
-                        width: 2,
-                        points: &h.reconstructed,
-                    },
+                    PathLine::new("demonstrated", plotters::style::BLACK, 2, &h.demonstrated),
+                    PathLine::new(
+                        format!("{} reconstructed", self.method),
+                        crate::plot::PALETTE[0],
+                        2,
+                        &h.reconstructed,
+                    ),
                 ],
             })
             .collect();

@@ -98,6 +98,13 @@ pub struct PathLine<'a> {
     pub points: &'a [[f64; 3]],
 }
 
+impl<'a> PathLine<'a> {
+    /// A line of `points` in `colour`, `width` px wide, labelled `label`.
+    pub fn new(label: impl Into<String>, colour: RGBColor, width: u32, points: &'a [[f64; 3]]) -> Self {
+        Self { label: label.into(), colour, width, points }
+    }
+}
+
 /// One row of a [`path_views`] chart: a title (the scene) and its paths.
 pub struct PathRow<'a> {
     /// Title, before ": from above" / ": from the side".

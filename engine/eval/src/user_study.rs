@@ -11,70 +11,14 @@
 //! They draw, tele-operate and type heights with the same simulated hand, arm and eye as the
 //! other experiments' teachers, and never see depth or a 3D path.
 
-use serde::{Deserialize, Serialize};
-
-use super::experiment::{ExperimentConfig, scene_seed};
+pub use crate::experiment::config::StudyConfig;
+use crate::experiment::config::{ExperimentConfig, scene_seed};
 use l2d2_core::rng::Rng;
 use l2d2_teach::error::EngineError;
 use l2d2_teach::method::{Method, MethodId, TeachingData};
-use l2d2_teach::scenes::draw_scene;
+use l2d2_teach::scenes::SceneSource;
 use l2d2_teach::teacher::{DrawerProfile, HeightProfile, OperatorProfile, Person, TimeModel, teleoperate};
-use l2d2_workcell::render::Renderer;
 use l2d2_workcell::workbench::Workbench;
-
-/// How the simulated participants of a user study behave.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct StudyConfig {
-    /// Participants.
-    pub users: usize,
-    /// Demonstrations each participant gives with each method.
-    pub demos_per_method: usize,
-    /// Of L2D2's, how many are drawings (the rest are physical).
-    pub l2d2_drawings: usize,
-    /// Share of a participant's remaining extra error (over the expert profile) that each
-    /// method already used takes away.
-    pub skill_gain: f64,
-    /// Share of a participant's teaching time that each method already used saves.
-    pub time_gain: f64,
-    /// Spread between participants: the standard deviation of the log of how far from the
-    /// expert profile a person starts (1 is the novice profile).
-    pub person_sd: f64,
-}
-
-impl Default for StudyConfig {
-    /// The paper's design: 12 participants, 5 demonstrations per method (L2D2: 4 drawings and
-    /// 1 physical).
-    fn default() -> Self {
-        Self { users: 12, demos_per_method: 5, l2d2_drawings: 4, skill_gain: 0.2, time_gain: 0.05, person_sd: 0.3 }
-    }
-}
-
-impl StudyConfig {
-    /// Checks the design, naming the field.
-    pub fn validate(&self) -> Result<(), String> {
-        if !(1..=100).contains(&self.users) {
-            return Err(format!("study.users must be 1..=100, found {}", self.users));
-        }
-        if !(1..=100).contains(&self.demos_per_method) {
-            return Err(format!("study.demos_per_method must be 1..=100, found {}", self.demos_per_method));
-        }
-        if self.l2d2_drawings >= self.demos_per_method {
-            return Err(format!(
-                "study.l2d2_drawings must leave L2D2 at least one physical demonstration: {} of {}",
-                self.l2d2_drawings, self.demos_per_method
-            ));
-        }
-        for (name, v) in [("skill_gain", self.skill_gain), ("time_gain", self.time_gain)] {
-            if !(0.0..1.0).contains(&v) {
-                return Err(format!("study.{name} must be in [0, 1), found {v}"));
-            }
-        }
-        if !(0.0..=2.0).contains(&self.person_sd) {
-            return Err(format!("study.person_sd must be in [0, 2], found {}", self.person_sd));
-        }
-        Ok(())
-    }
-}
 
 /// One simulated participant.
 #[derive(Debug, Clone, PartialEq)]
@@ -191,7 +135,8 @@ pub fn teach(
     study.validate().map_err(EngineError::Teaching)?;
     let (_, camera) = bench.drawing_camera()?;
     let mut env = bench.env(task)?;
-    let renderer = Renderer::new(bench.scene(), camera);
+    // The study's participants draw on rendered images of their own scenes.
+    let mut images = SceneSource::new(bench, camera, l2d2_teach::scenes::ImageSource::Rendered, 0);
     let mut segmenter = bench.segmenter(&cfg.segmenter)?;
     let people = participants(study, &cfg.methods, &cfg.heights, cfg.seed ^ train_seed);
     let mut methods = Vec::with_capacity(cfg.methods.len());
@@ -213,16 +158,7 @@ pub fn teach(
                     owners.physical.push(p.index);
                     continue;
                 }
-                let sd = draw_scene(
-                    &mut env,
-                    &renderer,
-                    segmenter.as_mut(),
-                    &camera,
-                    &person.drawer,
-                    task,
-                    scene(k),
-                    &mut rng,
-                )?;
+                let sd = images.draw(&mut env, segmenter.as_mut(), &person.drawer, task, scene(k), &mut rng)?;
                 if matches!(method, MethodId::Baseline(_)) {
                     data.sketches.push(sd.drawn);
                     data.sketch_people.push(person.clone());

@@ -33,12 +33,12 @@ pub enum EngineError {
     #[error("teaching: {0}")]
     Teaching(String),
     /// Writing a result failed.
-    #[error("cannot write {}: {message}", path.display())]
+    #[error("cannot write {}: {source}", path.display())]
     Write {
         /// The file.
         path: PathBuf,
-        /// Why.
-        message: String,
+        /// Why: the writer's own error (I/O, a chart, a checkpoint), kept whole.
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
     /// A failure while working on one demonstration or drawing, with which one.
     #[error("{what}: {source}")]
@@ -57,6 +57,11 @@ impl EngineError {
     /// A training failure of `what`.
     pub fn learning(what: impl Into<String>, source: l2d2_learn::LearnError) -> Self {
         Self::Learning { what: what.into(), source }
+    }
+
+    /// Writing `path` failed with `source`.
+    pub fn write(path: impl Into<PathBuf>, source: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> Self {
+        Self::Write { path: path.into(), source: source.into() }
     }
 
     /// This error, said to have happened while working on `what`.

@@ -1,5 +1,5 @@
 //! Scenes shown to a teacher: sampled, rendered and segmented ([`render_scene`]), drawn on by
-//! the simulated drawer ([`draw_scene`], [`draw_on`]) and written into a teaching folder
+//! the simulated drawer ([`draw_on`]) and written into a teaching folder
 //! ([`record_drawing`]); [`SceneSource`] gives a run's images, rendered or synthetic. `l2d2
 //! draw`, the web app and the reproduction all make their drawings here.
 
@@ -150,24 +150,6 @@ pub fn render_scene(
         })
         .collect();
     Ok(RenderedScene { canvas, obs, tracked, object_pixels })
-}
-
-/// One drawing as a person makes it: the image of [`render_scene`] and the drawer's drawing
-/// on it. Returns it with the image it was drawn on. The plan is then carried out, only to
-/// measure what the drawing meant (`DrawnScene::intent`).
-#[allow(clippy::too_many_arguments)]
-pub fn draw_scene(
-    env: &mut l2d2_workcell::sim::Env,
-    renderer: &Renderer,
-    segmenter: &mut dyn l2d2_plugin::Segmenter,
-    camera: &Camera,
-    drawer: &DrawerProfile,
-    task: &str,
-    seed: u64,
-    rng: &mut Rng,
-) -> Result<SceneDrawing, EngineError> {
-    let shown = render_scene(env, renderer, segmenter, camera, seed)?;
-    draw_on(env, shown, camera, drawer, task, seed, rng)
 }
 
 /// The drawer's drawing on an image of a scene (rendered or synthetic), the episode started in

@@ -20,7 +20,7 @@ use nalgebra::Vector3;
 pub use control::{ControlScratch, ControlStep, VelocityControl};
 pub use ik::{DlsOptions, IkError, UrGeometry};
 pub use kinematics::ConfigError;
-pub use model::{ChainJoint, ChainLink, JointKind, JointLimits, LinkShape, ModelError, RobotModel};
+pub use model::{ChainJoint, ChainLink, JointKind, JointLimits, LinkShape, RobotModel, RobotModelError};
 
 use crate::spatial::Pose;
 

@@ -10,7 +10,7 @@ use crate::spatial::{Pose, pose_from_xyz_rpy};
 
 /// What went wrong while reading a robot description.
 #[derive(Debug, thiserror::Error)]
-pub enum ModelError {
+pub enum RobotModelError {
     /// The URDF file could not be read.
     #[error("cannot read URDF file {path}: {source}")]
     Io {
@@ -275,9 +275,9 @@ impl RobotModel {
     }
 
     /// Reads a URDF file and builds the chain from its root link to `tip`.
-    pub fn from_urdf_file(path: &Path, tip: &str) -> Result<Self, ModelError> {
+    pub fn from_urdf_file(path: &Path, tip: &str) -> Result<Self, RobotModelError> {
         let text = crate::files::read_input(path)
-            .map_err(|source| ModelError::Io { path: path.display().to_string(), source })?;
+            .map_err(|source| RobotModelError::Io { path: path.display().to_string(), source })?;
         Self::from_urdf_str(&text, tip, &path.display().to_string())
     }
 
@@ -288,10 +288,10 @@ impl RobotModel {
 
     /// Parses URDF text (`origin` names it in errors) and builds the chain from its root link
     /// to `tip`.
-    pub fn from_urdf_str(text: &str, tip: &str, origin: &str) -> Result<Self, ModelError> {
+    pub fn from_urdf_str(text: &str, tip: &str, origin: &str) -> Result<Self, RobotModelError> {
         let urdf = urdf_rs::read_from_string(text)
-            .map_err(|e| ModelError::Parse { origin: origin.to_string(), message: e.to_string() })?;
-        let structure = |message: String| ModelError::Structure { origin: origin.to_string(), message };
+            .map_err(|e| RobotModelError::Parse { origin: origin.to_string(), message: e.to_string() })?;
+        let structure = |message: String| RobotModelError::Structure { origin: origin.to_string(), message };
         if urdf.links.is_empty() {
             return Err(structure("it has no links".into()));
         }
@@ -327,7 +327,7 @@ impl RobotModel {
         let mut pending = Pose::identity(); // fixed transforms since the last movable joint
         // Every geometric quantity is checked here, once, so no command meets a negative
         // radius later (parry3d asserts on them).
-        let link_shapes = |name: &str| -> Result<Vec<(Pose, LinkShape)>, ModelError> {
+        let link_shapes = |name: &str| -> Result<Vec<(Pose, LinkShape)>, RobotModelError> {
             let Some(l) = urdf.links.iter().find(|l| l.name == name) else { return Ok(Vec::new()) };
             let mut shapes = Vec::new();
             for (k, c) in l.collision.iter().enumerate() {

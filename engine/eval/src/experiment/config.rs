@@ -1,14 +1,16 @@
 //! What a run of the experiment is: [`ExperimentConfig`], its presets (`short_horizon`,
-//! `user_study`, `long_horizon`, `quickened`) and the seeds and settings a job derives from it.
+//! `user_study`, `long_horizon`, `quickened`), the user study's design ([`StudyConfig`]) and the
+//! seeds and settings a job derives from it. It imports nothing else of the experiment: the
+//! baseline and user-study runners below the job runner read it.
 
 use serde::{Deserialize, Serialize};
 
-use super::*;
 use crate::rollout::RolloutConfig;
 use l2d2_core::sketch::Smoothing;
 use l2d2_learn::mapping::MappingConfig;
 use l2d2_learn::policy::PolicyConfig;
 use l2d2_teach::method::{Method, MethodId};
+pub use l2d2_teach::scenes::ImageSource;
 use l2d2_teach::teacher::{DrawerProfile, HeightProfile, OperatorProfile, TimeModel};
 use l2d2_teach::training::TrainSettings;
 use l2d2_workcell::perception::PerceptionMode;
@@ -80,7 +82,7 @@ pub struct ExperimentConfig {
     /// A user study's participants (`--experiment user-study`): each method learns from
     /// every participant's demonstrations, pooled, instead of one teacher's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub study: Option<crate::user_study::StudyConfig>,
+    pub study: Option<StudyConfig>,
     /// Save every trained policy and mapping here (burn records with their configs).
     #[serde(skip)]
     pub checkpoints: Option<std::path::PathBuf>,
@@ -159,7 +161,7 @@ impl ExperimentConfig {
     /// physical) in a Latin-square order, pooled across users; 10 held-out configurations, 3
     /// training seeds.
     pub fn user_study() -> Self {
-        let study = crate::user_study::StudyConfig::default();
+        let study = StudyConfig::default();
         Self {
             experiment: "user-study".into(),
             tasks: vec!["pick-place".into(), "scoop".into()],
@@ -258,5 +260,65 @@ impl ExperimentConfig {
             segmenter: self.segmenter.clone(),
             time: self.time,
         }
+    }
+}
+
+/// Seed of the `i`-th scene of `kind` (1 drawings, 2 physical, 3 the synthetic source, 4 a
+/// baseline's training demonstrations) for training seed `train_seed`.
+pub(crate) fn scene_seed(train_seed: u64, kind: u64, i: usize) -> u64 {
+    1_000_000 * (train_seed + 1) + kind * 100_000 + i as u64
+}
+
+/// How the simulated participants of a user study behave.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StudyConfig {
+    /// Participants.
+    pub users: usize,
+    /// Demonstrations each participant gives with each method.
+    pub demos_per_method: usize,
+    /// Of L2D2's, how many are drawings (the rest are physical).
+    pub l2d2_drawings: usize,
+    /// Share of a participant's remaining extra error (over the expert profile) that each
+    /// method already used takes away.
+    pub skill_gain: f64,
+    /// Share of a participant's teaching time that each method already used saves.
+    pub time_gain: f64,
+    /// Spread between participants: the standard deviation of the log of how far from the
+    /// expert profile a person starts (1 is the novice profile).
+    pub person_sd: f64,
+}
+
+impl Default for StudyConfig {
+    /// The paper's design: 12 participants, 5 demonstrations per method (L2D2: 4 drawings and
+    /// 1 physical).
+    fn default() -> Self {
+        Self { users: 12, demos_per_method: 5, l2d2_drawings: 4, skill_gain: 0.2, time_gain: 0.05, person_sd: 0.3 }
+    }
+}
+
+impl StudyConfig {
+    /// Checks the design, naming the field.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(1..=100).contains(&self.users) {
+            return Err(format!("study.users must be 1..=100, found {}", self.users));
+        }
+        if !(1..=100).contains(&self.demos_per_method) {
+            return Err(format!("study.demos_per_method must be 1..=100, found {}", self.demos_per_method));
+        }
+        if self.l2d2_drawings >= self.demos_per_method {
+            return Err(format!(
+                "study.l2d2_drawings must leave L2D2 at least one physical demonstration: {} of {}",
+                self.l2d2_drawings, self.demos_per_method
+            ));
+        }
+        for (name, v) in [("skill_gain", self.skill_gain), ("time_gain", self.time_gain)] {
+            if !(0.0..1.0).contains(&v) {
+                return Err(format!("study.{name} must be in [0, 1), found {v}"));
+            }
+        }
+        if !(0.0..=2.0).contains(&self.person_sd) {
+            return Err(format!("study.person_sd must be in [0, 2], found {}", self.person_sd));
+        }
+        Ok(())
     }
 }

@@ -141,25 +141,20 @@ fn run_job(
                 if let Some(dir) = &cfg.trace_baselines {
                     let label = method.label().to_lowercase();
                     let path = dir.join(format!("{task}-{label}-master{}-seed{train_seed}.png", cfg.seed));
-                    std::fs::create_dir_all(dir)
-                        .map_err(|e| EngineError::Write { path: dir.clone(), message: e.to_string() })?;
+                    std::fs::create_dir_all(dir).map_err(|e| EngineError::write(dir, e))?;
                     crate::baseline_method::trace_chart(&path, method.label(), task, &r.traces)
-                        .map_err(|e| EngineError::Write { path: path.clone(), message: e.to_string() })?;
+                        .map_err(|e| EngineError::write(&path, e))?;
                     // The same paths for programs.
                     let json = path.with_extension("json");
-                    let text = serde_json::to_string(&r.traces)
-                        .map_err(|e| EngineError::Write { path: json.clone(), message: e.to_string() })?;
-                    l2d2_core::files::write_atomic(&json, text.as_bytes())
-                        .map_err(|e| EngineError::Write { path: json.clone(), message: e.to_string() })?;
+                    let text = serde_json::to_string(&r.traces).map_err(|e| EngineError::write(&json, e))?;
+                    l2d2_core::files::write_atomic(&json, text.as_bytes()).map_err(|e| EngineError::write(&json, e))?;
                 }
                 (t, Some(r))
             }
         };
         if let Some(dir) = &cfg.checkpoints {
             let stem = format!("{task}-{}-seed{train_seed}", method.label().to_lowercase());
-            let write = |path: std::path::PathBuf, r: Result<(), String>| {
-                r.map_err(|message| EngineError::Write { path: path.clone(), message })
-            };
+            let write = |path: std::path::PathBuf, r: Result<(), String>| r.map_err(|e| EngineError::write(path, e));
             write(dir.clone(), std::fs::create_dir_all(dir).map_err(|e| e.to_string()))?;
             let policy = dir.join(format!("{stem}-policy.bpk"));
             write(policy.clone(), trained.policy.save(&policy).map_err(String::from))?;

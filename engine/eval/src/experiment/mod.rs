@@ -6,10 +6,10 @@
 //! [`jobs`] runs the jobs, [`merge`] turns their outcomes (one run's or shards') into the
 //! [`ExperimentOutcome`] the reports read.
 
-mod config;
-mod jobs;
-mod merge;
-mod teaching;
+pub mod config;
+pub mod jobs;
+pub mod merge;
+pub mod teaching;
 
 pub use config::*;
 pub use jobs::*;
@@ -20,7 +20,6 @@ use crate::baseline_method::BaselineReport;
 use crate::rollout::RolloutOutcome;
 use l2d2_learn::mapping::MappingReport;
 use l2d2_teach::method::{MethodId, ReconstructionDiagnostics};
-pub use l2d2_teach::scenes::ImageSource;
 pub use l2d2_teach::training::{TaskParts, eval_seed, train_mapping};
 use serde::{Deserialize, Serialize};
 
@@ -100,12 +99,6 @@ pub struct ImageCheckJob {
     pub this: Vec<f64>,
     /// The same for the policy taught on the other kind.
     pub other: Vec<f64>,
-}
-
-/// Seed of the `i`-th scene of `kind` (1 drawings, 2 physical, 3 the synthetic source, 4 a
-/// baseline's training demonstrations) for training seed `train_seed`.
-pub(crate) fn scene_seed(train_seed: u64, kind: u64, i: usize) -> u64 {
-    1_000_000 * (train_seed + 1) + kind * 100_000 + i as u64
 }
 
 #[cfg(test)]
