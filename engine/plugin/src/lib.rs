@@ -21,6 +21,7 @@ pub mod models;
 pub mod native;
 pub mod output;
 pub mod registry;
+mod versions;
 mod wasm;
 
 use std::path::PathBuf;

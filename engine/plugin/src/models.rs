@@ -8,6 +8,8 @@
 
 use std::fmt::Debug;
 
+use crate::bindings::{wit, wit_host};
+
 /// The most rows one `fit` or `predict` call may pass.
 pub const MAX_ROWS: usize = 1_000_000;
 
@@ -315,14 +317,67 @@ fn check_rows(data: &[f32], rows: usize, cols: usize, what: &str) -> Result<(), 
     Ok(())
 }
 
-/// Maps the WIT activation to the request's.
-pub fn activation(a: super::bindings::wit::Activation) -> ModelActivation {
-    use super::bindings::wit::Activation as A;
-    match a {
-        A::Relu => ModelActivation::Relu,
-        A::Tanh => ModelActivation::Tanh,
-        A::Gelu => ModelActivation::Gelu,
+// What a plugin asks for (the WIT's records) as the request the engine's learning layer
+// answers (`l2d2_workcell::learned_models` turns requests into `l2d2_learn` configs): the
+// request is the seam that keeps this crate free of the learning code, so these are the only
+// conversions on this side of it.
+
+impl From<wit::Activation> for ModelActivation {
+    fn from(a: wit::Activation) -> Self {
+        match a {
+            wit::Activation::Relu => ModelActivation::Relu,
+            wit::Activation::Tanh => ModelActivation::Tanh,
+            wit::Activation::Gelu => ModelActivation::Gelu,
+        }
     }
+}
+
+impl From<wit::ModelSpec> for ModelRequest {
+    fn from(spec: wit::ModelSpec) -> Self {
+        match spec {
+            wit::ModelSpec::Mlp(m) => ModelRequest::Mlp(MlpSpec {
+                inputs: m.inputs as usize,
+                hidden: sizes(&m.hidden),
+                outputs: m.outputs as usize,
+                activation: m.activation.into(),
+                // 0 members means the default, one network.
+                ensemble: m.ensemble.max(1) as usize,
+            }),
+            wit::ModelSpec::Transformer(t) => ModelRequest::Transformer(TransformerSpec {
+                inputs: t.inputs as usize,
+                outputs: t.outputs as usize,
+                model_dim: t.model_dim as usize,
+                heads: t.heads as usize,
+                layers: t.layers as usize,
+                max_length: t.max_length as usize,
+            }),
+        }
+    }
+}
+
+impl From<wit_host::ConvSpec> for ModelRequest {
+    fn from(spec: wit_host::ConvSpec) -> Self {
+        ModelRequest::Conv(ConvSpec {
+            views: spec.views as usize,
+            channels: spec.channels as usize,
+            height: spec.height as usize,
+            width: spec.width as usize,
+            filters: sizes(&spec.filters),
+            shared_encoder: spec.shared_encoder,
+            head: match spec.head {
+                wit_host::ConvHead::Vector(v) => ConvHeadSpec::Vector {
+                    latent: v.latent as usize,
+                    hidden: sizes(&v.hidden),
+                    outputs: v.outputs as usize,
+                },
+                wit_host::ConvHead::Dense(classes) => ConvHeadSpec::Dense { classes: classes as usize },
+            },
+        })
+    }
+}
+
+fn sizes(v: &[u32]) -> Vec<usize> {
+    v.iter().map(|x| *x as usize).collect()
 }
 
 #[cfg(test)]

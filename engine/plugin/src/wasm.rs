@@ -6,7 +6,6 @@ use std::sync::Arc;
 use wasmtime::component::ResourceAny;
 
 use super::bindings::baseline::exports::l2d2::plugin::baseline_api as bapi;
-use super::bindings::dynamics::exports::l2d2::plugin::dynamics_api as dapi;
 use super::bindings::v0_1;
 use super::bindings::v0_1::baseline::exports::l2d2::plugin::baseline_api as bapi1;
 use super::bindings::v0_2;
@@ -14,9 +13,9 @@ use super::bindings::v0_2::baseline::exports::l2d2::plugin::baseline_api as bapi
 use super::bindings::{self, wit};
 use super::convert::{self, Invalid};
 use super::error::PluginError;
-use super::host::{Grants, HostContext, PluginHost, Sandboxed};
-use super::manifest::InterfaceVersion;
+use super::host::{Grants, HostContext, PluginHost};
 use super::registry::PluginEntry;
+use super::versions::{AnyVersion, each_version};
 use super::{
     Baseline, BaselineExample, BaselineInfo, Detection, DynamicsRule, Mask, Segmenter, StepOutcome, Task, TeacherInput,
     TeacherInputs,
@@ -69,11 +68,7 @@ fn check_text(what: &str, text: &str, max: usize) -> Result<(), Invalid> {
 }
 
 /// A task component of any supported interface version.
-enum TaskWorld {
-    V0_1(Sandboxed<v0_1::task::Task>),
-    V0_2(Sandboxed<v0_2::task::Task>),
-    V0_3(Sandboxed<bindings::task::Task>),
-}
+type TaskWorld = AnyVersion<v0_1::task::Task, v0_2::task::Task, bindings::task::Task>;
 
 /// A task component.
 pub(crate) struct WasmTask {
@@ -184,26 +179,14 @@ impl WasmTask {
         grants: &Grants,
     ) -> Result<Self, PluginError> {
         let name = entry.manifest.name.clone();
-        let (world, raw) = match host.version(entry)? {
-            InterfaceVersion::V0_1 => {
-                let mut sb = host.instantiate::<v0_1::task::Task>(entry, ctx, grants)?;
+        let mut world = TaskWorld::instantiate(host, entry, ctx, grants)?;
+        let raw = each_version!(&mut world, |sb|
+            v0_1 => raw_task_info!(sb.call("info", false, |w, s| w.l2d2_plugin_task_api().call_info(s))?),
+            since_v0_2 => {
                 let i = sb.call("info", false, |w, s| w.l2d2_plugin_task_api().call_info(s))?;
-                let raw = raw_task_info!(i);
-                (TaskWorld::V0_1(sb), raw)
+                raw_task_info!(reported(i, &name, "info")?)
             }
-            InterfaceVersion::V0_2 => {
-                let mut sb = host.instantiate::<v0_2::task::Task>(entry, ctx, grants)?;
-                let i = reported(sb.call("info", false, |w, s| w.l2d2_plugin_task_api().call_info(s))?, &name, "info")?;
-                let raw = raw_task_info!(i);
-                (TaskWorld::V0_2(sb), raw)
-            }
-            InterfaceVersion::V0_3 => {
-                let mut sb = host.instantiate::<bindings::task::Task>(entry, ctx, grants)?;
-                let i = reported(sb.call("info", false, |w, s| w.l2d2_plugin_task_api().call_info(s))?, &name, "info")?;
-                let raw = raw_task_info!(i);
-                (TaskWorld::V0_3(sb), raw)
-            }
-        };
+        );
         check_identity(&name, &raw.name, &entry.origin())?;
         let info = convert_task_info(raw).map_err(bad(&name, "info"))?;
         Ok(Self { world, name, info })
@@ -213,17 +196,13 @@ impl WasmTask {
 /// Calls a task-api function on any version: 0.1 returns the value, 0.2 and later a result.
 macro_rules! task_call {
     ($self:ident, $call:literal, $method:ident ( $($arg:expr),* )) => {
-        match &mut $self.world {
-            TaskWorld::V0_1(sb) => sb.call($call, false, |w, s| w.l2d2_plugin_task_api().$method(s, $($arg),*)),
-            TaskWorld::V0_2(sb) => {
+        each_version!(&mut $self.world, |sb|
+            v0_1 => sb.call($call, false, |w, s| w.l2d2_plugin_task_api().$method(s, $($arg),*)),
+            since_v0_2 => {
                 let r = sb.call($call, false, |w, s| w.l2d2_plugin_task_api().$method(s, $($arg),*))?;
                 reported(r, &$self.name, $call)
             }
-            TaskWorld::V0_3(sb) => {
-                let r = sb.call($call, false, |w, s| w.l2d2_plugin_task_api().$method(s, $($arg),*))?;
-                reported(r, &$self.name, $call)
-            }
-        }
+        )
     };
 }
 
@@ -266,20 +245,12 @@ impl Task for WasmTask {
 }
 
 /// A dynamics-rule component of any supported interface version.
-enum DynamicsWorld {
-    V0_1(Sandboxed<v0_1::dynamics::Dynamics>),
-    V0_2(Sandboxed<v0_2::dynamics::Dynamics>),
-    V0_3(Sandboxed<bindings::dynamics::Dynamics>),
-}
+type DynamicsWorld = AnyVersion<v0_1::dynamics::Dynamics, v0_2::dynamics::Dynamics, bindings::dynamics::Dynamics>;
 
 /// Calls a `rule` method that has the same signature in every version.
 macro_rules! rule_call {
     ($self:ident, $call:literal, $hot:expr, $method:ident ( $($arg:expr),* )) => {
-        match &mut $self.world {
-            DynamicsWorld::V0_1(sb) => sb.call($call, $hot, |w, s| w.l2d2_plugin_dynamics_api().rule().$method(s, $($arg),*)),
-            DynamicsWorld::V0_2(sb) => sb.call($call, $hot, |w, s| w.l2d2_plugin_dynamics_api().rule().$method(s, $($arg),*)),
-            DynamicsWorld::V0_3(sb) => sb.call($call, $hot, |w, s| w.l2d2_plugin_dynamics_api().rule().$method(s, $($arg),*)),
-        }
+        each_version!(&mut $self.world, |sb| sb.call($call, $hot, |w, s| w.l2d2_plugin_dynamics_api().rule().$method(s, $($arg),*)))
     };
 }
 
@@ -299,39 +270,18 @@ impl WasmDynamics {
         ctx: Arc<HostContext>,
         grants: &Grants,
     ) -> Result<Self, PluginError> {
-        let (world, reported_name) = match host.version(entry)? {
-            InterfaceVersion::V0_1 => {
-                let mut sb = host.instantiate::<v0_1::dynamics::Dynamics>(entry, ctx, grants)?;
-                let i = sb.call("info", false, |w, s| w.l2d2_plugin_dynamics_api().call_info(s))?;
-                (DynamicsWorld::V0_1(sb), i.name)
-            }
-            InterfaceVersion::V0_2 => {
-                let mut sb = host.instantiate::<v0_2::dynamics::Dynamics>(entry, ctx, grants)?;
-                let i = sb.call("info", false, |w, s| w.l2d2_plugin_dynamics_api().call_info(s))?;
-                (DynamicsWorld::V0_2(sb), i.name)
-            }
-            InterfaceVersion::V0_3 => {
-                let mut sb = host.instantiate::<bindings::dynamics::Dynamics>(entry, ctx, grants)?;
-                let i: dapi::RuleInfo = sb.call("info", false, |w, s| w.l2d2_plugin_dynamics_api().call_info(s))?;
-                (DynamicsWorld::V0_3(sb), i.name)
-            }
-        };
+        let mut world = DynamicsWorld::instantiate(host, entry, ctx, grants)?;
+        let reported_name = each_version!(&mut world, |sb| sb
+            .call("info", false, |w, s| w.l2d2_plugin_dynamics_api().call_info(s))?
+            .name);
         let name = entry.manifest.name.clone();
         check_identity(&name, &reported_name, &entry.origin())?;
         Ok(Self { world, name, rule: None, objects: 0, buffer: Vec::new() })
     }
 
-    fn was_reset(&self) -> bool {
-        match &self.world {
-            DynamicsWorld::V0_1(sb) => sb.was_reset(),
-            DynamicsWorld::V0_2(sb) => sb.was_reset(),
-            DynamicsWorld::V0_3(sb) => sb.was_reset(),
-        }
-    }
-
     fn handle(&self, call: &str) -> Result<ResourceAny, PluginError> {
         match self.rule {
-            Some(h) if !self.was_reset() => Ok(h),
+            Some(h) if !self.world.was_reset() => Ok(h),
             _ => Err(PluginError::invalid(
                 &self.name,
                 call,
@@ -353,34 +303,21 @@ impl DynamicsRule for WasmDynamics {
         states: &[ObjectState],
         robot: &RobotState,
     ) -> Result<(), PluginError> {
-        if let Some(old) = self.rule.take()
-            && !self.was_reset()
-        {
-            match &mut self.world {
-                DynamicsWorld::V0_1(sb) => sb.call("drop", false, |_, s| old.resource_drop(s))?,
-                DynamicsWorld::V0_2(sb) => sb.call("drop", false, |_, s| old.resource_drop(s))?,
-                DynamicsWorld::V0_3(sb) => sb.call("drop", false, |_, s| old.resource_drop(s))?,
-            }
+        if let Some(old) = self.rule.take() {
+            self.world.drop_resource(old)?;
         }
         let c = convert::workcell(cell);
         let sp: Vec<wit::ObjectSpec> = specs.iter().map(convert::object_spec).collect();
         let st = convert::object_states(states);
         let r = convert::robot_state(robot);
-        let h = match &mut self.world {
-            DynamicsWorld::V0_1(sb) => {
-                sb.call("start", false, |w, s| w.l2d2_plugin_dynamics_api().rule().call_constructor(s, c, &sp, &st, r))?
-            }
-            DynamicsWorld::V0_2(sb) => {
+        let h = each_version!(&mut self.world, |sb|
+            v0_1 => sb.call("start", false, |w, s| w.l2d2_plugin_dynamics_api().rule().call_constructor(s, c, &sp, &st, r))?,
+            since_v0_2 => {
                 let made =
                     sb.call("start", false, |w, s| w.l2d2_plugin_dynamics_api().rule().call_create(s, c, &sp, &st, r))?;
                 reported(made, &self.name, "start")?
             }
-            DynamicsWorld::V0_3(sb) => {
-                let made =
-                    sb.call("start", false, |w, s| w.l2d2_plugin_dynamics_api().rule().call_create(s, c, &sp, &st, r))?;
-                reported(made, &self.name, "start")?
-            }
-        };
+        );
         self.rule = Some(h);
         self.objects = specs.len();
         Ok(())
@@ -397,23 +334,18 @@ impl DynamicsRule for WasmDynamics {
     fn step(&mut self, robot: &RobotState, dt: f64) -> Result<StepOutcome, PluginError> {
         let h = self.handle("step")?;
         let r = convert::robot_state(robot);
-        match &mut self.world {
-            DynamicsWorld::V0_1(sb) => {
+        each_version!(&mut self.world, |sb|
+            v0_1 => {
                 let changed =
                     sb.call("step", true, |w, s| w.l2d2_plugin_dynamics_api().rule().call_step(s, h, r, dt))?;
                 Ok(StepOutcome { changed, claimed: 0 })
-            }
-            DynamicsWorld::V0_2(sb) => {
+            },
+            since_v0_2 => {
                 let o = sb.call("step", true, |w, s| w.l2d2_plugin_dynamics_api().rule().call_step(s, h, r, dt))?;
                 let o = reported(o, &self.name, "step")?;
                 Ok(StepOutcome { changed: o.changed, claimed: o.claimed })
             }
-            DynamicsWorld::V0_3(sb) => {
-                let o = sb.call("step", true, |w, s| w.l2d2_plugin_dynamics_api().rule().call_step(s, h, r, dt))?;
-                let o = reported(o, &self.name, "step")?;
-                Ok(StepOutcome { changed: o.changed, claimed: o.claimed })
-            }
-        }
+        )
     }
 
     fn states(&mut self, out: &mut Vec<ObjectState>) -> Result<(), PluginError> {
@@ -425,11 +357,8 @@ impl DynamicsRule for WasmDynamics {
 }
 
 /// A segmenter component of any supported interface version.
-enum SegmenterWorld {
-    V0_1(Sandboxed<v0_1::segmenter::Segmenter>),
-    V0_2(Sandboxed<v0_2::segmenter::Segmenter>),
-    V0_3(Sandboxed<bindings::segmenter::Segmenter>),
-}
+type SegmenterWorld =
+    AnyVersion<v0_1::segmenter::Segmenter, v0_2::segmenter::Segmenter, bindings::segmenter::Segmenter>;
 
 /// A segmenter component.
 pub(crate) struct WasmSegmenter {
@@ -454,23 +383,10 @@ impl WasmSegmenter {
         ctx: Arc<HostContext>,
         grants: &Grants,
     ) -> Result<Self, PluginError> {
-        let (world, reported_name) = match host.version(entry)? {
-            InterfaceVersion::V0_1 => {
-                let mut sb = host.instantiate::<v0_1::segmenter::Segmenter>(entry, ctx, grants)?;
-                let i = sb.call("info", false, |w, s| w.l2d2_plugin_segmenter_api().call_info(s))?;
-                (SegmenterWorld::V0_1(sb), i.name)
-            }
-            InterfaceVersion::V0_2 => {
-                let mut sb = host.instantiate::<v0_2::segmenter::Segmenter>(entry, ctx, grants)?;
-                let i = sb.call("info", false, |w, s| w.l2d2_plugin_segmenter_api().call_info(s))?;
-                (SegmenterWorld::V0_2(sb), i.name)
-            }
-            InterfaceVersion::V0_3 => {
-                let mut sb = host.instantiate::<bindings::segmenter::Segmenter>(entry, ctx, grants)?;
-                let i = sb.call("info", false, |w, s| w.l2d2_plugin_segmenter_api().call_info(s))?;
-                (SegmenterWorld::V0_3(sb), i.name)
-            }
-        };
+        let mut world = SegmenterWorld::instantiate(host, entry, ctx, grants)?;
+        let reported_name = each_version!(&mut world, |sb| sb
+            .call("info", false, |w, s| w.l2d2_plugin_segmenter_api().call_info(s))?
+            .name);
         let name = entry.manifest.name.clone();
         check_identity(&name, &reported_name, &entry.origin())?;
         let max_pixels = host.config().memory_bytes as u64 / SEGMENT_BYTES_PER_PIXEL;
@@ -484,17 +400,8 @@ impl WasmSegmenter {
         prompts: &[String],
     ) -> Result<Vec<Detection>, PluginError> {
         let img = wit::Image { width: image.width(), height: image.height(), rgba: image.as_raw().clone() };
-        let raw = match &mut self.world {
-            SegmenterWorld::V0_1(sb) => {
-                sb.call("segment", false, |w, s| w.l2d2_plugin_segmenter_api().call_segment(s, &img, prompts))?
-            }
-            SegmenterWorld::V0_2(sb) => {
-                sb.call("segment", false, |w, s| w.l2d2_plugin_segmenter_api().call_segment(s, &img, prompts))?
-            }
-            SegmenterWorld::V0_3(sb) => {
-                sb.call("segment", false, |w, s| w.l2d2_plugin_segmenter_api().call_segment(s, &img, prompts))?
-            }
-        };
+        let raw = each_version!(&mut self.world, |sb| sb
+            .call("segment", false, |w, s| w.l2d2_plugin_segmenter_api().call_segment(s, &img, prompts))?);
         let dets = reported(raw, &self.name, "segment")?;
         dets.into_iter()
             .map(|d| {
@@ -581,11 +488,7 @@ impl Segmenter for WasmSegmenter {
 }
 
 /// A baseline component of any supported interface version.
-enum BaselineWorld {
-    V0_1(Sandboxed<v0_1::baseline::Baseline>),
-    V0_2(Sandboxed<v0_2::baseline::Baseline>),
-    V0_3(Sandboxed<bindings::baseline::Baseline>),
-}
+type BaselineWorld = AnyVersion<v0_1::baseline::Baseline, v0_2::baseline::Baseline, bindings::baseline::Baseline>;
 
 /// A baseline component.
 pub(crate) struct WasmBaseline {
@@ -618,55 +521,63 @@ fn drawing(d: &Drawing) -> wit::Drawing {
 }
 
 /// The baseline-api records are the same in every version but generated once per version:
-/// one set of conversions, instantiated for each.
+/// one set of conversions (`From`), instantiated for each, so a call is written once for all
+/// versions (the target type is inferred from the version's binding).
 macro_rules! baseline_records {
-    ($m:ident, $inputs:ident, $examples:ident, $info:ident) => {
-        fn $inputs(t: &TeacherInputs) -> $m::TeacherInputs {
-            $m::TeacherInputs {
-                drawing: drawing(&t.drawing),
-                second_drawing: t.second_drawing.as_ref().map(drawing),
-                heights: t.heights.iter().map(|(i, h)| $m::KeypointHeight { index: *i as u32, height: *h }).collect(),
-                object_pixels: t.object_pixels.iter().map(convert::pixel).collect(),
+    ($m:ident) => {
+        impl From<&TeacherInputs> for $m::TeacherInputs {
+            fn from(t: &TeacherInputs) -> Self {
+                $m::TeacherInputs {
+                    drawing: drawing(&t.drawing),
+                    second_drawing: t.second_drawing.as_ref().map(drawing),
+                    heights: t
+                        .heights
+                        .iter()
+                        .map(|(i, h)| $m::KeypointHeight { index: *i as u32, height: *h })
+                        .collect(),
+                    object_pixels: t.object_pixels.iter().map(convert::pixel).collect(),
+                }
             }
         }
 
-        fn $examples(examples: &[BaselineExample]) -> Vec<$m::Example> {
-            examples
-                .iter()
-                .map(|e| $m::Example {
-                    inputs: $inputs(&e.inputs),
+        impl From<&BaselineExample> for $m::Example {
+            fn from(e: &BaselineExample) -> Self {
+                $m::Example {
+                    inputs: (&e.inputs).into(),
                     trajectory: e.trajectory.iter().map(convert::robot_state).collect(),
-                })
-                .collect()
+                }
+            }
         }
 
-        fn $info(i: $m::BaselineInfo) -> BaselineInfo {
-            let inputs = i
-                .inputs
-                .iter()
-                .map(|x| match x {
-                    $m::TeacherInput::Drawing => TeacherInput::Drawing,
-                    $m::TeacherInput::SecondViewDrawing => TeacherInput::SecondViewDrawing,
-                    $m::TeacherInput::KeypointHeights => TeacherInput::KeypointHeights,
-                    $m::TeacherInput::Rotations => TeacherInput::Rotations,
-                    $m::TeacherInput::GripperMarks => TeacherInput::GripperMarks,
-                })
-                .collect();
-            BaselineInfo {
-                name: i.name,
-                description: i.description,
-                inputs,
-                second_camera: i.second_camera,
-                training_demos: i.training_demos,
-                rollout_required: i.rollout_required,
+        impl From<$m::BaselineInfo> for BaselineInfo {
+            fn from(i: $m::BaselineInfo) -> Self {
+                let inputs = i
+                    .inputs
+                    .iter()
+                    .map(|x| match x {
+                        $m::TeacherInput::Drawing => TeacherInput::Drawing,
+                        $m::TeacherInput::SecondViewDrawing => TeacherInput::SecondViewDrawing,
+                        $m::TeacherInput::KeypointHeights => TeacherInput::KeypointHeights,
+                        $m::TeacherInput::Rotations => TeacherInput::Rotations,
+                        $m::TeacherInput::GripperMarks => TeacherInput::GripperMarks,
+                    })
+                    .collect();
+                BaselineInfo {
+                    name: i.name,
+                    description: i.description,
+                    inputs,
+                    second_camera: i.second_camera,
+                    training_demos: i.training_demos,
+                    rollout_required: i.rollout_required,
+                }
             }
         }
     };
 }
 
-baseline_records!(bapi, teacher_inputs, examples_of, baseline_info);
-baseline_records!(bapi2, teacher_inputs_v0_2, examples_v0_2, baseline_info_v0_2);
-baseline_records!(bapi1, teacher_inputs_v0_1, examples_v0_1, baseline_info_v0_1);
+baseline_records!(bapi);
+baseline_records!(bapi2);
+baseline_records!(bapi1);
 
 impl WasmBaseline {
     pub fn load(
@@ -676,23 +587,10 @@ impl WasmBaseline {
         grants: &Grants,
     ) -> Result<Self, PluginError> {
         let name = entry.manifest.name.clone();
-        let (world, info) = match host.version(entry)? {
-            InterfaceVersion::V0_1 => {
-                let mut sb = host.instantiate::<v0_1::baseline::Baseline>(entry, ctx, grants)?;
-                let i = sb.call("info", false, |w, s| w.l2d2_plugin_baseline_api().call_info(s))?;
-                (BaselineWorld::V0_1(sb), baseline_info_v0_1(i))
-            }
-            InterfaceVersion::V0_2 => {
-                let mut sb = host.instantiate::<v0_2::baseline::Baseline>(entry, ctx, grants)?;
-                let i = sb.call("info", false, |w, s| w.l2d2_plugin_baseline_api().call_info(s))?;
-                (BaselineWorld::V0_2(sb), baseline_info_v0_2(i))
-            }
-            InterfaceVersion::V0_3 => {
-                let mut sb = host.instantiate::<bindings::baseline::Baseline>(entry, ctx, grants)?;
-                let i = sb.call("info", false, |w, s| w.l2d2_plugin_baseline_api().call_info(s))?;
-                (BaselineWorld::V0_3(sb), baseline_info(i))
-            }
-        };
+        let mut world = BaselineWorld::instantiate(host, entry, ctx, grants)?;
+        let info: BaselineInfo = each_version!(&mut world, |sb| sb
+            .call("info", false, |w, s| w.l2d2_plugin_baseline_api().call_info(s))?
+            .into());
         check_identity(&name, &info.name, &entry.origin())?;
         if info.inputs.contains(&TeacherInput::SecondViewDrawing) && info.second_camera.is_none() {
             return Err(PluginError::bad_output(
@@ -703,14 +601,6 @@ impl WasmBaseline {
         }
         Ok(Self { world, name, info, method: None })
     }
-
-    fn was_reset(&self) -> bool {
-        match &self.world {
-            BaselineWorld::V0_1(sb) => sb.was_reset(),
-            BaselineWorld::V0_2(sb) => sb.was_reset(),
-            BaselineWorld::V0_3(sb) => sb.was_reset(),
-        }
-    }
 }
 
 impl Baseline for WasmBaseline {
@@ -719,57 +609,32 @@ impl Baseline for WasmBaseline {
     }
 
     fn fit(&mut self, seed: u64, examples: &[BaselineExample]) -> Result<f64, PluginError> {
-        if let Some(old) = self.method.take()
-            && !self.was_reset()
-        {
-            match &mut self.world {
-                BaselineWorld::V0_1(sb) => sb.call("drop", false, |_, s| old.resource_drop(s))?,
-                BaselineWorld::V0_2(sb) => sb.call("drop", false, |_, s| old.resource_drop(s))?,
-                BaselineWorld::V0_3(sb) => sb.call("drop", false, |_, s| old.resource_drop(s))?,
-            }
+        if let Some(old) = self.method.take() {
+            self.world.drop_resource(old)?;
         }
-        let name = self.name.clone();
-        let report = match &mut self.world {
-            BaselineWorld::V0_1(sb) => {
-                let h =
-                    sb.call("new", false, |w, s| w.l2d2_plugin_baseline_api().method().call_constructor(s, seed))?;
-                self.method = Some(h);
-                let ex = examples_v0_1(examples);
-                reported(
-                    sb.call("fit", false, |w, s| w.l2d2_plugin_baseline_api().method().call_fit(s, h, &ex))?,
-                    &name,
-                    "fit",
-                )?
-            }
-            BaselineWorld::V0_2(sb) => {
+        let name = &self.name;
+        let h = each_version!(&mut self.world, |sb|
+            v0_1 => sb.call("new", false, |w, s| w.l2d2_plugin_baseline_api().method().call_constructor(s, seed))?,
+            since_v0_2 => {
                 let h = sb.call("new", false, |w, s| w.l2d2_plugin_baseline_api().method().call_create(s, seed))?;
-                let h = reported(h, &name, "new")?;
-                self.method = Some(h);
-                let ex = examples_v0_2(examples);
-                reported(
-                    sb.call("fit", false, |w, s| w.l2d2_plugin_baseline_api().method().call_fit(s, h, &ex))?,
-                    &name,
-                    "fit",
-                )?
+                reported(h, name, "new")?
             }
-            BaselineWorld::V0_3(sb) => {
-                let h = sb.call("new", false, |w, s| w.l2d2_plugin_baseline_api().method().call_create(s, seed))?;
-                let h = reported(h, &name, "new")?;
-                self.method = Some(h);
-                let ex = examples_of(examples);
-                reported(
-                    sb.call("fit", false, |w, s| w.l2d2_plugin_baseline_api().method().call_fit(s, h, &ex))?,
-                    &name,
-                    "fit",
-                )?
-            }
-        };
+        );
+        self.method = Some(h);
+        let report = each_version!(&mut self.world, |sb| {
+            let ex: Vec<_> = examples.iter().map(Into::into).collect();
+            reported(
+                sb.call("fit", false, |w, s| w.l2d2_plugin_baseline_api().method().call_fit(s, h, &ex))?,
+                name,
+                "fit",
+            )?
+        });
         Ok(report.final_loss)
     }
 
     fn reconstruct(&mut self, inputs: &TeacherInputs) -> Result<Vec<RobotState>, PluginError> {
         let h = match self.method {
-            Some(h) if !self.was_reset() => h,
+            Some(h) if !self.world.was_reset() => h,
             _ => {
                 return Err(PluginError::invalid(
                     &self.name,
@@ -778,20 +643,10 @@ impl Baseline for WasmBaseline {
                 ));
             }
         };
-        let r = match &mut self.world {
-            BaselineWorld::V0_1(sb) => {
-                let t = teacher_inputs_v0_1(inputs);
-                sb.call("reconstruct", false, |w, s| w.l2d2_plugin_baseline_api().method().call_reconstruct(s, h, &t))?
-            }
-            BaselineWorld::V0_2(sb) => {
-                let t = teacher_inputs_v0_2(inputs);
-                sb.call("reconstruct", false, |w, s| w.l2d2_plugin_baseline_api().method().call_reconstruct(s, h, &t))?
-            }
-            BaselineWorld::V0_3(sb) => {
-                let t = teacher_inputs(inputs);
-                sb.call("reconstruct", false, |w, s| w.l2d2_plugin_baseline_api().method().call_reconstruct(s, h, &t))?
-            }
-        };
+        let r = each_version!(&mut self.world, |sb| {
+            let t = inputs.into();
+            sb.call("reconstruct", false, |w, s| w.l2d2_plugin_baseline_api().method().call_reconstruct(s, h, &t))?
+        });
         let states = reported(r, &self.name, "reconstruct")?;
         if states.is_empty() {
             return Err(PluginError::bad_output(&self.name, "reconstruct", "the trajectory is empty"));

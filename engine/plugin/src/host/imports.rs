@@ -6,8 +6,8 @@ use wasmtime::component::Resource;
 use super::HostState;
 use crate::bindings::{self, wit, wit_host};
 use crate::models::{
-    ConvHeadSpec, ConvSpec, FitSettings, MAX_PLUGIN_FIT_WORK, MAX_PLUGIN_MODELS, MAX_PLUGIN_PARAMETERS,
-    MAX_TOTAL_PARAMETERS, MlpSpec, ModelHandle, ModelRequest, TransformerSpec,
+    FitSettings, MAX_PLUGIN_FIT_WORK, MAX_PLUGIN_MODELS, MAX_PLUGIN_PARAMETERS, MAX_TOTAL_PARAMETERS, ModelHandle,
+    ModelRequest,
 };
 use l2d2_core::camera::{Pixel, Projection};
 use l2d2_core::log::{self, Level};
@@ -125,45 +125,11 @@ impl HostState {
 
 impl wit_host::HostLearnedModel for HostState {
     fn create(&mut self, spec: wit::ModelSpec, seed: u64) -> Result<Resource<ModelHandle>, String> {
-        let request = match spec {
-            wit::ModelSpec::Mlp(m) => ModelRequest::Mlp(MlpSpec {
-                inputs: m.inputs as usize,
-                hidden: m.hidden.iter().map(|h| *h as usize).collect(),
-                outputs: m.outputs as usize,
-                activation: crate::models::activation(m.activation),
-                ensemble: m.ensemble.max(1) as usize,
-            }),
-            wit::ModelSpec::Transformer(t) => ModelRequest::Transformer(TransformerSpec {
-                inputs: t.inputs as usize,
-                outputs: t.outputs as usize,
-                model_dim: t.model_dim as usize,
-                heads: t.heads as usize,
-                layers: t.layers as usize,
-                max_length: t.max_length as usize,
-            }),
-        };
-        self.new_model(request, seed)
+        self.new_model(spec.into(), seed)
     }
 
     fn create_conv(&mut self, spec: wit_host::ConvSpec, seed: u64) -> Result<Resource<ModelHandle>, String> {
-        let sizes = |v: &[u32]| v.iter().map(|x| *x as usize).collect();
-        let request = ModelRequest::Conv(ConvSpec {
-            views: spec.views as usize,
-            channels: spec.channels as usize,
-            height: spec.height as usize,
-            width: spec.width as usize,
-            filters: sizes(&spec.filters),
-            shared_encoder: spec.shared_encoder,
-            head: match spec.head {
-                wit_host::ConvHead::Vector(v) => ConvHeadSpec::Vector {
-                    latent: v.latent as usize,
-                    hidden: sizes(&v.hidden),
-                    outputs: v.outputs as usize,
-                },
-                wit_host::ConvHead::Dense(classes) => ConvHeadSpec::Dense { classes: classes as usize },
-            },
-        });
-        self.new_model(request, seed)
+        self.new_model(spec.into(), seed)
     }
 
     fn fit(
