@@ -22,7 +22,7 @@ use l2d2_teach::error::EngineError;
 use l2d2_teach::method::Method;
 use l2d2_teach::teaching::{DataShape, TeachingError, TeachingFolder};
 use l2d2_teach::training::{TaskParts, TrainSettings, eval_seed, train_mapping};
-use l2d2_workcell::perception::Perception;
+use l2d2_workcell::perception::{ObjectPositions, Perception};
 use l2d2_workcell::render::animation::Animation;
 use l2d2_workcell::render::{Pose3d, Renderer};
 use l2d2_workcell::workbench::Workbench;
@@ -71,6 +71,12 @@ pub enum ModelError {
         /// The policy's.
         found: usize,
     },
+    /// model.json's object heights do not fit its task (the message names both counts).
+    #[error("{message}")]
+    ObjectHeights {
+        /// What is wrong.
+        message: String,
+    },
     /// A checkpoint could not be written or read (the error names the file).
     #[error(transparent)]
     Checkpoint(LearnError),
@@ -117,6 +123,36 @@ pub struct ModelInfo {
     pub physical: usize,
     /// Modelled teaching time of that data, s.
     pub teaching_time_s: f64,
+    /// Where its perception places each tracked object: on the pixel's ray at this height
+    /// (robot-frame z, m, one per tracked object; L2D2-A), or, when absent, at f_phi of the
+    /// pixel (every other method, and L2D2-A models written before this field).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub object_heights: Option<Vec<f64>>,
+}
+
+impl ModelInfo {
+    /// Checks what serde cannot: every object height finite and within 10 m of the base.
+    fn check(&self) -> Result<(), String> {
+        let heights = self.object_heights.as_deref().unwrap_or_default();
+        match heights.iter().enumerate().find(|(_, z)| !(z.is_finite() && z.abs() <= 10.0)) {
+            Some((k, z)) => Err(format!("object_heights[{k}] is {z}; expected a height within 10 m of the base")),
+            None => Ok(()),
+        }
+    }
+
+    /// How the model's perception places objects, given the `tracked` objects of its task (one
+    /// height each).
+    pub fn object_positions(&self, tracked: usize) -> Result<ObjectPositions, String> {
+        let Some(heights) = &self.object_heights else { return Ok(ObjectPositions::Mapping) };
+        if heights.len() != tracked {
+            return Err(format!(
+                "model.json's object_heights lists {} heights, but task '{}' tracks {tracked} objects",
+                heights.len(),
+                self.task
+            ));
+        }
+        Ok(ObjectPositions::Resting(heights.clone()))
+    }
 }
 
 /// A trained method: its policy, its f_phi and what it was trained for.
@@ -192,6 +228,10 @@ pub fn train(
         drawings: trained.demonstrations.0,
         physical: trained.demonstrations.1,
         teaching_time_s: trained.teaching_time_s,
+        object_heights: match &trained.objects {
+            ObjectPositions::Resting(h) => Some(h.clone()),
+            ObjectPositions::Mapping => None,
+        },
     };
     Ok(TrainedModel { info, policy: trained.policy, mapping: trained.mapping })
 }
@@ -232,6 +272,7 @@ impl TrainedModel {
                 info.format, info.version
             )));
         }
+        info.check().map_err(bad)?;
         let policy = Policy::load(&dir.join("policy.bpk"))?;
         let mapping = MappingNet::load(&dir.join("mapping.bpk"))?;
         Ok(Self { info, policy, mapping })
@@ -304,6 +345,8 @@ pub fn roll_out(
         l2d2_core::files::create_folder(&a.dir)
             .map_err(|e| ModelError::File { path: a.dir.clone(), message: e.to_string() })?;
     }
+    let positions =
+        model.info.object_positions(parts.tracked.len()).map_err(|message| ModelError::ObjectHeights { message })?;
     let mut rows = Vec::with_capacity(seeds.len());
     for &seed in seeds {
         let mut perception = Perception::new(
@@ -314,7 +357,8 @@ pub fn roll_out(
             &parts.specs,
             parts.tracked.clone(),
             seed,
-        );
+        )
+        .with_positions(positions.clone());
         let mut animation = animate.map(|a| Animation::new(&renderer, &camera, a.width, a.every_steps, 100));
         let mut observe = |env: &l2d2_workcell::sim::Env| {
             observe(env);

@@ -29,6 +29,7 @@ use l2d2_plugin::{BaselineExample, BaselineInfo, TeacherInput, TeacherInputs};
 use l2d2_teach::error::EngineError;
 use l2d2_teach::method::{Context, TeachingData, Trained};
 use l2d2_teach::teacher::{PhysicalDemo, Recorded, draw, settle_and_score_segments, type_heights};
+use l2d2_workcell::perception::ObjectPositions;
 use l2d2_workcell::sim::expert::{FollowerGains, KeyframeFollower};
 use l2d2_workcell::sim::{DT_S, Env};
 use l2d2_workcell::workbench::Workbench;
@@ -239,7 +240,7 @@ pub fn train_baseline(
     let taught_s = started.elapsed().as_secs_f64();
     let demo_success = recorded.iter().map(|d| d.success).sum::<f64>() / recorded.len().max(1) as f64;
     // 4. The same policy as every method.
-    let demos = ctx.physical(&recorded, ctx.mapping)?;
+    let demos = ctx.physical(&recorded, ctx.mapping, &ObjectPositions::Mapping)?;
     let policy_seed = seed.wrapping_mul(0x9e37);
     let rows = Rows::of(&demos, ctx.image(), &ctx.policy.rows(policy_seed));
     let (policy, _) = Policy::train(&rows, ctx.policy, policy_seed, |_| {})
@@ -261,6 +262,7 @@ pub fn train_baseline(
         teaching_time_s: teaching_time,
         demonstrations: (recorded.len(), 0),
         diagnostics: None,
+        objects: ObjectPositions::Mapping,
     };
     let report = BaselineReport {
         training_demos: n_train,

@@ -15,6 +15,7 @@ use l2d2_learn::stage::{StageCorrection, StrokeContext};
 
 use crate::anchor::{StageProfile, ray_at_height, stage_places};
 use l2d2_plugin::PluginError;
+use l2d2_workcell::perception::ObjectPositions;
 
 /// Why a drawing could not be aggregated.
 #[derive(Debug, thiserror::Error)]
@@ -189,6 +190,12 @@ impl Aggregator<'_> {
             gripper_opening: opening,
             gripper_closed: closed[i],
         };
+        // What perception reports of the objects as the drawing moves them: L2D2-A places
+        // them as its rollouts will (on their ray at their resting height), the others by f_phi.
+        let positions = match self.lifting {
+            Lifting::Anchored { .. } => ObjectPositions::on_table(self.cell.table_top_z, self.specs, self.tracked),
+            _ => ObjectPositions::Mapping,
+        };
         let max_open = self.cell.gripper.max_opening_m;
         let first = robot_at(0, if closed[0] { 0.0 } else { max_open });
         l2d2_workcell::sim::carry(&mut objects, &first.tcp);
@@ -206,10 +213,12 @@ impl Aggregator<'_> {
             let features = self
                 .tracked
                 .iter()
-                .map(|&j| {
-                    // What perception would report: the object's image position, then f_phi.
+                .enumerate()
+                .map(|(k, &j)| {
+                    // What perception would report: the object's image position, then where
+                    // that puts it.
                     let pixel = self.camera.project(&objects[j].position()).pixel().unwrap_or(object_pixels[0]);
-                    let (position, _) = self.mapping.map(&pixel, &mut scratch);
+                    let position = positions.locate(k, &pixel, self.camera, self.mapping, &mut scratch);
                     ObjectFeature { pixel, position }
                 })
                 .collect();

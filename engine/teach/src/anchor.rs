@@ -259,15 +259,9 @@ pub fn stage_places(pixels: &[Pixel], closed: &[bool]) -> Vec<StagePlace> {
 }
 
 /// The point of `pixel`'s ray at height `z` (base frame), None when the ray runs parallel to
-/// that plane or meets it behind the camera.
+/// that plane or meets it behind the camera (see [`Camera::ray_at_height`]).
 pub fn ray_at_height(camera: &Camera, pixel: &Pixel, z: f64) -> Option<Point3<f64>> {
-    let eye = camera.eye();
-    let direction = camera.unproject(pixel, 1.0) - eye;
-    if direction.z.abs() < 1e-9 {
-        return None;
-    }
-    let t = (z - eye.z) / direction.z;
-    (t > 0.0 && t.is_finite()).then(|| eye + direction * t)
+    camera.ray_at_height(pixel, z)
 }
 
 /// Linear interpolation of (x, y) points sorted by x at `x` (held flat outside their range).

@@ -12,6 +12,7 @@ pub mod anchor;
 pub mod error;
 pub mod method;
 pub mod scenes;
+pub mod shift;
 pub mod synthetic_scenes;
 pub mod teacher;
 pub mod teaching;

@@ -45,6 +45,45 @@ impl PerceptionMode {
     }
 }
 
+/// How a tracked object's image centroid becomes the position a policy sees.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum ObjectPositions {
+    /// f_phi of the centroid (the paper's L2D2, and every method but L2D2-A).
+    #[default]
+    Mapping,
+    /// Where the centroid's ray meets the object's resting centre height (robot-frame z, one
+    /// per tracked object), L2D2-A's: objects rest on known surfaces, while f_phi, grounded on
+    /// the tool's positions in the air, puts a table pixel anywhere along its ray (a cube on
+    /// the table at 0.45 m up, measured on a folder of 10 drawings and 2 physical
+    /// demonstrations). A ray that misses that height in front of the camera falls back to f_phi.
+    Resting(Vec<f64>),
+}
+
+impl ObjectPositions {
+    /// Each tracked object resting on the table: its centre half its height above the top.
+    pub fn on_table(table_top_z: f64, specs: &[ObjectSpec], tracked: &[usize]) -> Self {
+        Self::Resting(tracked.iter().map(|&i| table_top_z + specs[i].shape.half_extents().z).collect())
+    }
+
+    /// The position of tracked object `k` whose centroid is at `pixel`.
+    pub fn locate(
+        &self,
+        k: usize,
+        pixel: &Pixel,
+        camera: &Camera,
+        mapping: &MappingNet,
+        scratch: &mut MapScratch,
+    ) -> Point3<f64> {
+        if let Self::Resting(heights) = self
+            && let Some(z) = heights.get(k)
+            && let Some(p) = camera.ray_at_height(pixel, *z)
+        {
+            return p;
+        }
+        mapping.map(pixel, scratch).0
+    }
+}
+
 /// Which objects a policy tracks: the task's objects that do not start in the gripper (a held
 /// spoon moves with the TCP, which the state already has).
 pub fn tracked_objects(initial: &[ObjectState]) -> Vec<usize> {
@@ -63,6 +102,7 @@ pub struct Perception<'a> {
     last: Vec<Pixel>,
     step: usize,
     scratch: MapScratch,
+    positions: ObjectPositions,
 }
 
 impl<'a> Perception<'a> {
@@ -93,7 +133,14 @@ impl<'a> Perception<'a> {
             rng: Rng::derive(seed, "perception"),
             step: 0,
             scratch: MapScratch::default(),
+            positions: ObjectPositions::Mapping,
         }
+    }
+
+    /// Perception whose features place objects by `positions` (f_phi unless told).
+    pub fn with_positions(mut self, positions: ObjectPositions) -> Self {
+        self.positions = positions;
+        self
     }
 
     /// The tracked objects' image centroids (full-resolution pixels) for the current state.
@@ -146,11 +193,12 @@ impl<'a> Perception<'a> {
         &self.tracked
     }
 
-    /// Features of the last observation: centroid and f_phi(centroid) per tracked object.
+    /// Features of the last observation: centroid and its position (f_phi of it, or as
+    /// [`Perception::with_positions`] says) per tracked object.
     pub fn features(&mut self, mapping: &MappingNet) -> Vec<ObjectFeature> {
         let mut out = Vec::with_capacity(self.last.len());
-        for p in &self.last {
-            let (position, _) = mapping.map(p, &mut self.scratch);
+        for (k, p) in self.last.iter().enumerate() {
+            let position = self.positions.locate(k, p, &self.camera, mapping, &mut self.scratch);
             out.push(ObjectFeature { pixel: *p, position });
         }
         out
@@ -159,4 +207,60 @@ impl<'a> Perception<'a> {
 
 fn project_or_centre(camera: &Camera, p: &Point3<f64>) -> Pixel {
     camera.project(p).pixel().unwrap_or(Pixel::new(camera.intrinsics.cx, camera.intrinsics.cy))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use l2d2_core::scene::Scene;
+    use l2d2_core::world::Shape;
+    use l2d2_learn::mapping::{MappingConfig, PixelPairs};
+
+    /// Resting objects come back where they are from their pixel alone; the others, and an
+    /// object the heights do not cover, by f_phi.
+    #[test]
+    fn a_resting_object_is_placed_on_its_ray_at_its_resting_height() {
+        let scene = Scene::builtin_default();
+        let (_, camera) = scene.drawing_camera().unwrap();
+        let cell = scene.workcell();
+        let spec = |name: &str, size: [f64; 3]| ObjectSpec {
+            name: name.into(),
+            prompt: name.into(),
+            shape: Shape::Box { size },
+            color: [200, 40, 40],
+            movable: true,
+        };
+        let specs = [spec("cube", [0.05, 0.05, 0.05]), spec("slab", [0.2, 0.1, 0.02]), spec("tall", [0.04, 0.04, 0.3])];
+        let positions = ObjectPositions::on_table(cell.table_top_z, &specs, &[0, 2]);
+        assert_eq!(positions, ObjectPositions::Resting(vec![cell.table_top_z + 0.025, cell.table_top_z + 0.15]));
+        let mapping = MappingNet::train(
+            &PixelPairs::synthetic(&camera, &scene.workspace, 500, 1),
+            &MappingConfig { steps: 20, ..MappingConfig::default() },
+            Some(&scene.workspace),
+            1,
+        )
+        .unwrap();
+        let mut scratch = MapScratch::default();
+        for (x, y) in [(-0.3, 0.45), (0.0, 0.6), (0.25, 0.9)] {
+            let (cube, tall) =
+                (Point3::new(x, y, cell.table_top_z + 0.025), Point3::new(x, y, cell.table_top_z + 0.15));
+            let px = camera.project(&cube).pixel().unwrap();
+            let at = positions.locate(0, &px, &camera, &mapping, &mut scratch);
+            assert!((at - cube).norm() < 1e-9, "{cube} came back at {at}");
+            let px = camera.project(&tall).pixel().unwrap();
+            assert!((positions.locate(1, &px, &camera, &mapping, &mut scratch) - tall).norm() < 1e-9);
+            // Past the heights given, and without any: f_phi of the pixel.
+            let by_mapping = mapping.map(&px, &mut scratch).0;
+            assert_eq!(positions.locate(2, &px, &camera, &mapping, &mut scratch), by_mapping);
+            assert_eq!(ObjectPositions::Mapping.locate(0, &px, &camera, &mapping, &mut scratch), by_mapping);
+        }
+        // Perception's features use them.
+        let mut p =
+            Perception::new(PerceptionMode::Projected { noise_px: 0.0 }, camera, None, None, &specs, vec![0], 3)
+                .with_positions(ObjectPositions::on_table(cell.table_top_z, &specs, &[0]));
+        let cube = ObjectState::resting(l2d2_core::spatial::Pose::translation(0.1, 0.7, cell.table_top_z + 0.025));
+        p.observe(&[0.0; 6], 0.0, &specs, &[cube, cube, cube]).unwrap();
+        let f = p.features(&mapping);
+        assert!((f[0].position - cube.position()).norm() < 1e-9, "{:?}", f[0]);
+    }
 }

@@ -93,3 +93,49 @@ fn a_folder_of_the_reproductions_data_trains_the_reproductions_policy() {
     assert!(e.contains("model.json says task 'stack'") && e.contains("trained for another task"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// An L2D2-A model keeps where its perception places the objects (on their rays at their
+/// resting heights, as its training data did), and an edited `object_heights` is refused by
+/// name before anything rolls out.
+#[test]
+fn an_anchored_model_places_objects_as_its_training_did_and_refuses_edited_heights() {
+    let bench = Workbench::new(Scene::builtin_default(), Plugins::new(&PluginsOptions::default()).unwrap());
+    let cfg = ExperimentConfig { drawings: 3, physical_few: 1, physical_all: 1, ..ExperimentConfig::short_horizon() };
+    let dir = std::env::temp_dir().join(format!("l2d2-model-folder-anchored-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let (camera_name, _) = bench.drawing_camera().unwrap();
+    let folder = TeachingFolder::open_or_create(&dir, Session::new("lift", "builtin", camera_name), false).unwrap();
+    teach_into(&bench, "lift", &cfg, 2, Some(&folder)).unwrap();
+    let model = train(&bench, &folder, Method::L2d2Anchored, 2, &mut |_| {}).unwrap();
+    let cube_rests_at = bench.scene().workcell().table_top_z + 0.025;
+    let heights = model.info.object_heights.clone().expect("L2D2-A records its object heights");
+    assert_eq!(heights.len(), 1);
+    assert!((heights[0] - cube_rests_at).abs() < 1e-9, "{heights:?}");
+    model.save(&dir.join("model")).unwrap();
+    let json = std::fs::read_to_string(dir.join("model/model.json")).unwrap();
+    assert!(json.contains("\"object_heights\""), "{json}");
+    let loaded = TrainedModel::load(&dir.join("model")).unwrap();
+    assert_eq!(loaded.info, model.info);
+    let seeds = [eval_seed(0, 0)];
+    roll_out(&bench, &loaded, &seeds, None, &mut |_| {}, &mut |_, _| {}).unwrap();
+    // Another method writes none, and a folder without the field rolls out by f_phi as before.
+    let paper = train(&bench, &folder, Method::TeleopMin, 2, &mut |_| {}).unwrap();
+    assert_eq!(paper.info.object_heights, None);
+    paper.save(&dir.join("paper")).unwrap();
+    assert!(!std::fs::read_to_string(dir.join("paper/model.json")).unwrap().contains("object_heights"));
+    // Edited: a height out of bounds, or one height too many for the task's one tracked cube.
+    let edit = |value: serde_json::Value| {
+        let path = dir.join("model/model.json");
+        let mut info: serde_json::Value = serde_json::from_str(&json).unwrap();
+        info["object_heights"] = value;
+        std::fs::write(&path, info.to_string()).unwrap();
+    };
+    edit(serde_json::json!([1e9]));
+    let e = TrainedModel::load(&dir.join("model")).unwrap_err().to_string();
+    assert!(e.contains("model.json") && e.contains("object_heights[0] is 1000000000"), "{e}");
+    edit(serde_json::json!([0.025, 0.025]));
+    let two = TrainedModel::load(&dir.join("model")).unwrap();
+    let e = roll_out(&bench, &two, &seeds, None, &mut |_| {}, &mut |_, _| {}).unwrap_err().to_string();
+    assert!(e.contains("object_heights lists 2 heights, but task 'lift' tracks 1 objects"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

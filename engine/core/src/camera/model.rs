@@ -212,6 +212,19 @@ impl Camera {
         self.t_cr.inverse_transform_point(&pc)
     }
 
+    /// The point of `pixel`'s ray at height `z` (robot frame): where an object resting at that
+    /// height is when its centre appears at `pixel`. None when the ray runs parallel to that
+    /// plane or meets it behind the camera.
+    pub fn ray_at_height(&self, pixel: &Pixel, z: f64) -> Option<Point3<f64>> {
+        let eye = self.eye();
+        let direction = self.unproject(pixel, 1.0) - eye;
+        if direction.z.abs() < 1e-9 {
+            return None;
+        }
+        let t = (z - eye.z) / direction.z;
+        (t > 0.0 && t.is_finite()).then(|| eye + direction * t)
+    }
+
     /// Whether a pixel lies on the image.
     pub fn in_image(&self, pixel: &Pixel) -> bool {
         pixel.u >= 0.0

@@ -173,7 +173,8 @@ fn run_job(
                             &parts.specs,
                             parts.tracked.clone(),
                             seed ^ (i as u64) << 8,
-                        );
+                        )
+                        .with_positions(trained.objects.clone());
                         rollout(
                             &mut env,
                             eval_seed(cfg.seed, i),

@@ -21,7 +21,7 @@ use l2d2_learn::mapping::{MappingNet, PixelPairs};
 use l2d2_learn::policy::{Policy, PolicyConfig};
 use l2d2_learn::stage::{StageCorrection, StageCorrectionConfig};
 use l2d2_plugin::Plugins;
-use l2d2_workcell::perception::{Perception, PerceptionMode};
+use l2d2_workcell::perception::{ObjectPositions, Perception, PerceptionMode};
 use l2d2_workcell::render::Renderer;
 
 /// A teaching method.
@@ -45,7 +45,9 @@ pub enum Method {
     L2d2Staged,
     /// Beyond the paper: L2D2 with anchored lifting (see [`crate::anchor`]): each drawn point
     /// where its pixel's ray meets the height the few physical demonstrations show for its
-    /// stage, objects on the table where their rays meet it; then L2D2's training.
+    /// stage, objects on the table where their rays meet it; one policy on the drawings and
+    /// the physical demonstrations together, fewer than [`crate::shift::SCENES_WANTED`] topped
+    /// up with copies in shifted scenes where the outcome moves with the objects.
     #[serde(rename = "L2D2-A")]
     L2d2Anchored,
 }
@@ -304,6 +306,8 @@ pub struct Trained {
     pub demonstrations: (usize, usize),
     /// For the drawing methods: how much of the drawers' intent survived reconstruction.
     pub diagnostics: Option<ReconstructionDiagnostics>,
+    /// How its rollouts' perception places the objects it sees (as its training data did).
+    pub objects: ObjectPositions,
 }
 
 impl Context<'_> {
@@ -353,8 +357,14 @@ impl Context<'_> {
             .collect()
     }
 
-    /// Physical demonstrations as policy data, their objects perceived through `m`.
-    pub fn physical(&self, demos: &[PhysicalDemo], m: &MappingNet) -> Result<Vec<Demonstration>, EngineError> {
+    /// Physical demonstrations as policy data, their objects perceived through `m` and placed
+    /// by `positions`.
+    pub fn physical(
+        &self,
+        demos: &[PhysicalDemo],
+        m: &MappingNet,
+        positions: &ObjectPositions,
+    ) -> Result<Vec<Demonstration>, EngineError> {
         let ctx = self.host.clone();
         let mut segmenter = match self.perception {
             PerceptionMode::Image { .. } => Some(self.plugins.segmenter(self.segmenter, ctx)?),
@@ -374,7 +384,8 @@ impl Context<'_> {
                     self.specs,
                     self.tracked.to_vec(),
                     self.seed ^ (i as u64 * 7919),
-                );
+                )
+                .with_positions(positions.clone());
                 demonstration_from_recording(d, self.step_s, self.specs, &mut p, m).map_err(|e| {
                     EngineError::Plugin(e).within(format!("physical demonstration {} of {}", i + 1, demos.len()))
                 })
@@ -422,11 +433,12 @@ impl Context<'_> {
                     teaching_time_s: drawing_time,
                     demonstrations: (demos.len(), 0),
                     diagnostics: Some(diagnose(&data.drawings, &demos)),
+                    objects: ObjectPositions::Mapping,
                 })
             }
             Method::Teleop | Method::TeleopMin => {
                 let demos_src = if method == Method::Teleop { &data.physical[..] } else { few };
-                let demos = self.physical(demos_src, self.mapping)?;
+                let demos = self.physical(demos_src, self.mapping, &ObjectPositions::Mapping)?;
                 let (policy, _) =
                     Policy::train(&Rows::of(&demos, image, &cfg.rows(seed)), cfg, seed, |_| {}).map_err(err)?;
                 Ok(Trained {
@@ -435,6 +447,7 @@ impl Context<'_> {
                     teaching_time_s: physical_time(demos_src),
                     demonstrations: (0, demos.len()),
                     diagnostics: None,
+                    objects: ObjectPositions::Mapping,
                 })
             }
             Method::L2d2 | Method::L2d2Staged | Method::L2d2Anchored => {
@@ -479,7 +492,12 @@ impl Context<'_> {
                     _ => Lifting::Mapping,
                 };
                 let drawn = self.aggregate_with(&data.drawings, &grounded, lifting)?;
-                let physical = self.physical(few, &grounded)?;
+                let objects = if method == Method::L2d2Anchored {
+                    ObjectPositions::on_table(self.scene.workcell().table_top_z, self.specs, self.tracked)
+                } else {
+                    ObjectPositions::Mapping
+                };
+                let physical = self.physical(few, &grounded, &objects)?;
                 // The paper's code spent about 40% of its updates fine-tuning on the physical
                 // data (500 epochs at minibatch 128 after 1000 epochs at N/10), same rate.
                 // Both stages' rows set the standardisation: the physical data hold what the
@@ -494,6 +512,15 @@ impl Context<'_> {
                     for _ in 0..PHYSICAL_WEIGHT {
                         all.extend(physical.iter().cloned());
                     }
+                    // A handful of demonstrations shows too few scenes to generalise from: topped
+                    // up with copies in shifted scenes where the outcome moves with the objects.
+                    let copies = crate::shift::shifted_copies(&all, &self.camera, &grounded, &objects, seed);
+                    l2d2_core::log::write(
+                        l2d2_core::log::Level::Debug,
+                        "l2d2-a",
+                        &format!("{} demonstrations, {} shifted copies", all.len(), copies.len()),
+                    );
+                    all.extend(copies);
                     Policy::train(&Rows::of(&all, image, &cfg.rows(seed)), cfg, seed, |_| {}).map_err(err)?.0
                 } else {
                     let stage1_steps = cfg.steps * 3 / 5;
@@ -513,6 +540,7 @@ impl Context<'_> {
                     teaching_time_s: drawing_time + physical_time(few),
                     demonstrations: (drawn.len(), physical.len()),
                     diagnostics: Some(diagnose(&data.drawings, &drawn)),
+                    objects,
                 })
             }
         }
