@@ -13,7 +13,7 @@ use l2d2_core::world::{ObjectSpec, ObjectState, RobotState, Workcell};
 use l2d2_learn::mapping::{MapScratch, MappingNet};
 use l2d2_learn::stage::{StageCorrection, StrokeContext};
 
-use crate::anchor::{StageProfile, ray_at_height, stage_places};
+use crate::anchor::{StageProfile, stage_places};
 use l2d2_plugin::PluginError;
 use l2d2_workcell::perception::ObjectPositions;
 
@@ -167,17 +167,16 @@ impl Aggregator<'_> {
             closed = timed.iter().map(|&(x, _)| stroke.closed[at(x)]).collect();
             tcp = timed.into_iter().map(|(_, p)| p).collect();
         }
-        // Objects: f_phi of their centroids (L2D2-A: on the table, where the centroid's ray
-        // meets the height of the object's resting centre); the untracked ones as given.
+        // Where perception places the objects, here and as the drawing moves them: L2D2-A
+        // as its rollouts will (on their ray at their resting height), the others by f_phi.
+        let positions = match self.lifting {
+            Lifting::Anchored { .. } => ObjectPositions::on_table(self.cell.table_top_z, self.specs, self.tracked),
+            _ => ObjectPositions::Mapping,
+        };
+        // Objects start where their centroids place them; the untracked ones as given.
         let mut objects: Vec<ObjectState> = vec![ObjectState::resting(Pose::identity()); self.specs.len()];
         for (j, &i) in self.tracked.iter().enumerate() {
-            let (mut p, _) = self.mapping.map(&object_pixels[j], &mut scratch);
-            if let Lifting::Anchored { .. } = self.lifting {
-                let rest_z = self.cell.table_top_z + self.specs[i].shape.half_extents().z;
-                if let Some(on_table) = ray_at_height(self.camera, &object_pixels[j], rest_z) {
-                    p = on_table;
-                }
-            }
+            let p = positions.locate(j, &object_pixels[j], self.camera, self.mapping, &mut scratch);
             objects[i] = ObjectState::resting(Pose::translation(p.x, p.y, p.z));
         }
         for (i, s) in untracked {
@@ -189,12 +188,6 @@ impl Aggregator<'_> {
             tcp: Pose::from_parts(tcp[i].into(), rotation_from_sliders(&rotations[i])),
             gripper_opening: opening,
             gripper_closed: closed[i],
-        };
-        // What perception reports of the objects as the drawing moves them: L2D2-A places
-        // them as its rollouts will (on their ray at their resting height), the others by f_phi.
-        let positions = match self.lifting {
-            Lifting::Anchored { .. } => ObjectPositions::on_table(self.cell.table_top_z, self.specs, self.tracked),
-            _ => ObjectPositions::Mapping,
         };
         let max_open = self.cell.gripper.max_opening_m;
         let first = robot_at(0, if closed[0] { 0.0 } else { max_open });
