@@ -47,38 +47,36 @@ cargo fmt --all --manifest-path plugins/Cargo.toml -- --check
 cargo fmt --manifest-path examples/plugin-template/Cargo.toml -- --check
 cargo fmt --manifest-path tests/native-segmenter/Cargo.toml -- --check
 
-# The engine's lints run inside the test build: the workspace's own crates are compiled by
-# clippy-driver (what `cargo clippy` runs, here with codegen), so `-D warnings` fails the build
-# on any clippy or compiler warning in any target (libraries, tests, binaries, benches,
-# examples), and nothing is compiled twice. The test run below sets the same variables, so
-# cargo reuses this build. The built-in plugins' WebAssembly build (l2d2-builtins' build
-# script, which has no dependencies) runs beside the engine's dependencies on the other core.
+# The lints run inside the test build: the workspace's own crates are compiled by clippy-driver
+# (what `cargo clippy` runs, here with codegen), so `-D warnings` fails the build on any clippy
+# or compiler warning in any target (libraries, tests, binaries, benches, examples), and nothing
+# is compiled twice. The test run below sets the same variables, so cargo reuses this build.
 # (A plain `cargo test` afterwards, without these variables, recompiles the workspace's crates
-# once; the dependencies are shared.)
+# once; the dependencies are shared.) The plugins workspace's crates are linted the same way:
+# l2d2-builtins' build script hands L2D2_PLUGINS_WRAPPER to the plugins' build as their
+# workspace wrapper, which saves a second compile of tract and every guest dependency in check
+# mode (57 s of the last cold run).
 clippy_driver="$(command -v clippy-driver || true)"
 if [ -z "$clippy_driver" ]; then
   echo "clippy-driver not found: install it with 'rustup component add clippy'" >&2
   exit 1
 fi
 export RUSTC_WORKSPACE_WRAPPER="$clippy_driver"
+export L2D2_PLUGINS_WRAPPER="$clippy_driver"
 export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
-step "build the tests, with the engine's lints (clippy -D warnings)"
+step "build the tests, with the lints of the engine and the plugins (clippy -D warnings)"
 # The built-in plugins' WebAssembly build (tract included, for the ONNX segmenter the tests
 # use) is started now, beside the engine's dependencies: cargo would start l2d2-builtins'
 # build script, which runs the same command, only ten minutes in (measured), and the engine's
-# crates then wait for it. The build script finds it done (same flags, same target folder).
+# crates then wait for it. The build script finds it done (same flags, wrapper and target
+# folder).
 mkdir -p target
-env -u RUSTC_WORKSPACE_WRAPPER -u CLIPPY_ARGS cargo build --release --target wasm32-wasip2 \
-  --manifest-path plugins/Cargo.toml --target-dir target/wasm-plugins --locked >target/plugins-build.log 2>&1 &
+cargo build --release --target wasm32-wasip2 --manifest-path plugins/Cargo.toml \
+  --target-dir target/wasm-plugins --locked >target/plugins-build.log 2>&1 &
 plugins_build=$!
 cargo test --release --workspace --all-targets --locked --no-run --timings
 # Built by now (the build script waited for it); its log, if it failed, says why.
 wait "$plugins_build" || { cat target/plugins-build.log >&2; exit 1; }
-
-step "lints (plugins workspace, wasm32-wasip2)"
-# The engine's build script built the plugins into target/wasm-plugins: sharing that folder
-# reuses its host-built proc macros (wit-bindgen, serde) instead of compiling them again.
-env -u RUSTC_WORKSPACE_WRAPPER -u CLIPPY_ARGS cargo clippy --release --manifest-path plugins/Cargo.toml --target wasm32-wasip2 --target-dir target/wasm-plugins --all-targets --locked -- -D warnings
 
 step "tests"
 cargo test --release --workspace --locked

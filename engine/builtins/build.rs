@@ -11,6 +11,9 @@ const TARGET: &str = "wasm32-wasip2";
 /// it is built and embedded only with the `onnx` feature.
 const ONNX_MEMBER: &str = "segmenters/onnx";
 const ONNX_PACKAGE: &str = "l2d2-segmenter-onnx";
+/// A `RUSTC_WORKSPACE_WRAPPER` for the plugins workspace's own crates (the outer build's wrapper
+/// is removed: it is meant for the engine).
+const GUEST_WRAPPER: &str = "L2D2_PLUGINS_WRAPPER";
 
 fn main() {
     let manifest_dir = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
@@ -42,6 +45,7 @@ fn main() {
         }
     }
     println!("cargo:rerun-if-changed=build.rs");
+    println!("cargo:rerun-if-env-changed={GUEST_WRAPPER}");
 
     check_target();
 
@@ -69,6 +73,11 @@ fn main() {
         "CARGO_ENCODED_RUSTDOCFLAGS",
     ] {
         cmd.env_remove(var);
+    }
+    // The one wrapper meant for the guests: scripts/test.sh names clippy-driver here, so the
+    // plugins' lints run inside this build instead of a second compile of tract in check mode.
+    if let Some(wrapper) = std::env::var_os(GUEST_WRAPPER) {
+        cmd.env("RUSTC_WORKSPACE_WRAPPER", wrapper);
     }
     let output = cmd.output().unwrap_or_else(|e| fail(&format!("could not run cargo to build the plugins: {e}")));
     if !output.status.success() {
