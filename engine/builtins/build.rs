@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 const TARGET: &str = "wasm32-wasip2";
-/// The ONNX segmenter compiles tract (about 6 minutes on 2 cores, most of the plugins' build), so
+/// The ONNX segmenter compiles tract (about 4 minutes on 2 cores, most of the plugins' build), so
 /// it is built and embedded only with the `onnx` feature.
 const ONNX_MEMBER: &str = "segmenters/onnx";
 const ONNX_PACKAGE: &str = "l2d2-segmenter-onnx";
