@@ -176,13 +176,29 @@ pub enum TrainStage {
     Policy,
 }
 
-/// Trains `method` on `folder`'s data with training seed `seed`; `bench` must hold the
-/// session's scene with its camera selected. `stage` hears when each stage starts.
+/// Trains `method` on `folder`'s data with training seed `seed` and the engine's training
+/// settings (what `l2d2 train` and the web app use); `bench` must hold the session's scene with
+/// its camera selected. `stage` hears when each stage starts.
 pub fn train(
     bench: &Workbench,
     folder: &TeachingFolder,
     method: Method,
     seed: u64,
+    stage: &mut dyn FnMut(TrainStage),
+) -> Result<TrainedModel, ModelError> {
+    train_with(bench, folder, method, seed, &TrainSettings::default(), &RolloutConfig::default(), stage)
+}
+
+/// [`train`] with other training settings and rollout step (the reproduction's, e.g. its
+/// `--quick` ones): with the reproduction's settings, a folder holding its data trains its
+/// policy.
+pub fn train_with(
+    bench: &Workbench,
+    folder: &TeachingFolder,
+    method: Method,
+    seed: u64,
+    settings: &TrainSettings,
+    rollout: &RolloutConfig,
     stage: &mut dyn FnMut(TrainStage),
 ) -> Result<TrainedModel, ModelError> {
     let session = folder.session().clone();
@@ -207,10 +223,8 @@ pub fn train(
             physical,
         });
     }
-    // The engine's training settings, which the reproduction starts from too, and its seeds
-    // for master seed 0 (where the job seed is the training seed): a folder holding the
-    // reproduction's data trains the reproduction's policy.
-    let (settings, rollout) = (TrainSettings::default(), RolloutConfig::default());
+    // The reproduction's seeds for master seed 0 (where the job seed is the training seed): a
+    // folder holding the reproduction's data trains the reproduction's policy.
     let parts = TaskParts::of(&mut env, eval_seed(0, 0)).map_err(EngineError::from)?;
     stage(TrainStage::Mapping);
     let mapping = train_mapping(bench.scene(), &camera, &settings.mapping, seed)

@@ -5,8 +5,9 @@ use l2d2_plugin::{Plugins, PluginsOptions};
 use l2d2_teach::teaching::Session;
 
 /// The folder path (simulated teachers' data on disk, `train` on the folder) gives the numbers
-/// the reproduction gives for the same data and seeds: the same policy, bit for bit, and the
-/// same rollouts.
+/// the reproduction gives for the same data, seeds and settings: the same policy, bit for bit,
+/// and the same rollouts. The quick protocol's settings keep the test short; `train` itself
+/// uses the engine's defaults, which the short-horizon reproduction is built from.
 #[test]
 fn a_folder_of_the_reproductions_data_trains_the_reproductions_policy() {
     let bench = Workbench::new(Scene::builtin_default(), Plugins::new(&PluginsOptions::default()).unwrap());
@@ -16,7 +17,8 @@ fn a_folder_of_the_reproductions_data_trains_the_reproductions_policy() {
         physical_all: 2,
         methods: vec![Method::L2d2.into()],
         ..ExperimentConfig::short_horizon()
-    };
+    }
+    .quickened();
     let train_seed = 1;
     let dir = std::env::temp_dir().join(format!("l2d2-model-folder-parity-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -46,7 +48,7 @@ fn a_folder_of_the_reproductions_data_trains_the_reproductions_policy() {
         .train(Method::L2d2, &in_memory)
         .unwrap();
 
-    let model = train(&bench, &folder, Method::L2d2, train_seed, &mut |_| {}).unwrap();
+    let model = train_with(&bench, &folder, Method::L2d2, train_seed, &settings, &cfg.rollout, &mut |_| {}).unwrap();
     assert!(model.policy == job.policy, "the folder trains the reproduction's policy");
     assert!(model.mapping == job.mapping, "and its grounded f_phi");
     assert_eq!((model.info.drawings, model.info.physical), (4, 2));
@@ -100,13 +102,15 @@ fn a_folder_of_the_reproductions_data_trains_the_reproductions_policy() {
 #[test]
 fn an_anchored_model_places_objects_as_its_training_did_and_refuses_edited_heights() {
     let bench = Workbench::new(Scene::builtin_default(), Plugins::new(&PluginsOptions::default()).unwrap());
-    let cfg = ExperimentConfig { drawings: 3, physical_few: 1, physical_all: 1, ..ExperimentConfig::short_horizon() };
+    let cfg = ExperimentConfig { drawings: 3, physical_few: 1, physical_all: 1, ..ExperimentConfig::short_horizon() }
+        .quickened();
+    let settings = cfg.train_settings();
     let dir = std::env::temp_dir().join(format!("l2d2-model-folder-anchored-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let (camera_name, _) = bench.drawing_camera().unwrap();
     let folder = TeachingFolder::open_or_create(&dir, Session::new("lift", "builtin", camera_name), false).unwrap();
     teach_into(&bench, "lift", &cfg, 2, Some(&folder)).unwrap();
-    let model = train(&bench, &folder, Method::L2d2Anchored, 2, &mut |_| {}).unwrap();
+    let model = train_with(&bench, &folder, Method::L2d2Anchored, 2, &settings, &cfg.rollout, &mut |_| {}).unwrap();
     let cube_rests_at = bench.scene().workcell().table_top_z + 0.025;
     let heights = model.info.object_heights.clone().expect("L2D2-A records its object heights");
     assert_eq!(heights.len(), 1);
@@ -119,7 +123,7 @@ fn an_anchored_model_places_objects_as_its_training_did_and_refuses_edited_heigh
     let seeds = [eval_seed(0, 0)];
     roll_out(&bench, &loaded, &seeds, None, &mut |_| {}, &mut |_, _| {}).unwrap();
     // Another method writes none, and a folder without the field rolls out by f_phi as before.
-    let paper = train(&bench, &folder, Method::TeleopMin, 2, &mut |_| {}).unwrap();
+    let paper = train_with(&bench, &folder, Method::TeleopMin, 2, &settings, &cfg.rollout, &mut |_| {}).unwrap();
     assert_eq!(paper.info.object_heights, None);
     paper.save(&dir.join("paper")).unwrap();
     assert!(!std::fs::read_to_string(dir.join("paper/model.json")).unwrap().contains("object_heights"));
