@@ -79,12 +79,12 @@ cargo test --release --workspace --all-targets --locked --no-run --timings
 wait "$plugins_build" || { cat target/plugins-build.log >&2; exit 1; }
 
 # cargo-nextest (where installed) runs the same tests as `cargo test`, each in its own process,
-# two at a time across all test binaries, slowest first (.config/nextest.toml): `cargo test`
+# one per core across all test binaries, slowest first (.config/nextest.toml): `cargo test`
 # runs one binary after another, and the last slow test of each ran alone on one core. Doc
 # tests are not nextest's; cargo runs them after. Without nextest, plain `cargo test` runs
 # everything (the same tests, only slower).
 if cargo nextest --version >/dev/null 2>&1; then
-  step "tests (cargo-nextest: every test binary, two tests at a time)"
+  step "tests (cargo-nextest: every test binary, one test per core, slowest first)"
   cargo nextest run --release --workspace --locked
   step "doc tests"
   cargo test --release --workspace --locked --doc
