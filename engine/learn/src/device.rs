@@ -22,7 +22,7 @@ pub fn inference_device() -> Device {
 /// default glibc serves each buffer above its mmap threshold (128 KiB at first) with its own
 /// `mmap`, which the kernel zeroes page by page and `free` unmaps again; and it trims the heap
 /// whenever 128 KiB lie free at its top. Measured on the S2S baseline's two-view fit (its unit
-/// test): 101 s, 21 of them in the kernel; with these two settings 60 s and 0.2 s, the same
+/// test): 101 s, 21 of them in the kernel; with these two settings 64 s and 0.2 s, the same
 /// numbers. The price: up to `TRIM` of freed memory stays with the process. Other platforms
 /// keep their allocator's defaults.
 fn reuse_freed_tensor_memory() {
