@@ -128,6 +128,32 @@ fn drawing_line(method: &str) -> &str {
     if method == "L2D2" { "L2D2" } else { "L2D2-A" }
 }
 
+/// What a person reads about drawings whose reconstruction fails the task's test (L2D2-A), or
+/// nothing when none did.
+pub fn failing_note(failing: &l2d2_teach::method::FailingDrawings) -> Option<String> {
+    const SHOWN: usize = 5;
+    let images = &failing.images;
+    if images.is_empty() {
+        return None;
+    }
+    let mut ids = images.iter().take(SHOWN).map(String::as_str).collect::<Vec<_>>().join(", ");
+    if images.len() > SHOWN {
+        ids.push_str(&format!(" and {} more", images.len() - SHOWN));
+    }
+    let fate = if failing.left_out {
+        "left out of training".to_string()
+    } else {
+        format!("kept (with fewer than {} passing, every approach counts)", l2d2_teach::method::MIN_PASSING)
+    };
+    Some(format!(
+        "{} drawing(s) (on images {ids}) leave the task undone in the simulated workcell as \
+         reconstructed (a push past the object's side, a grasp beside or above it), {fate}; \
+         redrawing them through the objects' centres, or one more physical demonstration for \
+         the heights, may help",
+        images.len()
+    ))
+}
+
 /// Advice for `drawings` and `physical` of `task` trained with `method` (a label). A task the
 /// sweep did not measure is compared with the measured task of its `kind` (Lift when unknown).
 pub fn advise(task: &str, kind: Option<TaskKind>, method: &str, drawings: usize, physical: usize) -> Option<Advice> {
@@ -215,6 +241,24 @@ mod tests {
         let t = table();
         assert!(t.cells.iter().any(|c| c.method == "Teleop" && c.drawings == 0));
         assert!(t.cells.iter().all(|c| (0.0..=1.0).contains(&c.success_mean)));
+    }
+
+    #[test]
+    fn failing_drawings_are_named_with_what_became_of_them() {
+        use l2d2_teach::method::FailingDrawings;
+        assert_eq!(failing_note(&FailingDrawings::default()), None);
+        let images: Vec<String> = (0..7).map(|i| format!("push-{i}")).collect();
+        let note = failing_note(&FailingDrawings { images: images.clone(), left_out: true }).unwrap();
+        assert!(
+            note.starts_with("7 drawing(s) (on images push-0, push-1, push-2, push-3, push-4 and 2 more)"),
+            "{note}"
+        );
+        assert!(note.contains("left out of training") && note.contains("redrawing them"), "{note}");
+        let note = failing_note(&FailingDrawings { images: images[..1].to_vec(), left_out: false }).unwrap();
+        assert!(
+            note.starts_with("1 drawing(s) (on images push-0)") && note.contains("kept (with fewer than 20"),
+            "{note}"
+        );
     }
 
     #[test]

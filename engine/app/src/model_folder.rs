@@ -19,7 +19,7 @@ use l2d2_learn::LearnError;
 use l2d2_learn::mapping::MappingNet;
 use l2d2_learn::policy::Policy;
 use l2d2_teach::error::EngineError;
-use l2d2_teach::method::Method;
+use l2d2_teach::method::{FailingDrawings, Method};
 use l2d2_teach::teaching::{DataShape, TeachingError, TeachingFolder};
 use l2d2_teach::training::{TaskParts, TrainSettings, eval_seed, train_mapping};
 use l2d2_workcell::perception::{ObjectPositions, Perception};
@@ -117,7 +117,7 @@ pub struct ModelInfo {
     pub camera: String,
     /// The training seed.
     pub seed: u64,
-    /// Drawings it learned from.
+    /// Drawings it was given (those left out, in `failing_drawings`, included).
     pub drawings: usize,
     /// Physical demonstrations it learned from.
     pub physical: usize,
@@ -128,6 +128,10 @@ pub struct ModelInfo {
     /// pixel (every other method, and L2D2-A models written before this field).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub object_heights: Option<Vec<f64>>,
+    /// L2D2-A: the drawings whose reconstruction leaves the task undone under its dynamics
+    /// rules, and whether it left them out (absent: none failed).
+    #[serde(default, skip_serializing_if = "FailingDrawings::is_empty")]
+    pub failing_drawings: FailingDrawings,
 }
 
 impl ModelInfo {
@@ -246,6 +250,7 @@ pub fn train_with(
             ObjectPositions::Resting(h) => Some(h.clone()),
             ObjectPositions::Mapping => None,
         },
+        failing_drawings: trained.failing,
     };
     Ok(TrainedModel { info, policy: trained.policy, mapping: trained.mapping })
 }

@@ -263,6 +263,7 @@ pub fn train_baseline(
         demonstrations: (recorded.len(), 0),
         diagnostics: None,
         objects: ObjectPositions::Mapping,
+        failing: Default::default(),
     };
     let report = BaselineReport {
         training_demos: n_train,

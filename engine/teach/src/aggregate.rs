@@ -9,7 +9,7 @@ use l2d2_core::camera::{Camera, Pixel};
 use l2d2_core::demo::{DemoState, Demonstration, ObjectFeature, Source};
 use l2d2_core::sketch::{Drawing, Resampled, Smoothing, resample, savitzky_golay};
 use l2d2_core::spatial::{Pose, rotation_from_sliders};
-use l2d2_core::world::{ObjectSpec, ObjectState, RobotState, Workcell};
+use l2d2_core::world::{Frame, ObjectSpec, ObjectState, RobotState, Workcell};
 use l2d2_learn::mapping::{MapScratch, MappingNet};
 use l2d2_learn::stage::{StageCorrection, StrokeContext};
 
@@ -97,6 +97,17 @@ impl Aggregator<'_> {
         object_pixels: &[Pixel],
         untracked: &[(usize, ObjectState)],
     ) -> Result<Demonstration, AggregateError> {
+        self.aggregate_recorded(drawing, object_pixels, untracked).map(|(demo, _)| demo)
+    }
+
+    /// As [`Aggregator::aggregate`], also returning the simulated frames (every object, in
+    /// task order) the dynamics rules produced: what the task's success test can score.
+    pub fn aggregate_recorded(
+        &mut self,
+        drawing: &Drawing,
+        object_pixels: &[Pixel],
+        untracked: &[(usize, ObjectState)],
+    ) -> Result<(Demonstration, Vec<Frame>), AggregateError> {
         let k = self.camera.intrinsics;
         if drawing.image.width != k.width || drawing.image.height != k.height {
             return Err(AggregateError::WrongImage {
@@ -194,6 +205,12 @@ impl Aggregator<'_> {
         l2d2_workcell::sim::carry(&mut objects, &first.tcp);
         self.rules.start(self.cell, self.specs, &objects, &first)?;
         let mut states = Vec::with_capacity(tcp.len());
+        let mut frames = Vec::with_capacity(tcp.len());
+        // Anchored states are re-timed `step_s` apart; the others have no timing of their own.
+        let frame_dt = match self.lifting {
+            Lifting::Anchored { step_s, .. } => step_s,
+            _ => l2d2_workcell::sim::DT_S,
+        };
         for (i, p) in tcp.iter().enumerate() {
             // A drawing has no timing: the fingers are still open on the point where the close
             // button was pressed, and shut from the next one.
@@ -203,6 +220,7 @@ impl Aggregator<'_> {
             l2d2_workcell::sim::carry(&mut objects, &robot.tcp);
             // Claims do not matter here: a drawing's aggregation applies no gravity.
             self.rules.step(&robot, l2d2_workcell::sim::DT_S, &mut objects)?;
+            frames.push(Frame { time: i as f64 * frame_dt, robot, objects: objects.clone() });
             let features = self
                 .tracked
                 .iter()
@@ -224,6 +242,6 @@ impl Aggregator<'_> {
                 rule_objects,
             });
         }
-        Ok(Demonstration { states, source: Source::Drawing })
+        Ok((Demonstration { states, source: Source::Drawing }, frames))
     }
 }

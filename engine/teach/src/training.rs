@@ -20,6 +20,8 @@ use crate::teacher::TimeModel;
 /// perception tracks.
 #[derive(Debug, Clone)]
 pub struct TaskParts {
+    /// The task's name.
+    pub task: String,
     /// The task's objects.
     pub specs: Vec<l2d2_core::world::ObjectSpec>,
     /// Its dynamics rules, by name.
@@ -33,6 +35,7 @@ impl TaskParts {
     pub fn of(env: &mut l2d2_workcell::sim::Env, seed: u64) -> Result<Self, PluginError> {
         let obs = env.reset(seed)?;
         Ok(Self {
+            task: env.info().name.clone(),
             specs: env.info().objects.clone(),
             rules: env.info().dynamics.clone(),
             tracked: tracked_objects(&obs.objects),
@@ -109,6 +112,7 @@ impl TrainSettings {
             scene: bench.scene(),
             plugins: bench.plugins(),
             host: bench.host(),
+            task: &parts.task,
             rules: &parts.rules,
             camera,
             specs: &parts.specs,

@@ -77,6 +77,14 @@ fn simulated_teachers_fill_a_teaching_folder_a_person_could_have_made() {
     let advice = j.as_object_mut().unwrap().remove("advice").unwrap();
     let advice = advice.as_str().unwrap();
     assert!(advice.contains("The nearest measured setting is 0 drawing(s) + 1 physical"), "{advice}");
+    // Drawings whose reconstruction leaves the lift undone are named; with 3 drawings (fewer
+    // than 20 passing) they are kept.
+    if let Some(failing) = j.as_object_mut().unwrap().remove("failing_drawings") {
+        assert_eq!(failing["left_out"], false, "{failing}");
+        let images = failing["images"].as_array().unwrap();
+        assert!((1..=3).contains(&images.len()), "{failing}");
+        assert!(images.iter().all(|i| i.as_str().unwrap().starts_with("lift-")), "{failing}");
+    }
     assert_eq!(j, serde_json::json!({"method": "L2D2-A", "drawings": 3, "physical": 2, "out": model}));
     let anim = root.join("rollouts");
     let a = anim.display().to_string();

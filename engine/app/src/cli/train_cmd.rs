@@ -21,7 +21,9 @@ l2d2 teleop --task lift --data teach/lift -n 10 --simulated\n  \
 l2d2 train --data teach/lift --out models/lift\n\n\
 L2D2-A (the default): each drawn point where its pixel's ray meets the height the physical\n\
 demonstrations show at that stage of the task, re-timed at their speed, objects on the table;\n\
-one policy on the drawings and the physical demonstrations together. L2D2 (the paper's):\n\
+drawings whose reconstruction leaves the task undone in the simulated workcell are named (and\n\
+left out when 20 others pass); one policy on the drawings and the physical demonstrations\n\
+together. L2D2 (the paper's):\n\
 f_phi for the folder's camera, grounded on its physical demonstrations (Eq. 10), the drawings\n\
 aggregated through it, theta' on them and theta'' fine-tuned on the physical data (Eq. 11).\n\
 L2D2-D: the drawings alone. Teleop and Teleop-min: the physical data alone.")]
@@ -38,7 +40,9 @@ pub struct TrainArgs {
     /// Training seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Print `{"method", "drawings", "physical", "out", "advice"}` (advice: how this much data
+    /// Print `{"method", "drawings", "physical", "out", "failing_drawings", "advice"}`
+    /// (failing_drawings: `{"images", "left_out"}`, the drawings whose reconstruction leaves
+    /// the task undone under L2D2-A and whether it left them out; advice: how this much data
     /// did in the measured data-efficiency sweep, and what more helped more there).
     #[arg(long)]
     json: bool,
@@ -143,7 +147,7 @@ pub fn train(a: TrainArgs, pa: &PluginArgs) -> CliResult {
     if a.json {
         return print_json(&serde_json::json!({
             "method": info.method, "drawings": info.drawings, "physical": info.physical, "out": a.out,
-            "advice": advice.map(|x| x.text),
+            "failing_drawings": info.failing_drawings, "advice": advice.map(|x| x.text),
         }));
     }
     println!(
@@ -154,6 +158,9 @@ pub fn train(a: TrainArgs, pa: &PluginArgs) -> CliResult {
         session.task,
         a.out.display()
     );
+    if let Some(note) = crate::advice::failing_note(&info.failing_drawings) {
+        println!("{note}");
+    }
     if let Some(x) = advice {
         println!("advice: {}", x.text);
     }

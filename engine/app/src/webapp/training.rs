@@ -38,6 +38,10 @@ pub enum TrainStatus {
         drawings: usize,
         /// Physical demonstrations it learned from.
         physical: usize,
+        /// What to say about drawings whose reconstruction leaves the task undone (L2D2-A),
+        /// if any.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        failing: Option<String>,
         /// Mean success over the rollouts.
         success_mean: f64,
         /// Its standard error.
@@ -160,6 +164,7 @@ pub(super) fn start(state: Arc<AppState>, method: Method) {
                     model: out.clone(),
                     drawings: model.info.drawings,
                     physical: model.info.physical,
+                    failing: crate::advice::failing_note(&model.info.failing_drawings),
                     success_mean: l2d2_eval::stats::mean(&success),
                     success_sem: l2d2_eval::stats::sem(&success),
                     rollouts: rows,

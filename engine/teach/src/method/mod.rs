@@ -240,6 +240,41 @@ pub fn diagnose(drawings: &[DrawnScene], demos: &[Demonstration]) -> Reconstruct
     }
 }
 
+/// Passing reconstructions needed before the failing ones are left out. Below it each drawing's
+/// approach is worth more than its ending costs: with 10 push drawings and 2 physical
+/// demonstrations (3 folders, 3 to 7 passing) leaving them out scored 0.45 against 0.53; with
+/// 50 and 10 (about 31 passing) 0.88 against 0.82 (docs/reproducing.md).
+pub const MIN_PASSING: usize = 20;
+
+/// The drawings whose reconstruction fails the task's success test (L2D2-A).
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct FailingDrawings {
+    /// The ids of the images they were drawn on, in the data's order.
+    pub images: Vec<String>,
+    /// Whether training left them out ([`MIN_PASSING`] others passed) or kept them.
+    pub left_out: bool,
+}
+
+impl FailingDrawings {
+    /// No drawing failed.
+    pub fn is_empty(&self) -> bool {
+        self.images.is_empty()
+    }
+}
+
+/// The reconstructions to teach and the drawings that fail the task's test. A drawn path that,
+/// under the dynamics rules, leaves the task undone (a push that slides off the bowl) teaches
+/// the policy to ignore where the objects went; such drawings are left out when at least
+/// [`MIN_PASSING`] others pass. Unscored reconstructions all pass.
+fn passing(scored: &[(Demonstration, Option<f64>)], drawings: &[DrawnScene]) -> (Vec<Demonstration>, FailingDrawings) {
+    let pass = |s: &Option<f64>| s.is_none_or(|s| s >= 1.0 - 1e-9);
+    let images: Vec<String> =
+        scored.iter().zip(drawings).filter(|((_, s), _)| !pass(s)).map(|(_, d)| d.drawing.image.id.clone()).collect();
+    let left_out = !images.is_empty() && scored.len() - images.len() >= MIN_PASSING;
+    let taught = scored.iter().filter(|(_, s)| !left_out || pass(s)).map(|(d, _)| d.clone()).collect();
+    (taught, FailingDrawings { images, left_out })
+}
+
 /// What the teachers produced for one task.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TeachingData {
@@ -265,6 +300,8 @@ pub struct Context<'a> {
     pub plugins: &'a Plugins,
     /// The context every plugin instance sees (the command's one, from its workbench).
     pub host: &'a Arc<l2d2_plugin::HostContext>,
+    /// The task's name (its plugin scores reconstructions, L2D2-A).
+    pub task: &'a str,
     /// The task's rules, by name.
     pub rules: &'a [String],
     /// The drawing camera.
@@ -308,6 +345,9 @@ pub struct Trained {
     pub diagnostics: Option<ReconstructionDiagnostics>,
     /// How its rollouts' perception places the objects it sees (as its training data did).
     pub objects: ObjectPositions,
+    /// L2D2-A: the drawings whose reconstruction fails the task's success test under its
+    /// dynamics rules (see [`Context::aggregate_scored`]), and whether they were left out.
+    pub failing: FailingDrawings,
 }
 
 impl Context<'_> {
@@ -328,6 +368,21 @@ impl Context<'_> {
         m: &MappingNet,
         lifting: Lifting<'_>,
     ) -> Result<Vec<Demonstration>, EngineError> {
+        Ok(self.aggregate_scored(drawings, m, lifting, false)?.into_iter().map(|(d, _)| d).collect())
+    }
+
+    /// As [`Context::aggregate_with`]; with `score`, each reconstruction also gets the task's
+    /// own success (0 to 1) on the frames its aggregation simulated with the dynamics rules.
+    /// Only the reconstruction is scored: the engine's model of what the drawn path does to
+    /// the objects it placed from the image, nothing the drawer did not draw.
+    pub fn aggregate_scored(
+        &self,
+        drawings: &[DrawnScene],
+        m: &MappingNet,
+        lifting: Lifting<'_>,
+        score: bool,
+    ) -> Result<Vec<(Demonstration, Option<f64>)>, EngineError> {
+        let mut task = if score { Some(self.plugins.task(self.task, self.host.clone())?) } else { None };
         let ctx = self.host.clone();
         let mut rules = l2d2_workcell::sim::RuleChain::new(
             self.rules.iter().map(|r| self.plugins.dynamics(r, ctx.clone())).collect::<Result<Vec<_>, _>>()?,
@@ -347,12 +402,21 @@ impl Context<'_> {
         drawings
             .iter()
             .map(|d| {
-                agg.aggregate(&d.drawing, &d.object_pixels, &d.untracked)
+                let within = |e: EngineError| e.within(format!("drawing '{}'", d.drawing.image.id));
+                let (demo, frames) = agg
+                    .aggregate_recorded(&d.drawing, &d.object_pixels, &d.untracked)
                     .map_err(|e| match e {
                         crate::aggregate::AggregateError::Rule(p) => EngineError::Plugin(p),
                         other => EngineError::Aggregation(other.to_string()),
                     })
-                    .map_err(|e| e.within(format!("drawing '{}'", d.drawing.image.id)))
+                    .map_err(within)?;
+                let success = match task.as_mut() {
+                    Some(t) => Some(l2d2_core::world::success(
+                        &t.score(&cell, &frames).map_err(|e| within(EngineError::Plugin(e)))?,
+                    )),
+                    None => None,
+                };
+                Ok((demo, success))
             })
             .collect()
     }
@@ -434,6 +498,7 @@ impl Context<'_> {
                     demonstrations: (demos.len(), 0),
                     diagnostics: Some(diagnose(&data.drawings, &demos)),
                     objects: ObjectPositions::Mapping,
+                    failing: FailingDrawings::default(),
                 })
             }
             Method::Teleop | Method::TeleopMin => {
@@ -448,6 +513,7 @@ impl Context<'_> {
                     demonstrations: (0, demos.len()),
                     diagnostics: None,
                     objects: ObjectPositions::Mapping,
+                    failing: FailingDrawings::default(),
                 })
             }
             Method::L2d2 | Method::L2d2Staged | Method::L2d2Anchored => {
@@ -491,7 +557,10 @@ impl Context<'_> {
                     (_, Some(profile)) => Lifting::Anchored { profile, step_s: self.step_s },
                     _ => Lifting::Mapping,
                 };
-                let drawn = self.aggregate_with(&data.drawings, &grounded, lifting)?;
+                let scored =
+                    self.aggregate_scored(&data.drawings, &grounded, lifting, method == Method::L2d2Anchored)?;
+                let drawn: Vec<Demonstration> = scored.iter().map(|(d, _)| d.clone()).collect();
+                let (taught, failing) = passing(&scored, &data.drawings);
                 let objects = if method == Method::L2d2Anchored {
                     ObjectPositions::on_table(self.scene.workcell().table_top_z, self.specs, self.tracked)
                 } else {
@@ -508,7 +577,17 @@ impl Context<'_> {
                     // PHYSICAL_WEIGHT times (they alone show the pause while the fingers close).
                     // Fine-tuning on the few physical ones last, as L2D2 does, forgets the
                     // drawings' scenes.
-                    let mut all = drawn.clone();
+                    l2d2_core::log::write(
+                        l2d2_core::log::Level::Debug,
+                        "l2d2-a",
+                        &format!(
+                            "{} of {} reconstructions pass the task's test; {} taught",
+                            drawn.len() - failing.images.len(),
+                            drawn.len(),
+                            taught.len()
+                        ),
+                    );
+                    let mut all = taught.clone();
                     for _ in 0..PHYSICAL_WEIGHT {
                         all.extend(physical.iter().cloned());
                     }
@@ -539,6 +618,7 @@ impl Context<'_> {
                     mapping: grounded,
                     teaching_time_s: drawing_time + physical_time(few),
                     demonstrations: (drawn.len(), physical.len()),
+                    failing,
                     diagnostics: Some(diagnose(&data.drawings, &drawn)),
                     objects,
                 })

@@ -235,6 +235,80 @@ fn anchored_aggregation_puts_the_stroke_at_the_recorded_heights_and_speed() {
     assert!(end.z > start.z + 0.1, "the cube is lifted: {start} -> {end}");
 }
 
+#[test]
+fn the_task_test_scores_a_reconstruction_and_only_passing_ones_are_taught() {
+    // Push's bowl 0.25 m from the workspace's centre; a closed-gripper stroke on the slab
+    // pushes it home when aimed through its centre, and slides off it when 40 mm to the side.
+    let s = scene();
+    let bench = Workbench::new(s.clone(), Plugins::new(&PluginsOptions::default()).unwrap());
+    let cam = s.candidate("front-high").unwrap();
+    let net = MappingNet::train(&PixelPairs::synthetic(&cam, &slab(), 6000, 11), &quick_mapping(), None, 11).unwrap();
+    let specs = bench.env("push").unwrap().info().objects.clone();
+    let cell = s.workcell();
+    let w = &cell.workspace;
+    let centre = Point3::new(0.5 * (w.min.x + w.max.x), 0.5 * (w.min.y + w.max.y), 0.025);
+    let bowl = centre + Vector3::new(0.25, 0.0, 0.0);
+    let mut task = bench.task("push").unwrap();
+    let mut push = |side: f64| {
+        let off = Vector3::new(0.0, side, 0.0);
+        let (from, to) = (bowl + Vector3::new(0.13, 0.0, 0.0) + off, centre + Vector3::new(0.09, 0.0, 0.0) + off);
+        let stroke: Vec<Pixel> =
+            (0..=10).map(|i| cam.project(&(from + (to - from) * (f64::from(i) / 10.0))).pixel().unwrap()).collect();
+        let mut d = hand_drawing(stroke, 0);
+        d.image.id = format!("side-{side}");
+        let mut rules = l2d2_workcell::sim::RuleChain::new(vec![bench.dynamics("push-contact").unwrap()]);
+        let mut agg = Aggregator {
+            mapping: &net,
+            camera: &cam,
+            cell: &cell,
+            specs: &specs,
+            tracked: &[0],
+            rules: &mut rules,
+            points: 60,
+            smoothing: Smoothing { window: 1, order: 0 },
+            lifting: crate::aggregate::Lifting::Mapping,
+        };
+        let (demo, frames) = agg.aggregate_recorded(&d, &[cam.project(&bowl).pixel().unwrap()], &[]).unwrap();
+        assert_eq!(frames.len(), demo.states.len());
+        assert!(
+            frames
+                .iter()
+                .zip(&demo.states)
+                .all(|(f, s)| (Point3::from(f.robot.tcp.translation.vector) - s.tcp).norm() < 1e-9)
+        );
+        let end = frames.last().unwrap().objects[0].position();
+        let drawn = super::DrawnScene {
+            drawing: d,
+            object_pixels: vec![],
+            untracked: vec![],
+            scene: vec![],
+            intent: super::Intent::default(),
+        };
+        (l2d2_core::world::success(&task.score(&cell, &frames).unwrap()), end, demo, drawn)
+    };
+    let (home, end_home, good, good_drawing) = push(0.0);
+    let (off, end_off, bad, bad_drawing) = push(0.04);
+    assert!((end_home - centre).xy().norm() < 0.05, "pushed home: {end_home}");
+    assert_eq!(home, 1.0);
+    assert!((end_off - centre).xy().norm() > 0.1, "slid off: {end_off}");
+    assert_eq!(off, 0.5, "reached, not pushed home");
+    // The failing one is named; it is left out only when MIN_PASSING others pass.
+    let many: Vec<_> = (0..super::MIN_PASSING).map(|_| (good.clone(), Some(home))).collect();
+    let mut scored = many.clone();
+    scored.push((bad.clone(), Some(off)));
+    let mut drawings = vec![good_drawing; super::MIN_PASSING];
+    drawings.push(bad_drawing);
+    let (kept, failing) = super::passing(&scored, &drawings);
+    assert_eq!(kept.len(), super::MIN_PASSING);
+    assert_eq!(failing, super::FailingDrawings { images: vec!["side-0.04".into()], left_out: true });
+    let (kept, failing) = super::passing(&scored[super::MIN_PASSING - 1..], &drawings[super::MIN_PASSING - 1..]);
+    assert_eq!((kept, failing.left_out), (vec![good.clone(), bad.clone()], false));
+    assert_eq!(failing.images, vec!["side-0.04".to_string()]);
+    // Unscored reconstructions (the other methods) all pass.
+    let (kept, failing) = super::passing(&[(good, None), (bad, None)], &drawings[super::MIN_PASSING - 1..]);
+    assert_eq!((kept.len(), failing.is_empty()), (2, true));
+}
+
 fn toy_demos() -> Vec<Demonstration> {
     // Go from x = -0.2 to the object's x, then close.
     (0..6)

@@ -794,7 +794,7 @@ function showTraining(st) {
   bar.value = 1;
   $("train-status").textContent = `${st.method}: success ${st.success_mean.toFixed(2)} +- ${st.success_sem.toFixed(2)} over ${st.rollouts.length} new scenes`;
   say($("train-message"), `trained on ${st.drawings} drawing(s) and ${st.physical} physical demonstration(s); model in ${st.model}`, "ok");
-  $("train-advice").textContent = st.advice || "";
+  $("train-advice").textContent = [st.failing, st.advice].filter(Boolean).join(" ");
   const table = $("train-table");
   table.hidden = false;
   table.tBodies[0].replaceChildren(...st.rollouts.map((r) => {
