@@ -47,6 +47,9 @@ pub enum AggregateError {
     Rule(#[from] PluginError),
 }
 
+/// The longest the world is left to come to rest after a drawing ends, s.
+const SETTLE_S: f64 = 2.0;
+
 /// How aggregation turns stroke pixels (and objects' centroids) into 3D positions.
 #[derive(Debug, Clone, Copy)]
 pub enum Lifting<'a> {
@@ -56,7 +59,8 @@ pub enum Lifting<'a> {
     Corrected(&'a StageCorrection),
     /// L2D2-A: each stroke point on its ray at the height the physical demonstrations show for
     /// its stage, the path re-timed at their speed (states `step_s` apart), each object on its
-    /// ray at its resting height on the table (see [`crate::anchor`]).
+    /// ray at its resting height on the table (see [`crate::anchor`]); what the gripper lets go
+    /// of falls onto what is under it, as in the workcell.
     Anchored {
         /// Heights and speeds by stage.
         profile: &'a StageProfile,
@@ -77,6 +81,8 @@ pub struct Aggregator<'a> {
     pub specs: &'a [ObjectSpec],
     /// Which objects perception tracks (indices into `specs`), in feature order.
     pub tracked: &'a [usize],
+    /// What each object holds at the start (task order; missing ones hold nothing).
+    pub fills: &'a [f64],
     /// The task's dynamics rules, in order.
     pub rules: &'a mut l2d2_workcell::sim::RuleChain,
     /// Points per drawing.
@@ -189,6 +195,7 @@ impl Aggregator<'_> {
         for (j, &i) in self.tracked.iter().enumerate() {
             let p = positions.locate(j, &object_pixels[j], self.camera, self.mapping, &mut scratch);
             objects[i] = ObjectState::resting(Pose::translation(p.x, p.y, p.z));
+            objects[i].fill = self.fills.get(i).copied().unwrap_or(0.0);
         }
         for (i, s) in untracked {
             if *i < objects.len() {
@@ -206,11 +213,19 @@ impl Aggregator<'_> {
         self.rules.start(self.cell, self.specs, &objects, &first)?;
         let mut states = Vec::with_capacity(tcp.len());
         let mut frames = Vec::with_capacity(tcp.len());
+        // L2D2-A's objects start at rest on the table, so what is released falls onto what
+        // is under it, as in the workcell (Stack's cube onto the other); f_phi's objects start
+        // wherever f_phi puts them, so the paper's methods keep them where the rules leave them.
+        let gravity = matches!(self.lifting, Lifting::Anchored { .. });
+        let mut fall_speed = vec![0.0; objects.len()];
         // Anchored states are re-timed `step_s` apart; the others have no timing of their own.
         let frame_dt = match self.lifting {
             Lifting::Anchored { step_s, .. } => step_s,
             _ => l2d2_workcell::sim::DT_S,
         };
+        // Rules that integrate over time (a spoon filling as it moves through a bowl's
+        // contents) step by the time between states where there is one.
+        let rule_dt = if gravity { frame_dt } else { l2d2_workcell::sim::DT_S };
         for (i, p) in tcp.iter().enumerate() {
             // A drawing has no timing: the fingers are still open on the point where the close
             // button was pressed, and shut from the next one.
@@ -218,8 +233,19 @@ impl Aggregator<'_> {
             let opening = if !closed[i] || just_closed { max_open } else { 0.0 };
             let robot = robot_at(i, opening);
             l2d2_workcell::sim::carry(&mut objects, &robot.tcp);
-            // Claims do not matter here: a drawing's aggregation applies no gravity.
-            self.rules.step(&robot, l2d2_workcell::sim::DT_S, &mut objects)?;
+            let claimed = self.rules.step(&robot, rule_dt, &mut objects)?;
+            if gravity
+                && l2d2_workcell::sim::physics::settle(
+                    self.specs,
+                    &mut objects,
+                    &mut fall_speed,
+                    claimed,
+                    self.cell,
+                    frame_dt,
+                )
+            {
+                self.rules.invalidate();
+            }
             frames.push(Frame { time: i as f64 * frame_dt, robot, objects: objects.clone() });
             let features = self
                 .tracked
@@ -241,6 +267,25 @@ impl Aggregator<'_> {
                 objects: features,
                 rule_objects,
             });
+        }
+        // A drawing may end at its open mark; what was let go still falls, so the frames (what
+        // the task's test scores, not the demonstration) go on until everything is at rest.
+        if let (true, Some(last)) = (gravity, frames.last().cloned()) {
+            let mut time = last.time;
+            for _ in 0..(SETTLE_S / frame_dt).ceil() as usize {
+                if !l2d2_workcell::sim::physics::settle(
+                    self.specs,
+                    &mut objects,
+                    &mut fall_speed,
+                    0,
+                    self.cell,
+                    frame_dt,
+                ) {
+                    break;
+                }
+                time += frame_dt;
+                frames.push(Frame { time, robot: last.robot, objects: objects.clone() });
+            }
         }
         Ok((Demonstration { states, source: Source::Drawing }, frames))
     }

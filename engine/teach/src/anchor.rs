@@ -7,8 +7,10 @@
 //! between gripper changes: approach, carry, retreat), as a function of how far along the
 //! stage's path in the image it is. A drawing has the same stages (its close and open marks)
 //! and the same image path, so each stroke point is put where its ray meets the height the
-//! demonstrations show at that point of that stage. Objects rest on the table: an object's
-//! image centroid is put where its ray meets the plane of its centre's resting height.
+//! demonstrations show at that point of that stage; a stage's first and last points (the
+//! gripper changes: a grasp, a release) take the heights the demonstrations had at theirs.
+//! Objects rest on the table: an object's image centroid is put where its ray meets the plane
+//! of its centre's resting height.
 //!
 //! Only pixels, gripper marks and the physical recordings' TCP positions go in: the drawer's
 //! intent (its 3D plan, any depth) never does.
@@ -48,6 +50,11 @@ pub struct TcpSample {
 pub struct StageProfile {
     /// Per stage, the mean TCP height (base frame z, m) at each progress bin.
     heights: Vec<[f64; StageProfile::BINS]>,
+    /// Per stage, the mean TCP height at its first and its last recorded moment: where the
+    /// gripper changed (a grasp, a release). A bin averages the demonstrations over a stretch
+    /// of progress, and a stage's end is where they move most steeply (down onto an object, in
+    /// few pixels), so the end bins alone put a grasp 24 mm above Stack's cube.
+    ends: Vec<(f64, f64)>,
     /// Per stage, the mean TCP speed while moving (m/s) at each progress bin.
     speeds: Vec<[f64; StageProfile::BINS]>,
 }
@@ -68,6 +75,7 @@ impl StageProfile {
     pub fn fit(recordings: &[Vec<TcpSample>], camera: &Camera) -> Result<Self, AnchorError> {
         let mut height_sums: Vec<[f64; Self::BINS]> = Vec::new();
         let mut counts: Vec<usize> = Vec::new();
+        let mut end_sums: Vec<(f64, f64)> = Vec::new();
         // Per stage and bin: metres moved and seconds spent moving.
         let mut moved: Vec<[(f64, f64); Self::BINS]> = Vec::new();
         for rec in recordings {
@@ -85,6 +93,7 @@ impl StageProfile {
             if height_sums.len() < stages {
                 height_sums.resize(stages, [0.0; Self::BINS]);
                 counts.resize(stages, 0);
+                end_sums.resize(stages, (0.0, 0.0));
                 moved.resize(stages, [(0.0, 0.0); Self::BINS]);
             }
             for stage in 0..stages {
@@ -100,6 +109,9 @@ impl StageProfile {
                 for (b, sum) in height_sums[stage].iter_mut().enumerate() {
                     *sum += interpolate(&points, (b as f64 + 0.5) / Self::BINS as f64);
                 }
+                // The stage's first and last moments (points are in time order).
+                end_sums[stage].0 += points[0].1;
+                end_sums[stage].1 += points[points.len() - 1].1;
                 counts[stage] += 1;
             }
             for i in 1..seen.len() {
@@ -120,6 +132,8 @@ impl StageProfile {
             return Err(AnchorError::NoDemonstrations);
         }
         let heights = height_sums.iter().zip(&counts).map(|(s, &n)| s.map(|v| v / n.max(1) as f64)).collect();
+        let ends =
+            end_sums.iter().zip(&counts).map(|(&(a, b), &n)| (a / n.max(1) as f64, b / n.max(1) as f64)).collect();
         let speeds = moved
             .iter()
             .map(|bins| {
@@ -129,7 +143,7 @@ impl StageProfile {
                 bins.map(|(m, t)| if t > 0.0 { m / t } else { mean })
             })
             .collect();
-        Ok(Self { heights, speeds })
+        Ok(Self { heights, ends, speeds })
     }
 
     /// Stages learned.
@@ -140,7 +154,19 @@ impl StageProfile {
     /// The height at a place of a stage (a stage past the last learned one takes the last
     /// one's).
     pub fn height(&self, place: &StagePlace) -> f64 {
-        sample(&self.heights[place.stage.min(self.heights.len() - 1)], place.progress)
+        let stage = place.stage.min(self.heights.len() - 1);
+        let bins = &self.heights[stage];
+        let (first, last) = self.ends[stage];
+        // Between a stage's end and its nearest bin centre, towards the end's own height.
+        let half = 0.5 / Self::BINS as f64;
+        let p = place.progress.clamp(0.0, 1.0);
+        if p < half {
+            first + (bins[0] - first) * (p / half)
+        } else if p > 1.0 - half {
+            bins[Self::BINS - 1] + (last - bins[Self::BINS - 1]) * ((p - (1.0 - half)) / half)
+        } else {
+            sample(bins, p)
+        }
     }
 
     /// The speed while moving (m/s) at `progress` of `stage`.

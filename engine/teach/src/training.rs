@@ -28,6 +28,9 @@ pub struct TaskParts {
     pub rules: Vec<String>,
     /// The tracked objects.
     pub tracked: Vec<usize>,
+    /// What each object holds at the start (a bowl's contents, 0 to 1), as the task's scenes
+    /// begin: an image shows a full bowl, not how full.
+    pub fills: Vec<f64>,
 }
 
 impl TaskParts {
@@ -39,6 +42,7 @@ impl TaskParts {
             specs: env.info().objects.clone(),
             rules: env.info().dynamics.clone(),
             tracked: tracked_objects(&obs.objects),
+            fills: obs.objects.iter().map(|o| o.fill).collect(),
         })
     }
 }
@@ -117,6 +121,7 @@ impl TrainSettings {
             camera,
             specs: &parts.specs,
             tracked: &parts.tracked,
+            fills: &parts.fills,
             mapping,
             policy: &self.policy,
             points: self.points,

@@ -80,13 +80,39 @@ fn heights_learned_from_recordings_put_a_new_drawing_back_in_3d() {
     let lifted = heights.lift(&cam, &pixels, &closed);
     let grasp = new.iter().position(|s| s.closed).unwrap();
     let at_grasp = lifted[grasp].unwrap();
-    assert!((at_grasp - new[grasp].position).norm() < 0.02, "grasp point {at_grasp} against {}", new[grasp].position);
+    assert!((at_grasp - new[grasp].position).norm() < 0.002, "grasp point {at_grasp} against {}", new[grasp].position);
     let mean: f64 =
         lifted.iter().zip(&new).map(|(l, s)| (l.unwrap() - s.position).norm()).sum::<f64>() / new.len() as f64;
     assert!(mean < 0.03, "mean error {:.1} mm", mean * 1e3);
     // Speeds: fast across, slow down to the object and up from it, the pause left out.
     assert!((heights.speed(0, 0.2) - 0.5).abs() < 0.05, "{}", heights.speed(0, 0.2));
     assert!((heights.speed(1, 0.0) - 0.1).abs() < 0.05, "{}", heights.speed(1, 0.0));
+}
+
+/// A grasp lies at the end of a steep descent, a few pixels of a long approach: the bins
+/// near a stage's end average the recordings over a stretch of that descent, while the stage's
+/// end itself takes the height each recording had at its gripper change.
+#[test]
+fn a_stage_ends_at_the_height_its_gripper_change_was_recorded_at() {
+    let cam = camera();
+    let start = Point3::new(0.0, 0.55, 0.45);
+    // Approaches of different lengths: the descent is a different share of each.
+    let recordings: Vec<Vec<TcpSample>> = [(-0.3, 0.85), (0.05, 0.6), (0.3, 0.8)]
+        .iter()
+        .map(|&(x, y)| pick(start, Point3::new(x, y, 0.03), Point3::new(x, y - 0.1, 0.25)))
+        .collect();
+    let profile = StageProfile::fit(&recordings, &cam).unwrap();
+    let end = |stage: usize, progress: f64| profile.height(&StagePlace { stage, progress });
+    assert!((end(0, 1.0) - 0.03).abs() < 1e-9, "grasp at {:.4} m", end(0, 1.0));
+    assert!((end(1, 0.0) - 0.03).abs() < 1e-9, "lift starts at {:.4} m", end(1, 0.0));
+    // (The first recorded moment is a step into the approach.)
+    assert!((end(0, 0.0) - 0.45).abs() < 0.005 && (end(1, 1.0) - 0.25).abs() < 1e-9);
+    // The last bin's centre is still partway down the descents.
+    let bin = end(0, 1.0 - 0.5 / StageProfile::BINS as f64);
+    assert!(bin > 0.035, "the last bin averages the descent: {bin:.4} m");
+    // Between the two, heights run from one to the other.
+    let mid = end(0, 1.0 - 0.25 / StageProfile::BINS as f64);
+    assert!((mid - (bin + 0.03) / 2.0).abs() < 1e-9);
 }
 
 #[test]

@@ -275,6 +275,10 @@ fn passing(scored: &[(Demonstration, Option<f64>)], drawings: &[DrawnScene]) -> 
     (taught, FailingDrawings { images, left_out })
 }
 
+/// Mixed into the perception seed of drawn reconstructions (physical demonstrations use the
+/// plain seed), so their perception noise is their own.
+const DRAWN_PERCEPTION: u64 = 0xd7a3_5e11;
+
 /// What the teachers produced for one task.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TeachingData {
@@ -310,6 +314,8 @@ pub struct Context<'a> {
     pub specs: &'a [ObjectSpec],
     /// Tracked objects.
     pub tracked: &'a [usize],
+    /// What each object holds as the task's scenes begin (see [`crate::training::TaskParts`]).
+    pub fills: &'a [f64],
     /// The task-agnostic f_phi.
     pub mapping: &'a MappingNet,
     /// Policy settings.
@@ -373,6 +379,8 @@ impl Context<'_> {
 
     /// As [`Context::aggregate_with`]; with `score`, each reconstruction also gets the task's
     /// own success (0 to 1) on the frames its aggregation simulated with the dynamics rules.
+    /// L2D2-A's objects are perceived in every state as its physical demonstrations' are (the
+    /// state rendered and segmented, in image perception).
     /// Only the reconstruction is scored: the engine's model of what the drawn path does to
     /// the objects it placed from the image, nothing the drawer did not draw.
     pub fn aggregate_scored(
@@ -388,12 +396,24 @@ impl Context<'_> {
             self.rules.iter().map(|r| self.plugins.dynamics(r, ctx.clone())).collect::<Result<Vec<_>, _>>()?,
         );
         let cell = self.scene.workcell();
+        // L2D2-A's reconstructions are perceived as its physical demonstrations and its
+        // rollouts are: each simulated state rendered (the arm at the lifted TCP by inverse
+        // kinematics) and segmented, so a cube that the gripper and the held cube hide as they
+        // come down onto it moves in the policy's input as it will when the policy runs.
+        let anchored = matches!(lifting, Lifting::Anchored { .. });
+        let mut segmenter = match (anchored, self.perception) {
+            (true, PerceptionMode::Image { .. }) => Some(self.plugins.segmenter(self.segmenter, ctx.clone())?),
+            _ => None,
+        };
+        let renderer = segmenter.is_some().then(|| Renderer::new(self.scene, self.camera));
+        let positions = ObjectPositions::on_table(cell.table_top_z, self.specs, self.tracked);
         let mut agg = Aggregator {
             mapping: m,
             camera: &self.camera,
             cell: &cell,
             specs: self.specs,
             tracked: self.tracked,
+            fills: self.fills,
             rules: &mut rules,
             points: self.points,
             smoothing: self.smoothing,
@@ -401,15 +421,34 @@ impl Context<'_> {
         };
         drawings
             .iter()
-            .map(|d| {
+            .enumerate()
+            .map(|(i, d)| {
                 let within = |e: EngineError| e.within(format!("drawing '{}'", d.drawing.image.id));
-                let (demo, frames) = agg
+                let (mut demo, frames) = agg
                     .aggregate_recorded(&d.drawing, &d.object_pixels, &d.untracked)
                     .map_err(|e| match e {
                         crate::aggregate::AggregateError::Rule(p) => EngineError::Plugin(p),
                         other => EngineError::Aggregation(other.to_string()),
                     })
                     .map_err(within)?;
+                if anchored {
+                    let mut p = self.perceiver(
+                        renderer.as_ref(),
+                        segmenter.as_deref_mut().map(|s| s as &mut dyn l2d2_plugin::Segmenter),
+                        &positions,
+                        self.seed ^ DRAWN_PERCEPTION ^ (i as u64).wrapping_mul(7919),
+                    );
+                    let mut q = self.scene.home.clone();
+                    for (state, frame) in demo.states.iter_mut().zip(&frames) {
+                        // An unreachable state keeps the arm where it last was.
+                        if let Ok(next) = self.scene.robot.ik_tcp(&frame.robot.tcp, &q) {
+                            q = next;
+                        }
+                        p.observe(&q, frame.robot.gripper_opening, self.specs, &frame.objects)
+                            .map_err(|e| within(EngineError::Plugin(e)))?;
+                        state.objects = p.features(m);
+                    }
+                }
                 let success = match task.as_mut() {
                     Some(t) => Some(l2d2_core::world::success(
                         &t.score(&cell, &frames).map_err(|e| within(EngineError::Plugin(e)))?,
@@ -419,6 +458,21 @@ impl Context<'_> {
                 Ok((demo, success))
             })
             .collect()
+    }
+
+    /// Perception of one demonstration's states as this context's rollouts perceive theirs
+    /// (`renderer` and `segmenter` for image perception), objects placed by `positions`, its
+    /// noise seeded by `seed`.
+    fn perceiver<'s>(
+        &self,
+        renderer: Option<&Renderer>,
+        segmenter: Option<&'s mut dyn l2d2_plugin::Segmenter>,
+        positions: &ObjectPositions,
+        seed: u64,
+    ) -> Perception<'s> {
+        let renderer = renderer.map(|r| r.with_camera(self.camera));
+        Perception::new(self.perception, self.camera, renderer, segmenter, self.specs, self.tracked.to_vec(), seed)
+            .with_positions(positions.clone())
     }
 
     /// Physical demonstrations as policy data, their objects perceived through `m` and placed
@@ -440,16 +494,12 @@ impl Context<'_> {
             .iter()
             .enumerate()
             .map(|(i, d)| {
-                let mut p = Perception::new(
-                    self.perception,
-                    self.camera,
-                    renderer.as_ref().map(|r| r.with_camera(self.camera)),
+                let mut p = self.perceiver(
+                    renderer.as_ref(),
                     segmenter.as_deref_mut().map(|s| s as &mut dyn l2d2_plugin::Segmenter),
-                    self.specs,
-                    self.tracked.to_vec(),
+                    positions,
                     self.seed ^ (i as u64 * 7919),
-                )
-                .with_positions(positions.clone());
+                );
                 demonstration_from_recording(d, self.step_s, self.specs, &mut p, m).map_err(|e| {
                     EngineError::Plugin(e).within(format!("physical demonstration {} of {}", i + 1, demos.len()))
                 })

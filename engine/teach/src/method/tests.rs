@@ -110,6 +110,7 @@ impl HandBench {
             cell: &self.cell,
             specs: &self.specs,
             tracked: &[0],
+            fills: &[],
             rules: &mut self.rules,
             points,
             smoothing: Smoothing { window: 1, order: 0 },
@@ -226,6 +227,8 @@ fn anchored_aggregation_puts_the_stroke_at_the_recorded_heights_and_speed() {
     let grasp = demo.states.iter().position(|s| s.closed).unwrap();
     let g = demo.states[grasp].tcp;
     assert!((g - Point3::new(0.0, 0.7, 0.05)).norm() < 0.02, "grasp at {g}");
+    // (The first closed state is the recording's first closed moment, a step into the lift.)
+    assert!((g.z - 0.05).abs() < 0.0015, "at the recorded grasp height: {g}");
     let top = demo.states.last().unwrap().tcp;
     assert!((top - Point3::new(0.0, 0.7, 0.2)).norm() < 0.02, "lifted to {top}");
     // The cube starts on the table (its ray at its resting height) and is lifted with the gripper.
@@ -263,6 +266,7 @@ fn the_task_test_scores_a_reconstruction_and_only_passing_ones_are_taught() {
             cell: &cell,
             specs: &specs,
             tracked: &[0],
+            fills: &[],
             rules: &mut rules,
             points: 60,
             smoothing: Smoothing { window: 1, order: 0 },
@@ -477,4 +481,129 @@ fn method_ids_read_built_in_names_paper_baselines_and_a_labs_plugin() {
     let json = serde_json::to_string(&all).unwrap();
     assert_eq!(json, r#"["L2D2-D","rt-traj","my-map"]"#);
     assert_eq!(serde_json::from_str::<Vec<MethodId>>(&json).unwrap(), all);
+}
+
+/// A stack demonstration at 100 Hz through straight key points: over the red cube, down to it,
+/// close, up, over the blue cube, down until the red cube's bottom is `gap` above its top,
+/// open, up. `red` and `blue` are the centres; the red cube is 45 mm, the blue 60 mm.
+fn stack_path(red: Point3<f64>, blue: Point3<f64>, gap: f64) -> Vec<crate::anchor::TcpSample> {
+    let up = |p: Point3<f64>| Point3::new(p.x, p.y, 0.25);
+    let release = Point3::new(blue.x, blue.y, blue.z + 0.03 + 0.0225 + gap);
+    let keys = [
+        (Point3::new(0.0, 0.6, 0.4), false),
+        (up(red), false),
+        (red + Vector3::new(0.0, 0.0, 0.006), false),
+        (red + Vector3::new(0.0, 0.0, 0.006), true),
+        (up(red), true),
+        (up(blue), true),
+        (release, true),
+        (release, false),
+        (up(blue), false),
+    ];
+    let mut out: Vec<crate::anchor::TcpSample> = Vec::new();
+    for w in keys.windows(2) {
+        let ((a, _), (b, closed)) = (w[0], w[1]);
+        let n = ((b - a).norm() / 0.002).ceil().max(1.0) as usize;
+        for i in 1..=n {
+            let t = out.last().map_or(0.0, |s| s.time_s) + 0.01;
+            out.push(crate::anchor::TcpSample { time_s: t, position: a + (b - a) * (i as f64 / n as f64), closed });
+        }
+    }
+    out
+}
+
+/// L2D2-A's reconstructions are perceived as its rollouts will be: each state rendered and
+/// segmented, so the blue cube that the gripper and the red cube come down onto moves in the
+/// policy's input (as it will when the policy runs) while it stays put in the workcell; the
+/// red cube, released 6 mm above it, falls onto it. The paper's methods keep the projection
+/// of where each object is, and a released object where it was let go.
+#[test]
+fn anchored_reconstructions_are_perceived_as_rollouts_are_and_what_is_released_falls() {
+    let bench = Workbench::new(scene(), Plugins::new(&PluginsOptions::default()).unwrap());
+    let (_, cam) = bench.drawing_camera().unwrap();
+    let mut env = bench.env("stack").unwrap();
+    let parts = crate::training::TaskParts::of(&mut env, 0).unwrap();
+    assert_eq!(parts.tracked, vec![0, 1]);
+    // Scenes begin as the task samples them: Scoop's bowl full, which no image measures.
+    let scoop = crate::training::TaskParts::of(&mut bench.env("scoop").unwrap(), 0).unwrap();
+    assert!(scoop.fills.iter().any(|&f| f > 0.5) && parts.fills == vec![0.0, 0.0], "{:?}", scoop.fills);
+    let cell = bench.scene().workcell();
+    let (red, blue) =
+        (Point3::new(-0.15, 0.62, cell.table_top_z + 0.0225), Point3::new(0.15, 0.78, cell.table_top_z + 0.03));
+    // The heights come from a physical demonstration of another scene.
+    let other = stack_path(Point3::new(0.1, 0.6, red.z), Point3::new(-0.1, 0.8, blue.z), 0.006);
+    let profile = crate::anchor::StageProfile::fit(&[other], &cam).unwrap();
+    // The drawing: the path of this scene seen as pixels, with its two gripper marks.
+    let path = stack_path(red, blue, 0.006);
+    let seen: Vec<&crate::anchor::TcpSample> = path.iter().step_by(8).collect();
+    let stroke: Vec<Pixel> = seen.iter().map(|s| cam.project(&s.position).pixel().unwrap()).collect();
+    let close = seen.iter().position(|s| s.closed).unwrap();
+    let open = close + seen[close..].iter().position(|s| !s.closed).unwrap();
+    let (w, h) = (cam.intrinsics.width, cam.intrinsics.height);
+    let drawing = Drawing::new(
+        ImageRef { id: "stack".into(), width: w, height: h },
+        stroke,
+        vec![],
+        vec![
+            GripperEvent { index: close, action: GripperAction::Close },
+            GripperEvent { index: open, action: GripperAction::Open },
+        ],
+    )
+    .unwrap();
+    let drawn = super::DrawnScene {
+        drawing,
+        object_pixels: vec![cam.project(&red).pixel().unwrap(), cam.project(&blue).pixel().unwrap()],
+        untracked: vec![],
+        scene: vec![],
+        intent: super::Intent::default(),
+    };
+    let mapping = MappingNet::train(&PixelPairs::synthetic(&cam, &slab(), 2000, 3), &quick_mapping(), None, 3).unwrap();
+    let settings = crate::training::TrainSettings::default();
+    let ctx = settings.context(&bench, &parts, &mapping, cam, 5, 0.06);
+    let anchored = crate::aggregate::Lifting::Anchored { profile: &profile, step_s: 0.06 };
+    let demo = ctx.aggregate_with(std::slice::from_ref(&drawn), &mapping, anchored).unwrap().remove(0);
+    // The blue cube never moves, but its perceived place does as it is covered.
+    assert!(demo.states.iter().all(|s| (s.rule_objects[1] - blue).norm() < 1e-9));
+    let seen_blue: Vec<Point3<f64>> = demo.states.iter().map(|s| s.objects[1].position).collect();
+    let spread = seen_blue.iter().map(|p| (p - seen_blue[0]).xy().norm()).fold(0.0, f64::max);
+    assert!(spread > 0.01, "the covered blue cube's perceived place moves {:.1} mm", spread * 1e3);
+    // The red cube is released over the blue one and comes to rest on its top.
+    let last = demo.states.last().unwrap();
+    assert!(!last.closed);
+    let rest = last.rule_objects[0];
+    assert!((rest.z - (blue.z + 0.03 + 0.0225)).abs() < 1e-6, "the red cube rests at {rest}");
+    assert!((rest - blue).xy().norm() < 0.02, "on the blue one: {rest} against {blue}");
+    // So the task's own test passes it (its cube must rest on the other, let go of).
+    let scored = ctx.aggregate_scored(std::slice::from_ref(&drawn), &mapping, anchored, true).unwrap();
+    assert_eq!(scored[0].1, Some(1.0));
+    // Dropped from 10 cm up by demonstrations and a drawing that ends at its open mark: the
+    // test still sees the red cube come to rest, the world left to settle after the drawing.
+    let drop = |r: Point3<f64>, b: Point3<f64>| {
+        let p = stack_path(r, b, 0.1);
+        let opened = p.iter().rposition(|s| s.closed).unwrap() + 1;
+        p[..=opened].to_vec()
+    };
+    let profile =
+        crate::anchor::StageProfile::fit(&[drop(Point3::new(0.1, 0.6, red.z), Point3::new(-0.1, 0.8, blue.z))], &cam)
+            .unwrap();
+    let dropped: Vec<crate::anchor::TcpSample> = drop(red, blue).into_iter().step_by(8).collect();
+    let mut high = drawn.clone();
+    let close = dropped.iter().position(|s| s.closed).unwrap();
+    high.drawing = Drawing::new(
+        ImageRef { id: "high".into(), width: w, height: h },
+        dropped.iter().map(|s| cam.project(&s.position).pixel().unwrap()).collect(),
+        vec![],
+        vec![
+            GripperEvent { index: close, action: GripperAction::Close },
+            GripperEvent { index: dropped.len() - 1, action: GripperAction::Open },
+        ],
+    )
+    .unwrap();
+    let lifting = crate::aggregate::Lifting::Anchored { profile: &profile, step_s: 0.06 };
+    let scored = ctx.aggregate_scored(std::slice::from_ref(&high), &mapping, lifting, true).unwrap();
+    assert_eq!(scored[0].1, Some(1.0), "dropped 10 cm, it lands on the blue cube");
+    // f_phi's lifting (the paper's L2D2) perceives by projection and applies no gravity.
+    let paper = ctx.aggregate(std::slice::from_ref(&drawn), &mapping).unwrap().remove(0);
+    let first = paper.states[0].objects[1].position;
+    assert!(paper.states.iter().all(|s| (s.objects[1].position - first).norm() < 1e-9));
 }
