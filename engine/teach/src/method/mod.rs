@@ -637,7 +637,7 @@ impl Context<'_> {
                             taught.len()
                         ),
                     );
-                    let mut all = taught.clone();
+                    let mut all = taught;
                     for _ in 0..PHYSICAL_WEIGHT {
                         all.extend(physical.iter().cloned());
                     }
